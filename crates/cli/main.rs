@@ -1,0 +1,3 @@
+//! The `psi` command-line tool.
+
+fn main() {}
