@@ -189,6 +189,31 @@ impl TriMesh {
         })
     }
 
+    /// `(p1 − p0) × (p2 − p0)` of face `f`: its normal scaled by twice its area.
+    ///
+    /// # Panics
+    /// If `f` is not a face index.
+    pub fn face_cross(&self, f: usize) -> DVec3 {
+        let [a, b, c] = self.corners(f);
+        (b - a).cross(c - a)
+    }
+
+    /// Smooth unit vertex normals: the area-weighted sum of the normals of the faces around each
+    /// vertex, normalised. A vertex without faces (or whose faces cancel) gets the zero vector.
+    pub fn vertex_normals(&self) -> Vec<DVec3> {
+        let mut normals = vec![DVec3::ZERO; self.positions.len()];
+        for (f, tri) in self.faces.iter().enumerate() {
+            let n = self.face_cross(f);
+            for &v in tri {
+                normals[v as usize] += n;
+            }
+        }
+        for n in &mut normals {
+            *n = n.normalize_or_zero();
+        }
+        normals
+    }
+
     /// The axis-aligned bounds `(min, max)` of the positions; `None` for a mesh without vertices.
     pub fn bounds(&self) -> Option<(DVec3, DVec3)> {
         bounds_of(&self.positions)
@@ -244,6 +269,15 @@ mod tests {
             TriMesh::try_new(tri(), vec![[0, 1, 1]]).unwrap_err(),
             MeshError::RepeatedCorner { face: 0, index: 1 }
         );
+    }
+
+    #[test]
+    fn vertex_normals_of_a_flat_grid_point_up() {
+        let g = shapes::grid(3, 3);
+        for n in g.vertex_normals() {
+            assert!((n - DVec3::Z).length() < 1e-15);
+        }
+        assert!((g.face_cross(0).length() - 2.0 / 9.0 / 2.0).abs() < 1e-15);
     }
 
     #[test]

@@ -65,10 +65,7 @@ impl TriMesh {
     pub fn degenerate_faces(&self) -> Vec<u32> {
         let limit = DEGENERATE_AREA_RATIO * self.bbox_diagonal().powi(2);
         (0..self.face_count())
-            .filter(|&f| {
-                let [a, b, c] = self.corners(f);
-                0.5 * (b - a).cross(c - a).length() <= limit
-            })
+            .filter(|&f| 0.5 * self.face_cross(f).length() <= limit)
             .map(|f| f as u32)
             .collect()
     }
