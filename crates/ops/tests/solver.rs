@@ -1,0 +1,204 @@
+//! The Poisson solver reproduces embeddings whose Jacobians it is given.
+
+use glam::{DMat3, DVec3};
+use psi_mesh::{TriMesh, shapes};
+use psi_ops::{FaceGeometry, PoissonSolver, SolveError, SolverKind};
+
+/// Stacks positions as three columns of `n` values.
+fn columns(p: &[DVec3]) -> Vec<f64> {
+    let n = p.len();
+    let mut x = vec![0.0; 3 * n];
+    for (i, v) in p.iter().enumerate() {
+        x[i] = v.x;
+        x[n + i] = v.y;
+        x[2 * n + i] = v.z;
+    }
+    x
+}
+
+fn rows(x: &[f64], n: usize) -> Vec<DVec3> {
+    (0..n)
+        .map(|i| DVec3::new(x[i], x[n + i], x[2 * n + i]))
+        .collect()
+}
+
+/// Solves for the embedding `target` from its own Jacobians on `domain`, with the fixed vertices
+/// at their target values.
+fn reconstruct(
+    domain: &TriMesh,
+    target: &[DVec3],
+    kind: SolverKind,
+    anchors: &[u32],
+) -> Vec<DVec3> {
+    let g = FaceGeometry::new(domain);
+    let solver = PoissonSolver::new(domain, &g, anchors, kind).unwrap();
+    let fields: Vec<DMat3> = g.jacobians(domain.faces(), target);
+    let b = columns(&g.divergence(domain.faces(), &fields, domain.vertex_count()));
+    // Start every value at zero except the fixed ones.
+    let full = columns(target);
+    let n = domain.vertex_count();
+    let mut x = vec![0.0; 3 * n];
+    for &v in solver.pins().iter().chain(anchors) {
+        for c in 0..3 {
+            x[c * n + v as usize] = full[c * n + v as usize];
+        }
+    }
+    solver.solve(&b, &mut x, 3).unwrap();
+    rows(&x, n)
+}
+
+fn max_error(a: &[DVec3], b: &[DVec3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (*p - *q).length())
+        .fold(0.0, f64::max)
+}
+
+fn warped(domain: &TriMesh) -> Vec<DVec3> {
+    domain
+        .positions()
+        .iter()
+        .map(|p| {
+            DVec3::new(
+                p.x + 0.3 * p.y * p.y,
+                p.y * 1.2,
+                p.z + 0.2 * (2.0 * p.x).sin(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn cholesky_reproduces_an_embedding_from_its_jacobians() {
+    let domain = shapes::bar(12, 20, 0.4, 3.0, true);
+    let target = warped(&domain);
+    let x = reconstruct(&domain, &target, SolverKind::Cholesky, &[]);
+    let diag = domain.bbox_diagonal();
+    assert!(
+        max_error(&x, &target) < 1e-10 * diag,
+        "{}",
+        max_error(&x, &target)
+    );
+}
+
+#[test]
+fn conjugate_gradient_reaches_its_tolerance() {
+    let domain = shapes::icosphere(3);
+    let target = warped(&domain);
+    let tolerance = 1e-9;
+    let x = reconstruct(
+        &domain,
+        &target,
+        SolverKind::ConjugateGradient {
+            tolerance,
+            max_iterations: 10_000,
+        },
+        &[],
+    );
+    // The scaled residual bounds the error only up to the conditioning; 1e-5 of the diagonal is
+    // far looser than what CG at 1e-9 reaches here.
+    assert!(max_error(&x, &target) < 1e-5 * domain.bbox_diagonal());
+}
+
+#[test]
+fn conjugate_gradient_reports_non_convergence() {
+    let domain = shapes::icosphere(3);
+    let g = FaceGeometry::new(&domain);
+    let kind = SolverKind::ConjugateGradient {
+        tolerance: 1e-14,
+        max_iterations: 3,
+    };
+    let solver = PoissonSolver::new(&domain, &g, &[], kind).unwrap();
+    let target = warped(&domain);
+    let b = columns(&g.divergence(
+        domain.faces(),
+        &g.jacobians(domain.faces(), &target),
+        domain.vertex_count(),
+    ));
+    let mut x = vec![0.0; b.len()];
+    assert!(matches!(
+        solver.solve(&b, &mut x, 3),
+        Err(SolveError::NotConverged { iterations: 3, .. })
+    ));
+}
+
+#[test]
+fn every_component_gets_a_pin_and_the_pin_does_not_matter() {
+    // Two tori side by side: two components.
+    let a = shapes::torus(1.0, 0.3, 16, 8);
+    let mut positions = a.positions().to_vec();
+    positions.extend(a.positions().iter().map(|p| *p + DVec3::new(5.0, 0.0, 0.0)));
+    let n = a.vertex_count() as u32;
+    let mut faces = a.faces().to_vec();
+    faces.extend(a.faces().iter().map(|t| t.map(|v| v + n)));
+    let domain = TriMesh::try_new(positions, faces).unwrap();
+    let g = FaceGeometry::new(&domain);
+    let solver = PoissonSolver::new(&domain, &g, &[], SolverKind::Cholesky).unwrap();
+    assert_eq!(solver.pins(), &[0, n]);
+    let target = warped(&domain);
+    let x = reconstruct(&domain, &target, SolverKind::Cholesky, &[]);
+    assert!(max_error(&x, &target) < 1e-10 * domain.bbox_diagonal());
+    // Anchoring other vertices instead gives the same shape.
+    let y = reconstruct(&domain, &target, SolverKind::Cholesky, &[37, n + 100]);
+    assert!(max_error(&y, &target) < 1e-10 * domain.bbox_diagonal());
+}
+
+#[test]
+fn batched_columns_match_single_solves_bit_for_bit() {
+    let domain = shapes::bar(10, 16, 0.4, 3.0, true);
+    let g = FaceGeometry::new(&domain);
+    let solver = PoissonSolver::new(&domain, &g, &[], SolverKind::Cholesky).unwrap();
+    let n = domain.vertex_count();
+    let frames: Vec<Vec<DVec3>> = (0..5)
+        .map(|k| {
+            let s = 0.1 * k as f64;
+            domain
+                .positions()
+                .iter()
+                .map(|p| DVec3::new(p.x + s * p.y * p.y, p.y, p.z + s * p.x))
+                .collect()
+        })
+        .collect();
+    let mut b_all = Vec::new();
+    let mut singles = Vec::new();
+    for f in &frames {
+        let b = columns(&g.divergence(domain.faces(), &g.jacobians(domain.faces(), f), n));
+        let mut x = vec![0.0; 3 * n];
+        solver.solve(&b, &mut x, 3).unwrap();
+        singles.extend(x);
+        b_all.extend(b);
+    }
+    let mut x_all = vec![0.0; 15 * n];
+    solver.solve(&b_all, &mut x_all, 15).unwrap();
+    assert!(
+        x_all
+            .iter()
+            .zip(&singles)
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
+}
+
+#[test]
+fn unused_vertices_keep_their_values_and_bad_anchors_are_rejected() {
+    let mut m = shapes::icosphere(1);
+    let mut p = m.positions().to_vec();
+    p.push(DVec3::splat(7.0));
+    m = TriMesh::try_new(p, m.faces().to_vec()).unwrap();
+    let g = FaceGeometry::new(&m);
+    let solver = PoissonSolver::new(&m, &g, &[], SolverKind::Cholesky).unwrap();
+    let last = m.vertex_count() - 1;
+    assert!(!solver.is_used(last));
+    let n = m.vertex_count();
+    let b = vec![0.0; 3 * n];
+    let mut x = vec![0.0; 3 * n];
+    x[last] = 42.0;
+    solver.solve(&b, &mut x, 3).unwrap();
+    assert_eq!(x[last], 42.0);
+    assert_eq!(
+        PoissonSolver::new(&m, &g, &[n as u32], SolverKind::Cholesky).unwrap_err(),
+        SolveError::AnchorOutOfRange {
+            vertex: n as u32,
+            vertex_count: n
+        }
+    );
+}
