@@ -1,0 +1,678 @@
+//! The interpolator: models in, in-between shapes out.
+
+use std::sync::OnceLock;
+
+use glam::{DMat3, DVec3};
+use psi_mesh::{Mismatch, TriMesh, check_correspondence};
+use psi_ops::{FaceGeometry, PoissonSolver, SolveError, SolveStats, SolverKind};
+
+use crate::FaceTransforms;
+
+/// How in-between shapes are made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// Poisson Shape Interpolation: interpolated per-face rotations and stretches, rebuilt by a
+    /// Poisson solve on the domain mesh.
+    #[default]
+    Poisson,
+    /// Vertex-wise linear interpolation, the baseline the paper compares with.
+    Linear,
+}
+
+/// How the solve is placed in space (the Poisson energy ignores translation).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Translation {
+    /// Each connected component is translated so that its barycenter (the mean of its vertex
+    /// positions) matches the barycenter of the vertex-wise linear blend with the same
+    /// transition values (paper §3).
+    #[default]
+    Barycenter,
+    /// The named vertices are held at their linearly blended positions (Dirichlet conditions); a
+    /// component with no named vertex falls back to the barycenter rule. Use it to keep the
+    /// untouched part of a local interpolation exactly in place.
+    Anchor(Vec<u32>),
+}
+
+/// Options of an [`Interpolator`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MorphOptions {
+    /// Index of the model that supplies the metric (areas, gradients, Laplacian). Default: 0.
+    pub domain: usize,
+    /// Poisson or linear.
+    pub method: Method,
+    /// Placement of the solve.
+    pub translation: Translation,
+    /// Cholesky (default) or conjugate gradient.
+    pub solver: SolverKind,
+}
+
+impl Default for MorphOptions {
+    fn default() -> Self {
+        Self {
+            domain: 0,
+            method: Method::Poisson,
+            translation: Translation::Barycenter,
+            solver: SolverKind::Cholesky,
+        }
+    }
+}
+
+/// One input model: a name for messages and a mesh.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// Name used in messages (a config key or a file name).
+    pub name: String,
+    /// The mesh; all models share their faces.
+    pub mesh: TriMesh,
+}
+
+/// Transition values `h` of a two-model interpolation: 0 is the source, 1 the target.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Transition {
+    /// The same `h` everywhere (global interpolation, `h = t`).
+    Uniform(f64),
+    /// One `h` per vertex (local interpolation); a face uses the mean of its corners.
+    PerVertex(Vec<f64>),
+}
+
+impl Transition {
+    fn vertex(&self, v: usize) -> f64 {
+        match self {
+            Transition::Uniform(h) => *h,
+            Transition::PerVertex(h) => h[v],
+        }
+    }
+
+    fn face(&self, tri: [u32; 3]) -> f64 {
+        match self {
+            Transition::Uniform(h) => *h,
+            Transition::PerVertex(h) => tri.iter().map(|&v| h[v as usize]).sum::<f64>() / 3.0,
+        }
+    }
+}
+
+/// What a frame mixes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mix {
+    /// The paper's two-model interpolation from model `source` to model `target`
+    /// (`G_T = H_h J_T(V_source)`); a key sequence is a chain of these.
+    Pair {
+        /// Index of the source model.
+        source: usize,
+        /// Index of the target model.
+        target: usize,
+        /// Transition values.
+        h: Transition,
+    },
+    /// Weighted blend relative to the reference model (model 0):
+    /// `G_T = exp(Σ w_k ω_k) (Σ w_k S_k) J_T(V_0)`, one weight per model.
+    Blend {
+        /// One weight per model, in model order.
+        weights: Vec<f64>,
+    },
+}
+
+/// A user's edit composed into a frame (paper §4.3): model `model` is an edited copy of the
+/// reference model; its per-face transform `D` is applied with weight `weight` as
+/// `D_w = R(w ω_D) ((1 − w) I + w S_D)`, before the morph's own transform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Edit {
+    /// Index of the edited model.
+    pub model: usize,
+    /// Weight of the edit: 0 changes nothing, 1 applies it fully.
+    pub weight: f64,
+}
+
+/// Everything that defines one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameSpec {
+    /// The models mixed.
+    pub mix: Mix,
+    /// An optional edit composed on top.
+    pub edit: Option<Edit>,
+}
+
+impl FrameSpec {
+    /// Global two-model interpolation at `t`.
+    pub fn pair(source: usize, target: usize, t: f64) -> Self {
+        Self {
+            mix: Mix::Pair {
+                source,
+                target,
+                h: Transition::Uniform(t),
+            },
+            edit: None,
+        }
+    }
+}
+
+/// One computed frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Vertex positions, in the models' vertex order.
+    pub positions: Vec<DVec3>,
+    /// What the solve achieved (zero for the linear method).
+    pub stats: SolveStats,
+}
+
+/// Why an interpolator could not be built or a frame computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MorphError {
+    /// Fewer than one model.
+    #[error("no models given")]
+    NoModels,
+    /// A model does not share the first model's connectivity.
+    #[error("model '{model}' does not correspond to '{reference}': {mismatch}")]
+    Mismatch {
+        /// The offending model.
+        model: String,
+        /// The first model.
+        reference: String,
+        /// What differs.
+        mismatch: Mismatch,
+    },
+    /// An index names no model.
+    #[error("{what} {index} names no model (there are {count})")]
+    NoSuchModel {
+        /// Which role the index had ("domain", "source", …).
+        what: &'static str,
+        /// The index given.
+        index: usize,
+        /// Number of models.
+        count: usize,
+    },
+    /// Per-vertex values or weights of the wrong length.
+    #[error("{what}: expected {expected} values, got {got}")]
+    WrongLength {
+        /// What was given.
+        what: &'static str,
+        /// Expected count.
+        expected: usize,
+        /// Given count.
+        got: usize,
+    },
+    /// A value of a frame spec is not finite.
+    #[error("{what} is not finite")]
+    NonFiniteInput {
+        /// What was given.
+        what: &'static str,
+    },
+    /// The solver failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// The result has a non-finite coordinate (an extreme stretch).
+    #[error("the solve produced a non-finite position at vertex {vertex}")]
+    NonFiniteResult {
+        /// First offending vertex.
+        vertex: usize,
+    },
+}
+
+/// How many indices a warning lists before it only counts.
+const LISTED: usize = 10;
+
+/// Poisson Shape Interpolation of corresponding models, in precompute/solve shape.
+///
+/// [`Interpolator::new`] checks that the models correspond, computes the domain's geometry and
+/// factors its Laplacian once. [`Interpolator::frame`] and [`Interpolator::frames`] then compute
+/// in-between shapes cheaply; they take `&self` and the interpolator is `Send + Sync`, so frames
+/// can be computed from many threads at once. Per-model Jacobians and per-pair transforms are
+/// computed on first use (once, whichever thread asks first) or up front by
+/// [`Interpolator::prepare`].
+///
+/// Every mode reduces to one target gradient per face, `G_T`, which is solved for with the
+/// translation rule of [`Translation`]. Vertices on no active face of the domain keep their
+/// linearly blended position.
+#[derive(Debug)]
+pub struct Interpolator {
+    models: Vec<Model>,
+    geometry: FaceGeometry,
+    solver: Option<PoissonSolver>,
+    jacobians: Vec<OnceLock<Vec<DMat3>>>,
+    transforms: Vec<OnceLock<FaceTransforms>>,
+    warnings: Vec<String>,
+}
+
+impl Interpolator {
+    /// Builds the interpolator: checks correspondence, computes the domain geometry and (for
+    /// the Poisson method) factors the Laplacian.
+    pub fn new(models: Vec<Model>, options: &MorphOptions) -> Result<Self, MorphError> {
+        let first = models.first().ok_or(MorphError::NoModels)?;
+        for m in &models[1..] {
+            check_correspondence(&first.mesh, &m.mesh).map_err(|mismatch| {
+                MorphError::Mismatch {
+                    model: m.name.clone(),
+                    reference: first.name.clone(),
+                    mismatch,
+                }
+            })?;
+        }
+        let domain = models.get(options.domain).ok_or(MorphError::NoSuchModel {
+            what: "domain",
+            index: options.domain,
+            count: models.len(),
+        })?;
+        let geometry = FaceGeometry::new(&domain.mesh);
+        let mut warnings = Vec::new();
+        if !geometry.inactive_faces().is_empty() {
+            warnings.push(format!(
+                "{} degenerate faces of the domain mesh '{}' are left out of the energy: {}",
+                geometry.inactive_faces().len(),
+                domain.name,
+                list(geometry.inactive_faces())
+            ));
+        }
+        let solver = match options.method {
+            Method::Linear => None,
+            Method::Poisson => {
+                let anchors: &[u32] = match &options.translation {
+                    Translation::Barycenter => &[],
+                    Translation::Anchor(a) => a,
+                };
+                Some(PoissonSolver::new(
+                    &domain.mesh,
+                    &geometry,
+                    anchors,
+                    options.solver,
+                )?)
+            }
+        };
+        if let Some(s) = &solver {
+            let unused: Vec<u32> = (0..domain.mesh.vertex_count())
+                .filter(|&v| !s.is_used(v))
+                .map(|v| v as u32)
+                .collect();
+            if !unused.is_empty() {
+                warnings.push(format!(
+                    "{} vertices are on no usable face and keep their linearly blended position: {}",
+                    unused.len(),
+                    list(&unused)
+                ));
+            }
+        }
+        let k = models.len();
+        Ok(Self {
+            jacobians: (0..k).map(|_| OnceLock::new()).collect(),
+            transforms: (0..k * k).map(|_| OnceLock::new()).collect(),
+            models,
+            geometry,
+            solver,
+            warnings,
+        })
+    }
+
+    /// The models, in the order given.
+    pub fn models(&self) -> &[Model] {
+        &self.models
+    }
+
+    /// The method the interpolator was built for.
+    pub fn method(&self) -> Method {
+        if self.solver.is_some() {
+            Method::Poisson
+        } else {
+            Method::Linear
+        }
+    }
+
+    /// The factored solver (`None` for the linear method).
+    pub fn solver(&self) -> Option<&PoissonSolver> {
+        self.solver.as_ref()
+    }
+
+    /// The domain's per-face geometry.
+    pub fn geometry(&self) -> &FaceGeometry {
+        &self.geometry
+    }
+
+    /// Warnings found so far: degenerate domain faces, vertices left out of the solve, and
+    /// (after [`Interpolator::prepare`]) faces without a transform.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Computes the transforms of the given `(source, target)` model pairs and the Jacobians of
+    /// every model now rather than on first use, and returns warnings about faces that have no
+    /// transform (degenerate in the source) and are blended linearly.
+    pub fn prepare(&self, pairs: &[(usize, usize)]) -> Result<Vec<String>, MorphError> {
+        let mut warnings = Vec::new();
+        for k in 0..self.models.len() {
+            self.jacobian_field(k);
+        }
+        for &(s, t) in pairs {
+            self.check_model("source", s)?;
+            self.check_model("target", t)?;
+            let tr = self.pair(s, t);
+            if !tr.singular_faces().is_empty() {
+                warnings.push(format!(
+                    "{} faces are degenerate in '{}' and are blended linearly towards '{}': {}",
+                    tr.singular_faces().len(),
+                    self.models[s].name,
+                    self.models[t].name,
+                    list(tr.singular_faces())
+                ));
+            }
+        }
+        Ok(warnings)
+    }
+
+    /// The per-face transforms from model `s` to model `t` (computed on first use).
+    ///
+    /// # Panics
+    /// If `s` or `t` is not a model index.
+    pub fn pair(&self, s: usize, t: usize) -> &FaceTransforms {
+        let k = self.models.len();
+        self.transforms[s * k + t].get_or_init(|| {
+            if s == t {
+                FaceTransforms::identity(self.models[s].mesh.face_count())
+            } else {
+                FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh)
+            }
+        })
+    }
+
+    /// The Jacobians of model `k` on the domain (computed on first use).
+    ///
+    /// # Panics
+    /// If `k` is not a model index.
+    pub fn jacobian_field(&self, k: usize) -> &[DMat3] {
+        self.jacobians[k].get_or_init(|| {
+            let m = &self.models[k].mesh;
+            self.geometry.jacobians(m.faces(), m.positions())
+        })
+    }
+
+    /// Computes one frame.
+    pub fn frame(&self, spec: &FrameSpec) -> Result<Frame, MorphError> {
+        let mut frames = self.frames(std::slice::from_ref(spec))?;
+        Ok(frames.remove(0))
+    }
+
+    /// Computes several frames. With Cholesky all frames are solved in one pass over the factor;
+    /// with conjugate gradient each frame is warm-started from the previous one in the slice
+    /// (so the result of CG depends on how frames are grouped; Cholesky's does not).
+    pub fn frames(&self, specs: &[FrameSpec]) -> Result<Vec<Frame>, MorphError> {
+        for spec in specs {
+            self.validate(spec)?;
+        }
+        let linear: Vec<Vec<DVec3>> = specs.iter().map(|s| self.linear_positions(s)).collect();
+        let Some(solver) = &self.solver else {
+            return Ok(linear
+                .into_iter()
+                .map(|positions| Frame {
+                    positions,
+                    stats: SolveStats::default(),
+                })
+                .collect());
+        };
+        let n = self.models[0].mesh.vertex_count();
+        let faces = self.models[0].mesh.faces();
+        let mut b = Vec::with_capacity(3 * n * specs.len());
+        for spec in specs {
+            let g = self.gradients(spec);
+            append_columns(&mut b, &self.geometry.divergence(faces, &g, n));
+        }
+        let mut x = Vec::with_capacity(b.len());
+        for lin in &linear {
+            append_columns(&mut x, lin);
+        }
+        let mut stats = vec![SolveStats::default(); specs.len()];
+        if self.factor_batches() {
+            let s = solver.solve(&b, &mut x, 3 * specs.len())?;
+            stats.fill(s);
+        } else {
+            for i in 0..specs.len() {
+                let (done, rest) = x.split_at_mut(3 * n * i);
+                let xi = &mut rest[..3 * n];
+                if i > 0 {
+                    warm_start(solver, &done[3 * n * (i - 1)..], xi, n);
+                }
+                stats[i] = solver.solve(&b[3 * n * i..][..3 * n], xi, 3)?;
+            }
+        }
+        let mut frames = Vec::with_capacity(specs.len());
+        for (i, lin) in linear.iter().enumerate() {
+            let mut positions = rows(&x[3 * n * i..][..3 * n], n);
+            translate(solver, &mut positions, lin);
+            if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
+                return Err(MorphError::NonFiniteResult { vertex });
+            }
+            frames.push(Frame {
+                positions,
+                stats: stats[i],
+            });
+        }
+        Ok(frames)
+    }
+
+    /// True when several frames go through the factor together (Cholesky), false when they are
+    /// solved one after another (conjugate gradient, warm-started).
+    fn factor_batches(&self) -> bool {
+        self.solver
+            .as_ref()
+            .is_some_and(|s| s.factor_nonzeros() > 0)
+    }
+
+    fn check_model(&self, what: &'static str, index: usize) -> Result<(), MorphError> {
+        if index < self.models.len() {
+            Ok(())
+        } else {
+            Err(MorphError::NoSuchModel {
+                what,
+                index,
+                count: self.models.len(),
+            })
+        }
+    }
+
+    fn validate(&self, spec: &FrameSpec) -> Result<(), MorphError> {
+        let n = self.models[0].mesh.vertex_count();
+        match &spec.mix {
+            Mix::Pair { source, target, h } => {
+                self.check_model("source", *source)?;
+                self.check_model("target", *target)?;
+                match h {
+                    Transition::Uniform(h) if !h.is_finite() => {
+                        return Err(MorphError::NonFiniteInput {
+                            what: "transition value",
+                        });
+                    }
+                    Transition::PerVertex(h) if h.len() != n => {
+                        return Err(MorphError::WrongLength {
+                            what: "transition values",
+                            expected: n,
+                            got: h.len(),
+                        });
+                    }
+                    Transition::PerVertex(h) if h.iter().any(|v| !v.is_finite()) => {
+                        return Err(MorphError::NonFiniteInput {
+                            what: "transition value",
+                        });
+                    }
+                    _ => {}
+                }
+            }
+            Mix::Blend { weights } => {
+                if weights.len() != self.models.len() {
+                    return Err(MorphError::WrongLength {
+                        what: "blend weights",
+                        expected: self.models.len(),
+                        got: weights.len(),
+                    });
+                }
+                if weights.iter().any(|w| !w.is_finite()) {
+                    return Err(MorphError::NonFiniteInput {
+                        what: "blend weight",
+                    });
+                }
+            }
+        }
+        if let Some(edit) = &spec.edit {
+            self.check_model("edited model", edit.model)?;
+            if !edit.weight.is_finite() {
+                return Err(MorphError::NonFiniteInput {
+                    what: "edit weight",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The vertex-wise linear blend of a spec: the linear method's result, and the positions the
+    /// translation rule and the anchors refer to.
+    pub fn linear_positions(&self, spec: &FrameSpec) -> Vec<DVec3> {
+        let pos = |k: usize| self.models[k].mesh.positions();
+        let mut out: Vec<DVec3> = match &spec.mix {
+            Mix::Pair { source, target, h } => pos(*source)
+                .iter()
+                .zip(pos(*target))
+                .enumerate()
+                .map(|(v, (a, b))| a.lerp(*b, h.vertex(v)))
+                .collect(),
+            Mix::Blend { weights } => {
+                let mut acc = vec![DVec3::ZERO; pos(0).len()];
+                for (k, &w) in weights.iter().enumerate() {
+                    if w != 0.0 {
+                        for (a, p) in acc.iter_mut().zip(pos(k)) {
+                            *a += w * *p;
+                        }
+                    }
+                }
+                acc
+            }
+        };
+        if let Some(edit) = &spec.edit {
+            for ((o, e), r) in out.iter_mut().zip(pos(edit.model)).zip(pos(0)) {
+                *o += edit.weight * (*e - *r);
+            }
+        }
+        out
+    }
+
+    /// The target gradient `G_T` of every face for a spec.
+    fn gradients(&self, spec: &FrameSpec) -> Vec<DMat3> {
+        let faces = self.models[0].mesh.faces();
+        let reference = self.jacobian_field(0);
+        let edit = spec.edit.filter(|e| e.weight != 0.0).map(|e| {
+            (
+                self.pair(0, e.model),
+                self.jacobian_field(e.model),
+                e.weight,
+            )
+        });
+        match &spec.mix {
+            Mix::Pair { source, target, h } => {
+                let (s, t) = (*source, *target);
+                let tr = self.pair(s, t);
+                let (js, jt) = (self.jacobian_field(s), self.jacobian_field(t));
+                // With an edit the morph's transform acts after the edit, in the reference's
+                // frame: G = H_h(s→t) · H(r→s) · D_w · J(V_r).
+                let to_source = edit.map(|_| self.pair(0, s));
+                (0..faces.len())
+                    .map(|f| {
+                        let hf = h.face(faces[f]);
+                        let singular = tr.is_singular(f)
+                            || to_source.is_some_and(|p| p.is_singular(f))
+                            || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+                        if singular {
+                            let g = js[f] * (1.0 - hf) + jt[f] * hf;
+                            return g + edit
+                                .map_or(DMat3::ZERO, |(_, je, w)| (je[f] - reference[f]) * w);
+                        }
+                        match (edit, to_source) {
+                            (Some((d, _, w)), Some(p)) => {
+                                tr.at(f, hf) * p.full(f) * d.at(f, w) * reference[f]
+                            }
+                            _ => tr.at(f, hf) * js[f],
+                        }
+                    })
+                    .collect()
+            }
+            Mix::Blend { weights } => {
+                let active: Vec<(usize, f64)> = weights
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(_, w)| *w != 0.0)
+                    .collect();
+                let pairs: Vec<(&FaceTransforms, f64)> =
+                    active.iter().map(|&(k, w)| (self.pair(0, k), w)).collect();
+                (0..faces.len())
+                    .map(|f| {
+                        let singular = pairs.iter().any(|(p, _)| p.is_singular(f))
+                            || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+                        if singular {
+                            let mut g = DMat3::ZERO;
+                            for &(k, w) in &active {
+                                g += self.jacobian_field(k)[f] * w;
+                            }
+                            return g + edit
+                                .map_or(DMat3::ZERO, |(_, je, w)| (je[f] - reference[f]) * w);
+                        }
+                        let mut omega = DVec3::ZERO;
+                        let mut stretch = DMat3::ZERO;
+                        for &(p, w) in &pairs {
+                            omega += w * p.rotations()[f];
+                            stretch += p.stretches()[f] * w;
+                        }
+                        let blended = crate::rotation::exp_rotation(omega) * stretch;
+                        match edit {
+                            Some((d, _, w)) => blended * d.at(f, w) * reference[f],
+                            None => blended * reference[f],
+                        }
+                    })
+                    .collect()
+            }
+        }
+    }
+}
+
+/// Starts the free vertices of `x` from the previous frame's solution, keeping the fixed and
+/// unused vertices at the values `x` holds (the current frame's blend).
+fn warm_start(solver: &PoissonSolver, previous: &[f64], x: &mut [f64], n: usize) {
+    for v in (0..n).filter(|&v| solver.is_free(v)) {
+        for c in 0..3 {
+            x[c * n + v] = previous[c * n + v];
+        }
+    }
+}
+
+/// Applies the barycenter rule to every component that holds no anchor.
+fn translate(solver: &PoissonSolver, positions: &mut [DVec3], linear: &[DVec3]) {
+    let comps = solver.components();
+    let k = comps.count();
+    let mut shift = vec![DVec3::ZERO; k];
+    let mut count = vec![0usize; k];
+    for (v, &c) in comps.labels().iter().enumerate() {
+        if solver.is_used(v) {
+            shift[c as usize] += linear[v] - positions[v];
+            count[c as usize] += 1;
+        }
+    }
+    for (v, &c) in comps.labels().iter().enumerate() {
+        let c = c as usize;
+        if solver.is_used(v) && !solver.is_anchored(c) {
+            positions[v] += shift[c] / count[c] as f64;
+        }
+    }
+}
+
+fn append_columns(out: &mut Vec<f64>, p: &[DVec3]) {
+    out.extend(p.iter().map(|v| v.x));
+    out.extend(p.iter().map(|v| v.y));
+    out.extend(p.iter().map(|v| v.z));
+}
+
+fn rows(x: &[f64], n: usize) -> Vec<DVec3> {
+    (0..n)
+        .map(|i| DVec3::new(x[i], x[n + i], x[2 * n + i]))
+        .collect()
+}
+
+fn list(items: &[u32]) -> String {
+    let shown: Vec<String> = items.iter().take(LISTED).map(u32::to_string).collect();
+    match items.len().saturating_sub(LISTED) {
+        0 => shown.join(", "),
+        more => format!("{} and {more} more", shown.join(", ")),
+    }
+}

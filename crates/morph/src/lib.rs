@@ -1,0 +1,33 @@
+//! Poisson Shape Interpolation of corresponding triangle meshes.
+//!
+//! Given models that share one connectivity, this crate computes in-between shapes the way of
+//! Xu, Zhang, Wang and Bao (2005): per face, the transform between two models is split into a
+//! rotation and a stretch ([`rotation::polar`]); the rotation is interpolated in log space and
+//! the stretch linearly, `H_h = R(hω) ((1 − h) I + h S)` (paper Eq. 11); the transform is applied
+//! to the *source* Jacobians on the domain mesh (the consistent reading of the paper's Eq. 12,
+//! which makes `h = 0` and `h = 1` reproduce the models exactly); and a Poisson solve on the
+//! domain mesh ([`psi_ops::PoissonSolver`]) turns the field back into positions. Parts that turn
+//! keep their volume instead of collapsing as a vertex-wise linear blend does.
+//!
+//! - [`FaceTransforms`]: per-face `(ω, S)` between two models.
+//! - [`Interpolator`]: built once from the models and [`MorphOptions`], then computes frames
+//!   from a [`FrameSpec`]: a two-model pair with global or per-vertex transition values
+//!   ([`Transition`]), a weighted blend of many models, and an optional [`Edit`] composed on top.
+//!   All modes end in one target gradient per face; translation follows the barycenter rule or
+//!   anchors ([`Translation`]); [`Method::Linear`] is the baseline.
+//!
+//! Frames are cheap and can be computed from many threads at once; several frames in one call
+//! share one pass over the Cholesky factor.
+
+#![deny(missing_docs)]
+
+mod interpolator;
+pub mod rotation;
+mod transforms;
+
+pub use interpolator::{
+    Edit, Frame, FrameSpec, Interpolator, Method, Mix, Model, MorphError, MorphOptions, Transition,
+    Translation,
+};
+pub use psi_ops::{SolveStats, SolverKind};
+pub use transforms::FaceTransforms;
