@@ -407,40 +407,31 @@ impl Interpolator {
         };
         let n = self.models[0].mesh.vertex_count();
         let faces = self.models[0].mesh.faces();
-        let mut b = Vec::with_capacity(3 * n * specs.len());
-        for spec in specs {
-            let g = self.gradients(spec);
-            append_columns(&mut b, &self.geometry.divergence(faces, &g, n));
-        }
-        let mut x = Vec::with_capacity(b.len());
-        for lin in &linear {
-            append_columns(&mut x, lin);
-        }
-        let mut stats = vec![SolveStats::default(); specs.len()];
-        if self.factor_batches() {
-            let s = solver.solve(&b, &mut x, 3 * specs.len())?;
-            stats.fill(s);
+        let b: Vec<Vec<DVec3>> = specs
+            .iter()
+            .map(|spec| self.geometry.divergence(faces, &self.gradients(spec), n))
+            .collect();
+        let mut x = linear.clone();
+        let stats = if self.factor_batches() {
+            solver.solve(&b, &mut x)?
         } else {
+            let mut stats = Vec::with_capacity(specs.len());
             for i in 0..specs.len() {
-                let (done, rest) = x.split_at_mut(3 * n * i);
-                let xi = &mut rest[..3 * n];
-                if i > 0 {
-                    warm_start(solver, &done[3 * n * (i - 1)..], xi, n);
+                let (done, rest) = x.split_at_mut(i);
+                if let Some(previous) = done.last() {
+                    warm_start(solver, previous, &mut rest[0]);
                 }
-                stats[i] = solver.solve(&b[3 * n * i..][..3 * n], xi, 3)?;
+                stats.extend(solver.solve(&b[i..=i], &mut rest[..1])?);
             }
-        }
+            stats
+        };
         let mut frames = Vec::with_capacity(specs.len());
-        for (i, lin) in linear.iter().enumerate() {
-            let mut positions = rows(&x[3 * n * i..][..3 * n], n);
+        for ((mut positions, lin), stats) in x.into_iter().zip(&linear).zip(stats) {
             translate(solver, &mut positions, lin);
             if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
                 return Err(MorphError::NonFiniteResult { vertex });
             }
-            frames.push(Frame {
-                positions,
-                stats: stats[i],
-            });
+            frames.push(Frame { positions, stats });
         }
         Ok(frames)
     }
@@ -629,10 +620,10 @@ impl Interpolator {
 
 /// Starts the free vertices of `x` from the previous frame's solution, keeping the fixed and
 /// unused vertices at the values `x` holds (the current frame's blend).
-fn warm_start(solver: &PoissonSolver, previous: &[f64], x: &mut [f64], n: usize) {
-    for v in (0..n).filter(|&v| solver.is_free(v)) {
-        for c in 0..3 {
-            x[c * n + v] = previous[c * n + v];
+fn warm_start(solver: &PoissonSolver, previous: &[DVec3], x: &mut [DVec3]) {
+    for (v, (x, p)) in x.iter_mut().zip(previous).enumerate() {
+        if solver.is_free(v) {
+            *x = *p;
         }
     }
 }
@@ -655,18 +646,6 @@ fn translate(solver: &PoissonSolver, positions: &mut [DVec3], linear: &[DVec3]) 
             positions[v] += shift[c] / count[c] as f64;
         }
     }
-}
-
-fn append_columns(out: &mut Vec<f64>, p: &[DVec3]) {
-    out.extend(p.iter().map(|v| v.x));
-    out.extend(p.iter().map(|v| v.y));
-    out.extend(p.iter().map(|v| v.z));
-}
-
-fn rows(x: &[f64], n: usize) -> Vec<DVec3> {
-    (0..n)
-        .map(|i| DVec3::new(x[i], x[n + i], x[2 * n + i]))
-        .collect()
 }
 
 fn list(items: &[u32]) -> String {

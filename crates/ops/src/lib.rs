@@ -29,4 +29,4 @@ mod solver;
 
 pub use geometry::FaceGeometry;
 pub use laplacian::cotan_laplacian;
-pub use solver::{PoissonSolver, SolveError, SolveStats, SolverKind};
+pub use solver::{FRAMES_PER_PANEL, PoissonSolver, SolveError, SolveStats, SolverKind};

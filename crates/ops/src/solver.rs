@@ -2,11 +2,15 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
 use faer::sparse::linalg::cholesky::{
-    LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+    CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, Mat, Par, Side};
+use faer::{Par, Side};
+use glam::DVec3;
 use nalgebra_sparse::CscMatrix;
 use psi_mesh::{Components, TriMesh};
 
@@ -91,10 +95,7 @@ enum Role {
 
 #[derive(Debug)]
 enum Backend {
-    Cholesky {
-        symbolic: Box<SymbolicCholesky<usize>>,
-        values: Vec<f64>,
-    },
+    Cholesky(Box<Factor>),
     Cg {
         tolerance: f64,
         max_iterations: usize,
@@ -195,7 +196,7 @@ impl PoissonSolver {
             .map(|c| l_ff.get_entry(c, c).map_or(0.0, |e| e.into_value()))
             .collect();
         let backend = match kind {
-            SolverKind::Cholesky => factor(&l_ff)?,
+            SolverKind::Cholesky => Backend::Cholesky(Box::new(Factor::new(&l_ff)?)),
             SolverKind::ConjugateGradient {
                 tolerance,
                 max_iterations,
@@ -260,64 +261,49 @@ impl PoissonSolver {
     /// Stored entries of the Cholesky factor (0 for conjugate gradient).
     pub fn factor_nonzeros(&self) -> usize {
         match &self.backend {
-            Backend::Cholesky { values, .. } => values.len(),
+            Backend::Cholesky(factor) => factor.values.len(),
             Backend::Cg { .. } => 0,
         }
     }
 
-    /// Solves `L X = B` for `k` columns.
+    /// Solves `L X = B` for several frames at once.
     ///
-    /// `b` and `x` are `n × k`, column-major (column `c` is `[c·n, (c+1)·n)`), with `n` the
-    /// vertex count; `b` is the divergence of the target gradient field
-    /// ([`FaceGeometry::divergence`]), one column per coordinate (and per frame in a batch).
-    /// On input `x` holds the values of the fixed vertices (anchors and pins) and, for conjugate
-    /// gradient, the starting guess of the free ones (a warm start, e.g. the previous frame). On
-    /// return the free vertices hold the solution; fixed and unused vertices are left as given.
+    /// `b[f]` is frame `f`'s right-hand side, one 3-vector per vertex: the divergence of its
+    /// target gradient field ([`FaceGeometry::divergence`]). On input `x[f]` holds the values of
+    /// the fixed vertices (anchors and pins) and, for conjugate gradient, the starting guess of
+    /// the free ones (a warm start, e.g. the previous frame). On return the free vertices hold the
+    /// solution; fixed and unused vertices are left as given. Returns what each frame's solve
+    /// achieved.
     ///
-    /// Several frames' columns in one call read the factor once for all of them.
+    /// With Cholesky, frames are solved [`FRAMES_PER_PANEL`] at a time in one pass over the
+    /// factor, and each frame's result is the same bits whether it is solved alone or with
+    /// others.
     ///
     /// # Panics
-    /// If `b` or `x` is not `n × k`.
-    pub fn solve(&self, b: &[f64], x: &mut [f64], k: usize) -> Result<SolveStats, SolveError> {
-        assert_eq!(b.len(), self.n * k, "b must be n × k");
-        assert_eq!(x.len(), self.n * k, "x must be n × k");
-        let nf = self.free.len();
-        // Reduced right-hand side: b_f − L_fa x_a, column by column.
-        let mut rhs = Mat::<f64>::zeros(nf, k);
-        for c in 0..k {
-            let (bc, xc) = (&b[c * self.n..][..self.n], &x[c * self.n..][..self.n]);
-            let mut col = rhs.col_mut(c);
-            for (i, &v) in self.free.iter().enumerate() {
-                col[i] = bc[v as usize];
-            }
-            for (a, &v) in self.fixed.iter().enumerate() {
-                let value = xc[v as usize];
-                let lc = self.l_fa.col(a);
-                for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
-                    col[i] -= w * value;
-                }
-            }
+    /// If `b` and `x` differ in length or a frame does not have one value per vertex.
+    pub fn solve(
+        &self,
+        b: &[Vec<DVec3>],
+        x: &mut [Vec<DVec3>],
+    ) -> Result<Vec<SolveStats>, SolveError> {
+        assert_eq!(b.len(), x.len(), "one solution per right-hand side");
+        for (bf, xf) in b.iter().zip(x.iter()) {
+            assert_eq!(bf.len(), self.n, "b must have one value per vertex");
+            assert_eq!(xf.len(), self.n, "x must have one value per vertex");
         }
-        let mut stats = SolveStats::default();
+        let mut stats = Vec::with_capacity(b.len());
         match &self.backend {
-            Backend::Cholesky { symbolic, values } => {
-                let mut solution = rhs.clone();
-                let mut buf =
-                    MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(k, Par::Seq))
-                        .map_err(|e| SolveError::OutOfMemory(format!("{e:?}")))?;
-                LltRef::new(symbolic, values).solve_in_place_with_conj(
-                    Conj::No,
-                    solution.as_mut(),
-                    Par::Seq,
-                    MemStack::new(&mut buf),
-                );
-                for c in 0..k {
-                    let col = solution.col(c);
-                    let xc = &mut x[c * self.n..][..self.n];
-                    for (i, &v) in self.free.iter().enumerate() {
-                        xc[v as usize] = col[i];
-                    }
-                    stats.residual = stats.residual.max(self.scaled_residual(rhs.col(c), col));
+            Backend::Cholesky(factor) => {
+                for (bs, xs) in b
+                    .chunks(FRAMES_PER_PANEL)
+                    .zip(x.chunks_mut(FRAMES_PER_PANEL))
+                {
+                    stats.extend(match bs.len() {
+                        1 => self.solve_panel::<3>(factor, bs, xs),
+                        2 => self.solve_panel::<6>(factor, bs, xs),
+                        3 => self.solve_panel::<9>(factor, bs, xs),
+                        _ => self.solve_panel::<{ 3 * FRAMES_PER_PANEL }>(factor, bs, xs),
+                    });
                 }
             }
             Backend::Cg {
@@ -325,27 +311,87 @@ impl PoissonSolver {
                 max_iterations,
             } => {
                 let wanted = tolerance * self.diagonal;
-                for c in 0..k {
-                    let xc = &mut x[c * self.n..][..self.n];
-                    let mut xf: Vec<f64> = self.free.iter().map(|&v| xc[v as usize]).collect();
-                    let (iterations, residual) =
-                        self.conjugate_gradient(rhs.col(c), &mut xf, wanted, *max_iterations);
-                    if residual > wanted {
-                        return Err(SolveError::NotConverged {
-                            iterations,
-                            residual,
-                            wanted,
-                        });
+                for (bf, xf) in b.iter().zip(x.iter_mut()) {
+                    let mut frame = SolveStats::default();
+                    for c in 0..3 {
+                        let mut rhs: Vec<f64> =
+                            self.free.iter().map(|&v| bf[v as usize][c]).collect();
+                        for (a, &v) in self.fixed.iter().enumerate() {
+                            let lc = self.l_fa.col(a);
+                            for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
+                                rhs[i] -= w * xf[v as usize][c];
+                            }
+                        }
+                        let mut sol: Vec<f64> =
+                            self.free.iter().map(|&v| xf[v as usize][c]).collect();
+                        let (iterations, residual) =
+                            self.conjugate_gradient(&rhs, &mut sol, wanted, *max_iterations);
+                        if residual > wanted {
+                            return Err(SolveError::NotConverged {
+                                iterations,
+                                residual,
+                                wanted,
+                            });
+                        }
+                        for (i, &v) in self.free.iter().enumerate() {
+                            xf[v as usize][c] = sol[i];
+                        }
+                        frame.iterations += iterations;
+                        frame.residual = frame.residual.max(residual);
                     }
-                    for (i, &v) in self.free.iter().enumerate() {
-                        xc[v as usize] = xf[i];
-                    }
-                    stats.iterations += iterations;
-                    stats.residual = stats.residual.max(residual);
+                    stats.push(frame);
                 }
             }
         }
         Ok(stats)
+    }
+
+    /// Solves up to [`FRAMES_PER_PANEL`] frames as one row-major panel of `W = 3 · frames`
+    /// columns in the factor's order.
+    fn solve_panel<const W: usize>(
+        &self,
+        factor: &Factor,
+        b: &[Vec<DVec3>],
+        x: &mut [Vec<DVec3>],
+    ) -> Vec<SolveStats> {
+        let nf = self.free.len();
+        let mut panel = vec![[0.0; W]; nf];
+        for (i, &v) in self.free.iter().enumerate() {
+            let row = &mut panel[factor.position[i]];
+            for (f, bf) in b.iter().enumerate() {
+                row[3 * f..3 * f + 3].copy_from_slice(&bf[v as usize].to_array());
+            }
+        }
+        for (a, &v) in self.fixed.iter().enumerate() {
+            let lc = self.l_fa.col(a);
+            for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
+                let row = &mut panel[factor.position[i]];
+                for (f, xf) in x.iter().enumerate() {
+                    let value = xf[v as usize].to_array();
+                    for c in 0..3 {
+                        row[3 * f + c] -= w * value[c];
+                    }
+                }
+            }
+        }
+        let rhs = panel.clone();
+        factor.solve_in_place(&mut panel);
+        let residual = self.scaled_residual(&rhs, &panel, &factor.position);
+        for (i, &v) in self.free.iter().enumerate() {
+            let row = &panel[factor.position[i]];
+            for (f, xf) in x.iter_mut().enumerate() {
+                xf[v as usize] = DVec3::new(row[3 * f], row[3 * f + 1], row[3 * f + 2]);
+            }
+        }
+        (0..b.len())
+            .map(|f| SolveStats {
+                residual: residual[3 * f..3 * f + 3]
+                    .iter()
+                    .copied()
+                    .fold(0.0, f64::max),
+                iterations: 0,
+            })
+            .collect()
     }
 
     /// `y = L_ff x`.
@@ -359,23 +405,36 @@ impl PoissonSolver {
         }
     }
 
-    /// Largest `|rhs − L_ff x|_i / L_ii`.
-    fn scaled_residual(&self, rhs: faer::ColRef<'_, f64>, x: faer::ColRef<'_, f64>) -> f64 {
-        let xs: Vec<f64> = x.iter().copied().collect();
-        let mut y = vec![0.0; xs.len()];
-        self.apply(&xs, &mut y);
-        y.iter()
-            .zip(rhs.iter())
-            .zip(&self.diag_ff)
-            .map(|((y, r), d)| ((r - y) / d).abs())
-            .fold(0.0, f64::max)
+    /// Per column, the largest `|rhs − L_ff x|_i / L_ii`, for rows stored at `position[i]`
+    /// (the factor's order).
+    fn scaled_residual<const W: usize>(
+        &self,
+        rhs: &[[f64; W]],
+        x: &[[f64; W]],
+        position: &[usize],
+    ) -> [f64; W] {
+        let mut r = rhs.to_vec();
+        for j in 0..self.free.len() {
+            let xj = &x[position[j]];
+            let col = self.l_ff.col(j);
+            for (&i, &w) in col.row_indices().iter().zip(col.values()) {
+                axpy(&mut r[position[i]], w, xj);
+            }
+        }
+        let mut worst = [0.0f64; W];
+        for (i, d) in self.diag_ff.iter().enumerate() {
+            for (m, v) in worst.iter_mut().zip(&r[position[i]]) {
+                *m = m.max((v / d).abs());
+            }
+        }
+        worst
     }
 
     /// Jacobi-preconditioned CG on `L_ff x = rhs`, from the given `x`. Returns the iterations and
     /// the final Jacobi-scaled residual.
     fn conjugate_gradient(
         &self,
-        rhs: faer::ColRef<'_, f64>,
+        rhs: &[f64],
         x: &mut [f64],
         wanted: f64,
         max_iterations: usize,
@@ -383,7 +442,7 @@ impl PoissonSolver {
         let nf = x.len();
         let mut r = vec![0.0; nf];
         self.apply(x, &mut r);
-        for (ri, bi) in r.iter_mut().zip(rhs.iter()) {
+        for (ri, bi) in r.iter_mut().zip(rhs) {
             *ri = bi - *ri;
         }
         let scaled_max = |r: &[f64]| {
@@ -465,44 +524,168 @@ fn split(
     (ff, fa)
 }
 
-/// Symbolic (AMD) and numeric Cholesky factorization of the free-free block.
-fn factor(l_ff: &CscMatrix<f64>) -> Result<Backend, SolveError> {
-    let nf = l_ff.nrows();
-    let structure =
-        SymbolicSparseColMatRef::new_checked(nf, nf, l_ff.col_offsets(), None, l_ff.row_indices());
-    let matrix = SparseColMatRef::new(structure, l_ff.values());
-    let oom = |e: faer::sparse::FaerError| SolveError::OutOfMemory(format!("{e:?}"));
-    let symbolic = factorize_symbolic_cholesky(
-        structure,
-        Side::Lower,
-        SymmetricOrdering::Amd,
-        Default::default(),
-    )
-    .map_err(oom)?;
-    let mut values = Vec::new();
-    values
-        .try_reserve_exact(symbolic.len_val())
-        .map_err(|e| SolveError::OutOfMemory(e.to_string()))?;
-    values.resize(symbolic.len_val(), 0.0);
-    let mut buf = MemBuffer::try_new(
-        symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-    )
-    .map_err(|e| SolveError::OutOfMemory(format!("{e:?}")))?;
-    symbolic
-        .factorize_numeric_llt(
-            &mut values,
-            matrix,
-            Side::Lower,
-            LltRegularization::default(),
-            Par::Seq,
-            MemStack::new(&mut buf),
-            Default::default(),
+/// A supernodal Cholesky factor `P L_ff Pᵀ = L Lᵀ` (faer's, with AMD ordering), and triangular
+/// sweeps for many right-hand sides at once.
+///
+/// faer factors; the two triangular sweeps are our own. They keep the right-hand sides
+/// row-major (the columns of one unknown side by side, in fixed-size arrays), so every entry of
+/// `L` is read once per sweep and applied to all columns with contiguous arithmetic the compiler
+/// vectorises. Measured on a 25k-vertex Laplacian (1.65M factor entries, best of 20): faer's own
+/// solve took 3.8 ms for 3 columns and 30 ms for 48; these sweeps 3.2 ms and 29 ms, without the
+/// layout conversions faer's column-major interface would add on top.
+#[derive(Debug)]
+struct Factor {
+    symbolic: SymbolicCholesky<usize>,
+    values: Vec<f64>,
+    /// `position[i]`: the row of unknown `i` in the permuted system.
+    position: Vec<usize>,
+}
+
+impl Factor {
+    /// Symbolic (AMD) and numeric factorization of the free-free block, always supernodal.
+    fn new(l_ff: &CscMatrix<f64>) -> Result<Self, SolveError> {
+        let nf = l_ff.nrows();
+        let structure = SymbolicSparseColMatRef::new_checked(
+            nf,
+            nf,
+            l_ff.col_offsets(),
+            None,
+            l_ff.row_indices(),
+        );
+        let matrix = SparseColMatRef::new(structure, l_ff.values());
+        let oom = |e: faer::sparse::FaerError| SolveError::OutOfMemory(format!("{e:?}"));
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+            ..Default::default()
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(structure, Side::Lower, SymmetricOrdering::Amd, params)
+                .map_err(oom)?;
+        let mut values = Vec::new();
+        values
+            .try_reserve_exact(symbolic.len_val())
+            .map_err(|e| SolveError::OutOfMemory(e.to_string()))?;
+        values.resize(symbolic.len_val(), 0.0);
+        let mut buf = MemBuffer::try_new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
         )
-        .map_err(|e| match e {
-            LltError::NonPositivePivot { index } => SolveError::NotPositiveDefinite { index },
-        })?;
-    Ok(Backend::Cholesky {
-        symbolic: Box::new(symbolic),
-        values,
-    })
+        .map_err(|e| SolveError::OutOfMemory(format!("{e:?}")))?;
+        symbolic
+            .factorize_numeric_llt(
+                &mut values,
+                matrix,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .map_err(|e| match e {
+                LltError::NonPositivePivot { index } => SolveError::NotPositiveDefinite { index },
+            })?;
+        let position = match symbolic.perm() {
+            Some(perm) => perm.arrays().1.to_vec(),
+            None => (0..nf).collect(),
+        };
+        Ok(Self {
+            symbolic,
+            values,
+            position,
+        })
+    }
+
+    fn supernodal(&self) -> &SymbolicSupernodalCholesky<usize> {
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(s) => s,
+            SymbolicCholeskyRaw::Simplicial(_) => {
+                unreachable!("the factorization is forced to be supernodal")
+            }
+        }
+    }
+
+    /// Solves `L Lᵀ z = z` in place for the `W` columns of a row-major panel (row `r` is the
+    /// unknown at position `r` of the factor's order), with the widest SIMD the CPU has. The
+    /// arithmetic of a column does not depend on the other columns of the panel.
+    fn solve_in_place<const W: usize>(&self, z: &mut [[f64; W]]) {
+        pulp::Arch::new().dispatch(|| {
+            self.forward(z);
+            self.backward(z);
+        });
+    }
+
+    /// `L y = z`, column by column (each column of a supernode is applied to the rows below it).
+    #[inline(always)]
+    fn forward<const W: usize>(&self, z: &mut [[f64; W]]) {
+        let sn = self.supernodal();
+        for s in 0..sn.n_supernodes() {
+            let (start, end) = (sn.supernode_begin()[s], sn.supernode_end()[s]);
+            let w = end - start;
+            let pattern =
+                &sn.row_idx()[sn.col_ptr_for_row_idx()[s]..sn.col_ptr_for_row_idx()[s + 1]];
+            let ld = w + pattern.len();
+            let block = &self.values[sn.col_ptr_for_val()[s]..sn.col_ptr_for_val()[s + 1]];
+            // Dense triangle of the supernode, then its rows below as one block product.
+            for j in 0..w {
+                let col = &block[j * ld..][..ld];
+                let d = col[j];
+                let xj = z[start + j].map(|v| v / d);
+                z[start + j] = xj;
+                for i in j + 1..w {
+                    axpy(&mut z[start + i], col[i], &xj);
+                }
+            }
+            for (r, &row) in pattern.iter().enumerate() {
+                let mut acc = [0.0; W];
+                for j in 0..w {
+                    let l = block[j * ld + w + r];
+                    let x = &z[start + j];
+                    for c in 0..W {
+                        acc[c] += l * x[c];
+                    }
+                }
+                let y = &mut z[row];
+                for c in 0..W {
+                    y[c] -= acc[c];
+                }
+            }
+        }
+    }
+
+    /// `Lᵀ x = y`, column by column in reverse (each unknown gathers from the rows below it).
+    #[inline(always)]
+    fn backward<const W: usize>(&self, z: &mut [[f64; W]]) {
+        let sn = self.supernodal();
+        for s in (0..sn.n_supernodes()).rev() {
+            let (start, end) = (sn.supernode_begin()[s], sn.supernode_end()[s]);
+            let w = end - start;
+            let pattern =
+                &sn.row_idx()[sn.col_ptr_for_row_idx()[s]..sn.col_ptr_for_row_idx()[s + 1]];
+            let ld = w + pattern.len();
+            let block = &self.values[sn.col_ptr_for_val()[s]..sn.col_ptr_for_val()[s + 1]];
+            for j in (0..w).rev() {
+                let col = &block[j * ld..][..ld];
+                let mut acc = z[start + j];
+                for i in j + 1..w {
+                    axpy(&mut acc, col[i], &z[start + i]);
+                }
+                for (&l, &row) in col[w..].iter().zip(pattern) {
+                    axpy(&mut acc, l, &z[row]);
+                }
+                let d = col[j];
+                z[start + j] = acc.map(|v| v / d);
+            }
+        }
+    }
+}
+
+/// Frames solved together in one pass over the factor (3 columns each). Four frames make
+/// panels of 12 columns, three AVX2 registers per row.
+pub const FRAMES_PER_PANEL: usize = 4;
+
+/// `y -= a x`.
+#[inline(always)]
+fn axpy<const W: usize>(y: &mut [f64; W], a: f64, x: &[f64; W]) {
+    for c in 0..W {
+        y[c] -= a * x[c];
+    }
 }

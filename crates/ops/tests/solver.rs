@@ -4,24 +4,6 @@ use glam::{DMat3, DVec3};
 use psi_mesh::{TriMesh, shapes};
 use psi_ops::{FaceGeometry, PoissonSolver, SolveError, SolverKind};
 
-/// Stacks positions as three columns of `n` values.
-fn columns(p: &[DVec3]) -> Vec<f64> {
-    let n = p.len();
-    let mut x = vec![0.0; 3 * n];
-    for (i, v) in p.iter().enumerate() {
-        x[i] = v.x;
-        x[n + i] = v.y;
-        x[2 * n + i] = v.z;
-    }
-    x
-}
-
-fn rows(x: &[f64], n: usize) -> Vec<DVec3> {
-    (0..n)
-        .map(|i| DVec3::new(x[i], x[n + i], x[2 * n + i]))
-        .collect()
-}
-
 /// Solves for the embedding `target` from its own Jacobians on `domain`, with the fixed vertices
 /// at their target values.
 fn reconstruct(
@@ -33,18 +15,14 @@ fn reconstruct(
     let g = FaceGeometry::new(domain);
     let solver = PoissonSolver::new(domain, &g, anchors, kind).unwrap();
     let fields: Vec<DMat3> = g.jacobians(domain.faces(), target);
-    let b = columns(&g.divergence(domain.faces(), &fields, domain.vertex_count()));
+    let b = vec![g.divergence(domain.faces(), &fields, domain.vertex_count())];
     // Start every value at zero except the fixed ones.
-    let full = columns(target);
-    let n = domain.vertex_count();
-    let mut x = vec![0.0; 3 * n];
+    let mut x = vec![vec![DVec3::ZERO; domain.vertex_count()]];
     for &v in solver.pins().iter().chain(anchors) {
-        for c in 0..3 {
-            x[c * n + v as usize] = full[c * n + v as usize];
-        }
+        x[0][v as usize] = target[v as usize];
     }
-    solver.solve(&b, &mut x, 3).unwrap();
-    rows(&x, n)
+    solver.solve(&b, &mut x).unwrap();
+    x.remove(0)
 }
 
 fn max_error(a: &[DVec3], b: &[DVec3]) -> f64 {
@@ -110,14 +88,14 @@ fn conjugate_gradient_reports_non_convergence() {
     };
     let solver = PoissonSolver::new(&domain, &g, &[], kind).unwrap();
     let target = warped(&domain);
-    let b = columns(&g.divergence(
+    let b = vec![g.divergence(
         domain.faces(),
         &g.jacobians(domain.faces(), &target),
         domain.vertex_count(),
-    ));
-    let mut x = vec![0.0; b.len()];
+    )];
+    let mut x = vec![vec![DVec3::ZERO; domain.vertex_count()]];
     assert!(matches!(
-        solver.solve(&b, &mut x, 3),
+        solver.solve(&b, &mut x),
         Err(SolveError::NotConverged { iterations: 3, .. })
     ));
 }
@@ -144,12 +122,13 @@ fn every_component_gets_a_pin_and_the_pin_does_not_matter() {
 }
 
 #[test]
-fn batched_columns_match_single_solves_bit_for_bit() {
-    let domain = shapes::bar(10, 16, 0.4, 3.0, true);
+fn batched_frames_match_single_solves_bit_for_bit() {
+    // Large enough for supernodes wider than one column.
+    let domain = shapes::bar(24, 60, 0.4, 3.0, true);
     let g = FaceGeometry::new(&domain);
     let solver = PoissonSolver::new(&domain, &g, &[], SolverKind::Cholesky).unwrap();
     let n = domain.vertex_count();
-    let frames: Vec<Vec<DVec3>> = (0..5)
+    let frames: Vec<Vec<DVec3>> = (0..7)
         .map(|k| {
             let s = 0.1 * k as f64;
             domain
@@ -159,23 +138,37 @@ fn batched_columns_match_single_solves_bit_for_bit() {
                 .collect()
         })
         .collect();
-    let mut b_all = Vec::new();
+    let b_all: Vec<Vec<DVec3>> = frames
+        .iter()
+        .map(|f| g.divergence(domain.faces(), &g.jacobians(domain.faces(), f), n))
+        .collect();
     let mut singles = Vec::new();
-    for f in &frames {
-        let b = columns(&g.divergence(domain.faces(), &g.jacobians(domain.faces(), f), n));
-        let mut x = vec![0.0; 3 * n];
-        solver.solve(&b, &mut x, 3).unwrap();
-        singles.extend(x);
-        b_all.extend(b);
+    for b in &b_all {
+        let mut x = vec![vec![DVec3::ZERO; n]];
+        solver.solve(std::slice::from_ref(b), &mut x).unwrap();
+        singles.push(x.remove(0));
     }
-    let mut x_all = vec![0.0; 15 * n];
-    solver.solve(&b_all, &mut x_all, 15).unwrap();
-    assert!(
-        x_all
+    let mut x_all = vec![vec![DVec3::ZERO; n]; frames.len()];
+    let stats = solver.solve(&b_all, &mut x_all).unwrap();
+    assert_eq!(stats.len(), frames.len());
+    let bits = |x: &[Vec<DVec3>]| -> Vec<u64> {
+        x.iter()
+            .flatten()
+            .flat_map(|p| p.to_array())
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert_eq!(bits(&x_all), bits(&singles));
+    // The frames are the embeddings themselves (up to the pinned translation).
+    for (x, f) in x_all.iter().zip(&frames) {
+        let shift = f[0] - x[0];
+        let err = x
             .iter()
-            .zip(&singles)
-            .all(|(a, b)| a.to_bits() == b.to_bits())
-    );
+            .zip(f)
+            .map(|(p, q)| (*p + shift - *q).length())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-10 * domain.bbox_diagonal());
+    }
 }
 
 #[test]
@@ -189,11 +182,11 @@ fn unused_vertices_keep_their_values_and_bad_anchors_are_rejected() {
     let last = m.vertex_count() - 1;
     assert!(!solver.is_used(last));
     let n = m.vertex_count();
-    let b = vec![0.0; 3 * n];
-    let mut x = vec![0.0; 3 * n];
-    x[last] = 42.0;
-    solver.solve(&b, &mut x, 3).unwrap();
-    assert_eq!(x[last], 42.0);
+    let b = vec![vec![DVec3::ZERO; n]];
+    let mut x = vec![vec![DVec3::ZERO; n]];
+    x[0][last] = DVec3::splat(42.0);
+    solver.solve(&b, &mut x).unwrap();
+    assert_eq!(x[0][last], DVec3::splat(42.0));
     assert_eq!(
         PoissonSolver::new(&m, &g, &[n as u32], SolverKind::Cholesky).unwrap_err(),
         SolveError::AnchorOutOfRange {
