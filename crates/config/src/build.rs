@@ -1,0 +1,945 @@
+//! From the spanned document to a [`Plan`], section by section.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use toml::de::DeValue;
+
+use crate::plan::*;
+use crate::reader::{self, Reader, Section, Value, type_name};
+
+const TOP: &[&str] = &[
+    "models",
+    "sequence",
+    "method",
+    "solver",
+    "output",
+    "regions",
+    "deformation",
+];
+const SEQUENCE: &[&str] = &[
+    "frames",
+    "mode",
+    "keys",
+    "times",
+    "easing",
+    "weights",
+    "normalize",
+    "extrapolate",
+    "rest",
+];
+const METHOD: &[&str] = &["interpolator", "domain", "translation", "rotation"];
+const SOLVER: &[&str] = &["kind", "tolerance", "max_iterations"];
+const OUTPUT: &[&str] = &[
+    "dir",
+    "mesh",
+    "ply",
+    "precision",
+    "metrics",
+    "preview",
+    "command",
+];
+const PREVIEW: &[&str] = &[
+    "format",
+    "width",
+    "height",
+    "azimuth",
+    "elevation",
+    "fov",
+    "projection",
+    "every",
+    "sheet",
+    "animation",
+];
+const REGION: &[&str] = &[
+    "name", "vertices", "sphere", "property", "falloff", "start", "end", "turns",
+];
+const DEFORMATION: &[&str] = &["edited", "weight"];
+
+/// Names of the models, for resolving references.
+struct Models {
+    names: Vec<String>,
+}
+
+impl Models {
+    /// The index of model `name`, or an error naming the defined models.
+    fn resolve(
+        &self,
+        r: &mut Reader<'_>,
+        name: &str,
+        span: Range<usize>,
+        key: &str,
+    ) -> Option<usize> {
+        match self.names.iter().position(|n| n == name) {
+            Some(i) => Some(i),
+            None => {
+                let known: Vec<&str> = self.names.iter().map(String::as_str).collect();
+                let hint = match reader::closest(name, &known) {
+                    Some(c) => format!(" (did you mean \"{c}\"?)"),
+                    None => format!(" (defined: {})", known.join(", ")),
+                };
+                r.error(
+                    span,
+                    key,
+                    format!("model \"{name}\" is not defined in [models]{hint}"),
+                );
+                None
+            }
+        }
+    }
+}
+
+/// Builds the plan; `base` is the folder relative paths are resolved against.
+pub(crate) fn build(
+    r: &mut Reader<'_>,
+    doc: &toml::Spanned<toml::de::DeTable<'_>>,
+    file: &Path,
+    base: &Path,
+) -> Option<Plan> {
+    let mut root = Section::root(doc);
+    let models = models(r, &mut root, base);
+    let names = Models {
+        names: models.iter().map(|m| m.name.clone()).collect(),
+    };
+    let sequence = sequence(r, &mut root, &names);
+    let method = method(r, &mut root, &names);
+    let solver = solver(r, &mut root);
+    let output = output(r, &mut root, base);
+    let regions = regions(r, &mut root, base);
+    let deformation = deformation(r, &mut root, base);
+    root.finish(r, TOP);
+    if let (Some(sequence), Some(method)) = (&sequence, &method) {
+        if !regions.is_empty() {
+            match &sequence.mode {
+                Mode::Keys { keys, .. } if keys.len() != 2 => r.error_nowhere(
+                    "regions",
+                    format!(
+                        "local interpolation needs a two-key sequence; [sequence] keys has {} keys",
+                        keys.len()
+                    ),
+                ),
+                Mode::Blend { .. } => r.error_nowhere(
+                    "regions",
+                    "local interpolation works on a key sequence, not on mode = \"blend\"",
+                ),
+                _ => {}
+            }
+        }
+        if method.interpolator == Interpolator::Linear && method.rotation == Rotation::Consistent {
+            r.error_nowhere(
+                "method.rotation",
+                "rotation = \"consistent\" needs interpolator = \"poisson\"",
+            );
+        }
+    }
+    if !r.is_clean() {
+        return None;
+    }
+    Some(Plan {
+        config_path: file.to_path_buf(),
+        models,
+        sequence: sequence?,
+        method: method?,
+        solver: solver?,
+        output: output?,
+        regions,
+        deformation,
+    })
+}
+
+/// A path relative to `base`, checked to exist.
+fn existing_file(
+    r: &mut Reader<'_>,
+    base: &Path,
+    raw: &str,
+    span: Range<usize>,
+    key: &str,
+) -> PathBuf {
+    let path = base.join(raw);
+    if !path.is_file() {
+        let what = if path.exists() {
+            "is not a file"
+        } else {
+            "does not exist"
+        };
+        r.error(span, key, format!("file {} {what}", path.display()));
+    }
+    path
+}
+
+fn models(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<ModelEntry> {
+    let span = root.span();
+    let Some(mut section) = root.table(r, "models") else {
+        if root.get("models").is_none() {
+            r.error(
+                span.start..span.start,
+                "models",
+                "missing [models]: name = \"path\" for each input mesh",
+            );
+        }
+        return Vec::new();
+    };
+    let mut models = Vec::new();
+    for (key, value) in section.entries() {
+        let name = key.get_ref().to_string();
+        let path = section.key_path(&name);
+        if let Some(raw) = reader::string(r, value, &path) {
+            let file = existing_file(r, base, &raw, value.span(), &path);
+            models.push(ModelEntry { name, path: file });
+        }
+    }
+    if models.len() < 2 && r.is_clean() {
+        r.error(
+            section.span(),
+            "models",
+            format!("at least two models are needed, found {}", models.len()),
+        );
+    }
+    section.finish(r, &[]);
+    models
+}
+
+fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> Option<Sequence> {
+    let span = root.span();
+    let Some(mut s) = root.table(r, "sequence") else {
+        if root.get("sequence").is_none() {
+            r.error(
+                span.start..span.start,
+                "sequence",
+                "missing [sequence] (at least `frames`)",
+            );
+        }
+        return None;
+    };
+    let frames = match s.count(r, "frames") {
+        Some((0, sp)) => {
+            r.error(sp, &s.key_path("frames"), "at least one frame is needed");
+            None
+        }
+        Some((n, _)) => Some(n as usize),
+        None => {
+            if s.get("frames").is_none() {
+                r.error(
+                    s.span(),
+                    &s.key_path("frames"),
+                    "missing `frames` (the number of frames to write)",
+                );
+            }
+            None
+        }
+    };
+    let blend = s
+        .choice(r, "mode", &["keys", "blend"])
+        .is_some_and(|(i, _)| i == 1);
+    let easing =
+        s.choice(r, "easing", &["linear", "smoothstep"])
+            .map_or(Easing::Linear, |(i, _)| {
+                if i == 0 {
+                    Easing::Linear
+                } else {
+                    Easing::Smoothstep
+                }
+            });
+    let rest = s
+        .choice(r, "rest", &["global", "frozen"])
+        .map_or(Rest::Global, |(i, _)| {
+            if i == 0 { Rest::Global } else { Rest::Frozen }
+        });
+    let normalize = s.boolean(r, "normalize").unwrap_or(false);
+    let extrapolate = s.boolean(r, "extrapolate").unwrap_or(false);
+    let mode = if blend {
+        for key in ["keys", "times"] {
+            if let Some(v) = s.get(key) {
+                r.error(
+                    v.span(),
+                    &s.key_path(key),
+                    "only used with mode = \"keys\"; a blend uses [[sequence.weights]]",
+                );
+            }
+        }
+        let policy = match (normalize, extrapolate) {
+            (true, true) => {
+                r.error(
+                    s.span(),
+                    &s.key_path("normalize"),
+                    "choose one of `normalize` and `extrapolate`",
+                );
+                WeightPolicy::Strict
+            }
+            (true, false) => WeightPolicy::Normalize,
+            (false, true) => WeightPolicy::Extrapolate,
+            (false, false) => WeightPolicy::Strict,
+        };
+        let keyframes = weights(r, &mut s, models, policy);
+        Some(Mode::Blend {
+            keyframes: keyframes?,
+            policy,
+        })
+    } else {
+        if let Some(v) = s.get("weights") {
+            r.error(
+                v.span(),
+                &s.key_path("weights"),
+                "only used with mode = \"blend\"",
+            );
+        }
+        for key in ["normalize", "extrapolate"] {
+            if let Some(v) = s.get(key) {
+                r.error(
+                    v.span(),
+                    &s.key_path(key),
+                    "only used with mode = \"blend\"",
+                );
+            }
+        }
+        keys(r, &mut s, models, easing)
+    };
+    s.finish(r, SEQUENCE);
+    Some(Sequence {
+        frames: frames?,
+        mode: mode?,
+        rest,
+    })
+}
+
+fn keys(
+    r: &mut Reader<'_>,
+    s: &mut Section<'_, '_>,
+    models: &Models,
+    easing: Easing,
+) -> Option<Mode> {
+    let path = s.key_path("keys");
+    let keys: Vec<usize> = match s.array(r, "keys") {
+        Some((items, span)) => {
+            let mut keys = Vec::new();
+            for item in items {
+                if let Some(name) = reader::string(r, item, &path) {
+                    keys.extend(models.resolve(r, &name, item.span(), &path));
+                }
+            }
+            if keys.len() < 2 && r.is_clean() {
+                r.error(
+                    span.clone(),
+                    &path,
+                    "a key sequence needs at least two keys",
+                );
+            }
+            if let Some(w) = keys.windows(2).position(|w| w[0] == w[1]) {
+                r.error(
+                    span,
+                    &path,
+                    format!("key {} repeats the key before it", w + 1),
+                );
+            }
+            keys
+        }
+        None => (0..models.names.len()).collect(),
+    };
+    let n = keys.len();
+    let times = match s.array(r, "times") {
+        Some((items, span)) => {
+            let key = s.key_path("times");
+            let times: Vec<f64> = items
+                .iter()
+                .filter_map(|v| reader::float(r, v, &key))
+                .collect();
+            if times.len() == items.len() {
+                if times.len() != n {
+                    r.error(
+                        span.clone(),
+                        &key,
+                        format!("{} times for {n} keys", times.len()),
+                    );
+                } else if times.first() != Some(&0.0) || times.last() != Some(&1.0) {
+                    r.error(span.clone(), &key, "times must start at 0.0 and end at 1.0");
+                } else if times.windows(2).any(|w| w[1] <= w[0]) {
+                    r.error(span.clone(), &key, "times must be strictly increasing");
+                }
+            }
+            times
+        }
+        None => (0..n).map(|i| i as f64 / (n.max(2) - 1) as f64).collect(),
+    };
+    Some(Mode::Keys {
+        keys,
+        times,
+        easing,
+    })
+}
+
+fn weights(
+    r: &mut Reader<'_>,
+    s: &mut Section<'_, '_>,
+    models: &Models,
+    policy: WeightPolicy,
+) -> Option<Vec<WeightKey>> {
+    let tables = s.tables(r, "weights");
+    if tables.is_empty() {
+        r.error(
+            s.span(),
+            &s.key_path("weights"),
+            "mode = \"blend\" needs at least one [[sequence.weights]] keyframe",
+        );
+        return None;
+    }
+    let mut keyframes = Vec::new();
+    for mut t in tables {
+        let at = match t.float(r, "at") {
+            Some((at, sp)) if !(0.0..=1.0).contains(&at) => {
+                r.error(sp, &t.key_path("at"), "`at` must be within [0, 1]");
+                None
+            }
+            Some((at, _)) => Some(at),
+            None => {
+                if t.get("at").is_none() {
+                    r.error(
+                        t.span(),
+                        &t.key_path("at"),
+                        "missing `at` (the time of this keyframe)",
+                    );
+                }
+                None
+            }
+        };
+        let mut w = vec![0.0; models.names.len()];
+        let mut negative = Vec::new();
+        for (key, value) in t.entries() {
+            let name = key.get_ref();
+            if name.as_ref() == "at" {
+                continue;
+            }
+            let path = t.key_path(name);
+            if let (Some(i), Some(v)) = (
+                models.resolve(r, name, key.span(), &path),
+                reader::float(r, value, &path),
+            ) {
+                w[i] = v;
+                if v < 0.0 {
+                    negative.push(name.to_string());
+                }
+            }
+        }
+        let sum: f64 = w.iter().sum();
+        let span = t.span();
+        let at_text = at.map_or(String::new(), |a| format!(" at {a}"));
+        if policy != WeightPolicy::Extrapolate && !negative.is_empty() {
+            r.error(
+                span.clone(),
+                &t.key_path("at"),
+                format!(
+                    "keyframe{at_text} has negative weights for {}; set `extrapolate = true` in [sequence] to allow them",
+                    negative.join(", ")
+                ),
+            );
+        }
+        if policy == WeightPolicy::Strict && (sum - 1.0).abs() > 1e-9 {
+            let named: Vec<String> = w
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(|(i, v)| format!("{} = {v}", models.names[i]))
+                .collect();
+            r.error(
+                span.clone(),
+                &t.key_path("at"),
+                format!(
+                    "keyframe{at_text} weights sum to {sum} ({}), not 1; set `normalize = true` or `extrapolate = true` in [sequence] to allow it",
+                    named.join(", ")
+                ),
+            );
+        }
+        if policy == WeightPolicy::Normalize && sum <= 0.0 {
+            r.error(
+                span,
+                &t.key_path("at"),
+                format!("keyframe{at_text} weights sum to {sum}; nothing to normalise"),
+            );
+        }
+        if let Some(at) = at {
+            keyframes.push(WeightKey { at, weights: w });
+        }
+    }
+    if keyframes.windows(2).any(|k| k[1].at <= k[0].at) {
+        r.error(
+            s.span(),
+            &s.key_path("weights"),
+            "keyframes must have strictly increasing `at`",
+        );
+    }
+    Some(keyframes)
+}
+
+fn method(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> Option<MethodPlan> {
+    let mut plan = MethodPlan {
+        interpolator: Interpolator::Poisson,
+        domain: 0,
+        translation: None,
+        rotation: Rotation::Shortest,
+    };
+    let Some(mut m) = root.table(r, "method") else {
+        return root.get("method").is_none().then_some(plan);
+    };
+    if let Some((i, _)) = m.choice(r, "interpolator", &["poisson", "linear"]) {
+        plan.interpolator = [Interpolator::Poisson, Interpolator::Linear][i];
+    }
+    if let Some((name, span)) = m.string(r, "domain") {
+        let key = m.key_path("domain");
+        plan.domain = models.resolve(r, &name, span, &key).unwrap_or(0);
+    }
+    if let Some((i, _)) = m.choice(r, "rotation", &["shortest", "consistent"]) {
+        plan.rotation = [Rotation::Shortest, Rotation::Consistent][i];
+    }
+    if let Some(v) = m.get("translation") {
+        plan.translation = translation(r, v, &m.key_path("translation"));
+    }
+    m.finish(r, METHOD);
+    Some(plan)
+}
+
+fn translation(r: &mut Reader<'_>, v: &Value<'_>, key: &str) -> Option<Translation> {
+    match v.get_ref() {
+        DeValue::String(s) if s == "barycenter" => Some(Translation::Barycenter),
+        DeValue::String(s) => {
+            r.error(
+                v.span(),
+                key,
+                format!(
+                    "{} (or {{ anchor = [vertex ids] }})",
+                    reader::unknown_choice(s, &["barycenter"])
+                ),
+            );
+            None
+        }
+        DeValue::Table(t) => {
+            let anchor_key = format!("{key}.anchor");
+            let mut ids = Vec::new();
+            for (k, value) in t.iter() {
+                if k.get_ref() != "anchor" {
+                    r.error(
+                        k.span(),
+                        &format!("{key}.{}", k.get_ref()),
+                        "unknown key (did you mean `anchor`?)",
+                    );
+                    continue;
+                }
+                match value.get_ref() {
+                    DeValue::Array(items) => {
+                        for item in items.iter() {
+                            if let Some(n) = reader::count(r, item, &anchor_key) {
+                                match u32::try_from(n) {
+                                    Ok(id) => ids.push(id),
+                                    Err(_) => r.error(
+                                        item.span(),
+                                        &anchor_key,
+                                        format!("vertex id {n} is too large"),
+                                    ),
+                                }
+                            }
+                        }
+                    }
+                    other => r.error(
+                        value.span(),
+                        &anchor_key,
+                        format!(
+                            "expected an array of vertex ids, found {}",
+                            type_name(other)
+                        ),
+                    ),
+                }
+            }
+            if ids.is_empty() {
+                r.error(v.span(), &anchor_key, "anchor needs at least one vertex id");
+            }
+            Some(Translation::Anchor(ids))
+        }
+        other => {
+            r.error(
+                v.span(),
+                key,
+                format!(
+                    "expected \"barycenter\" or {{ anchor = [vertex ids] }}, found {}",
+                    type_name(other)
+                ),
+            );
+            None
+        }
+    }
+}
+
+fn solver(r: &mut Reader<'_>, root: &mut Section<'_, '_>) -> Option<SolverPlan> {
+    let Some(mut s) = root.table(r, "solver") else {
+        return root.get("solver").is_none().then_some(SolverPlan::Cholesky);
+    };
+    let cg = s
+        .choice(r, "kind", &["cholesky", "cg"])
+        .is_some_and(|(i, _)| i == 1);
+    let tolerance = s.float(r, "tolerance");
+    let max_iterations = s.count(r, "max_iterations");
+    let plan = if cg {
+        let tolerance = match tolerance {
+            Some((t, sp)) if t <= 0.0 => {
+                r.error(sp, &s.key_path("tolerance"), "tolerance must be positive");
+                1e-6
+            }
+            Some((t, _)) => t,
+            None => 1e-6,
+        };
+        SolverPlan::ConjugateGradient {
+            tolerance,
+            max_iterations: max_iterations.map_or(20_000, |(n, _)| n as usize),
+        }
+    } else {
+        for (key, value) in [
+            ("tolerance", tolerance.map(|t| t.1)),
+            ("max_iterations", max_iterations.map(|m| m.1)),
+        ] {
+            if let Some(span) = value {
+                r.error(span, &s.key_path(key), "only used with kind = \"cg\"");
+            }
+        }
+        SolverPlan::Cholesky
+    };
+    s.finish(r, SOLVER);
+    Some(plan)
+}
+
+fn strings(
+    r: &mut Reader<'_>,
+    s: &mut Section<'_, '_>,
+    key: &str,
+    choices: &[&str],
+) -> Option<Vec<usize>> {
+    let (items, _) = s.array(r, key)?;
+    let path = s.key_path(key);
+    let mut out = Vec::new();
+    for item in items {
+        if let Some(v) = reader::string(r, item, &path) {
+            match choices.iter().position(|c| *c == v) {
+                Some(i) if !out.contains(&i) => out.push(i),
+                Some(_) => r.error(item.span(), &path, format!("\"{v}\" is listed twice")),
+                None => r.error(item.span(), &path, reader::unknown_choice(&v, choices)),
+            }
+        }
+    }
+    Some(out)
+}
+
+fn output(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Option<OutputPlan> {
+    let mut plan = OutputPlan {
+        dir: base.join("out"),
+        mesh: vec![MeshFormat::Ply],
+        ply_ascii: false,
+        double: false,
+        metrics: true,
+        preview: None,
+        command: None,
+    };
+    let Some(mut o) = root.table(r, "output") else {
+        return root.get("output").is_none().then_some(plan);
+    };
+    if let Some((dir, _)) = o.string(r, "dir") {
+        plan.dir = base.join(dir);
+    }
+    if let Some(list) = strings(r, &mut o, "mesh", &["ply", "obj"]) {
+        plan.mesh = list
+            .into_iter()
+            .map(|i| [MeshFormat::Ply, MeshFormat::Obj][i])
+            .collect();
+    }
+    if let Some((i, _)) = o.choice(r, "ply", &["binary", "ascii"]) {
+        plan.ply_ascii = i == 1;
+    }
+    if let Some((i, _)) = o.choice(r, "precision", &["float", "double"]) {
+        plan.double = i == 1;
+    }
+    if let Some(m) = o.boolean(r, "metrics") {
+        plan.metrics = m;
+    }
+    if let Some((items, span)) = o.array(r, "command") {
+        let key = o.key_path("command");
+        let words: Vec<String> = items
+            .iter()
+            .filter_map(|v| reader::string(r, v, &key))
+            .collect();
+        if words.is_empty() {
+            r.error(span, &key, "command needs at least the program to run");
+        }
+        plan.command = Some(words);
+    }
+    if let Some(p) = o.table(r, "preview") {
+        plan.preview = preview(r, p);
+    }
+    o.finish(r, OUTPUT);
+    Some(plan)
+}
+
+fn preview(r: &mut Reader<'_>, mut p: Section<'_, '_>) -> Option<PreviewPlan> {
+    let mut plan = PreviewPlan {
+        exr: true,
+        png: false,
+        width: 512,
+        height: 512,
+        azimuth: 30.0,
+        elevation: 20.0,
+        fov: Some(30.0),
+        every: 1,
+        sheet: true,
+        animation: true,
+    };
+    if let Some(formats) = strings(r, &mut p, "format", &["exr", "png"]) {
+        plan.exr = formats.contains(&0);
+        plan.png = formats.contains(&1);
+    }
+    for (key, slot) in [("width", &mut plan.width), ("height", &mut plan.height)] {
+        if let Some((n, sp)) = p.count(r, key) {
+            match u32::try_from(n) {
+                Ok(v) if (1..=8192).contains(&v) => *slot = v,
+                _ => r.error(sp, &p.key_path(key), "must be between 1 and 8192 pixels"),
+            }
+        }
+    }
+    if let Some((a, _)) = p.float(r, "azimuth") {
+        plan.azimuth = a;
+    }
+    if let Some((e, _)) = p.float(r, "elevation") {
+        plan.elevation = e;
+    }
+    let ortho = p
+        .choice(r, "projection", &["perspective", "orthographic"])
+        .is_some_and(|(i, _)| i == 1);
+    if let Some((f, sp)) = p.float(r, "fov") {
+        if ortho {
+            r.error(
+                sp,
+                &p.key_path("fov"),
+                "fov is not used with projection = \"orthographic\"",
+            );
+        } else if f <= 0.0 || f >= 180.0 {
+            r.error(
+                sp,
+                &p.key_path("fov"),
+                "fov must be between 0 and 180 degrees",
+            );
+        } else {
+            plan.fov = Some(f);
+        }
+    }
+    if ortho {
+        plan.fov = None;
+    }
+    if let Some((k, sp)) = p.count(r, "every") {
+        if k == 0 {
+            r.error(sp, &p.key_path("every"), "every must be at least 1");
+        } else {
+            plan.every = k as usize;
+        }
+    }
+    if let Some(b) = p.boolean(r, "sheet") {
+        plan.sheet = b;
+    }
+    if let Some(b) = p.boolean(r, "animation") {
+        plan.animation = b;
+    }
+    p.finish(r, PREVIEW);
+    Some(plan)
+}
+
+fn regions(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<Region> {
+    let mut out: Vec<Region> = Vec::new();
+    for mut t in root.tables(r, "regions") {
+        let name = match t.string(r, "name") {
+            Some((n, sp)) => {
+                if out.iter().any(|o| o.name == n) {
+                    r.error(
+                        sp,
+                        &t.key_path("name"),
+                        format!("region \"{n}\" is defined twice"),
+                    );
+                }
+                n
+            }
+            None => {
+                if t.get("name").is_none() {
+                    r.error(t.span(), &t.key_path("name"), "missing `name`");
+                }
+                String::new()
+            }
+        };
+        let mut selections = Vec::new();
+        if let Some((file, sp)) = t.string(r, "vertices") {
+            let key = t.key_path("vertices");
+            selections.push(Selection::Vertices(existing_file(r, base, &file, sp, &key)));
+        }
+        if let Some(mut sphere) = t.table(r, "sphere") {
+            let key = sphere.key_path("center");
+            let center = match sphere.array(r, "center") {
+                Some((items, sp)) => {
+                    let c: Vec<f64> = items
+                        .iter()
+                        .filter_map(|v| reader::float(r, v, &key))
+                        .collect();
+                    if c.len() != 3 {
+                        r.error(sp, &key, "center needs three coordinates");
+                    }
+                    [0, 1, 2].map(|i| c.get(i).copied().unwrap_or(0.0))
+                }
+                None => {
+                    r.error(sphere.span(), &key, "missing `center = [x, y, z]`");
+                    [0.0; 3]
+                }
+            };
+            let radius = match sphere.float(r, "radius") {
+                Some((v, sp)) if v <= 0.0 => {
+                    r.error(sp, &sphere.key_path("radius"), "radius must be positive");
+                    1.0
+                }
+                Some((v, _)) => v,
+                None => {
+                    r.error(
+                        sphere.span(),
+                        &sphere.key_path("radius"),
+                        "missing `radius`",
+                    );
+                    1.0
+                }
+            };
+            sphere.finish(r, &["center", "radius"]);
+            selections.push(Selection::Sphere { center, radius });
+        }
+        if let Some((prop, _)) = t.string(r, "property") {
+            selections.push(Selection::Property(prop));
+        }
+        if selections.len() != 1 {
+            r.error(
+                t.span(),
+                &t.key_path("vertices"),
+                format!("a region selects with exactly one of `vertices`, `sphere` and `property`; found {}", selections.len()),
+            );
+        }
+        let unit = |r: &mut Reader<'_>, t: &mut Section<'_, '_>, key: &str, default: f64| match t
+            .float(r, key)
+        {
+            Some((v, sp)) if !(0.0..=1.0).contains(&v) => {
+                r.error(sp, &t.key_path(key), format!("{key} must be within [0, 1]"));
+                default
+            }
+            Some((v, _)) => v,
+            None => default,
+        };
+        let falloff = match t.float(r, "falloff") {
+            Some((v, sp)) if v < 0.0 => {
+                r.error(sp, &t.key_path("falloff"), "falloff must not be negative");
+                0.0
+            }
+            Some((v, _)) => v,
+            None => 0.0,
+        };
+        let start = unit(r, &mut t, "start", 0.0);
+        let end = unit(r, &mut t, "end", 1.0);
+        if end <= start {
+            r.error(
+                t.span(),
+                &t.key_path("end"),
+                format!("end ({end}) must be after start ({start})"),
+            );
+        }
+        let turns = match t.integer(r, "turns") {
+            Some((v, sp)) => i32::try_from(v).unwrap_or_else(|_| {
+                r.error(sp, &t.key_path("turns"), "turns is out of range");
+                0
+            }),
+            None => 0,
+        };
+        t.finish(r, REGION);
+        if let Some(selection) = selections.into_iter().next() {
+            out.push(Region {
+                name,
+                selection,
+                falloff,
+                start,
+                end,
+                turns,
+            });
+        }
+    }
+    out
+}
+
+fn deformation(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Option<Deformation> {
+    let mut d = root.table(r, "deformation")?;
+    let edited = match d.string(r, "edited") {
+        Some((file, sp)) => {
+            let key = d.key_path("edited");
+            Some(existing_file(r, base, &file, sp, &key))
+        }
+        None => {
+            if d.get("edited").is_none() {
+                r.error(
+                    d.span(),
+                    &d.key_path("edited"),
+                    "missing `edited` (the edited copy of the reference model)",
+                );
+            }
+            None
+        }
+    };
+    let key = d.key_path("weight");
+    let weight = match d.get("weight") {
+        None => vec![(0.0, 1.0)],
+        Some(v) => match v.get_ref() {
+            DeValue::Array(items) => {
+                let mut keys = Vec::new();
+                for (i, item) in items.iter().enumerate() {
+                    let path = format!("{key}[{i}]");
+                    let DeValue::Table(t) = item.get_ref() else {
+                        r.error(
+                            item.span(),
+                            &path,
+                            format!(
+                                "expected {{ at = …, weight = … }}, found {}",
+                                type_name(item.get_ref())
+                            ),
+                        );
+                        continue;
+                    };
+                    let at = t
+                        .get("at")
+                        .and_then(|v| reader::float(r, v, &format!("{path}.at")));
+                    let w = t
+                        .get("weight")
+                        .and_then(|v| reader::float(r, v, &format!("{path}.weight")));
+                    for (k, _) in t.iter() {
+                        if !["at", "weight"].contains(&k.get_ref().as_ref()) {
+                            r.error(
+                                k.span(),
+                                &format!("{path}.{}", k.get_ref()),
+                                "unknown key (expected `at` and `weight`)",
+                            );
+                        }
+                    }
+                    match (at, w) {
+                        (Some(at), Some(w)) => keys.push((at, w)),
+                        _ => r.error(item.span(), &path, "each keyframe needs `at` and `weight`"),
+                    }
+                }
+                if keys.is_empty() {
+                    r.error(v.span(), &key, "weight keyframes are empty");
+                }
+                if keys.windows(2).any(|k| k[1].0 <= k[0].0) {
+                    r.error(
+                        v.span(),
+                        &key,
+                        "keyframes must have strictly increasing `at`",
+                    );
+                }
+                keys
+            }
+            _ => reader::float(r, v, &key).map_or_else(Vec::new, |w| vec![(0.0, w)]),
+        },
+    };
+    d.finish(r, DEFORMATION);
+    Some(Deformation {
+        edited: edited?,
+        weight,
+    })
+}
