@@ -29,5 +29,5 @@ pub use interpolator::{
     Edit, Frame, FrameSpec, Interpolator, Method, Mix, Model, MorphError, MorphOptions, Transition,
     Translation,
 };
-pub use psi_ops::{SolveStats, SolverKind};
+pub use psi_ops::{FRAMES_PER_PANEL, SolveStats, SolverKind};
 pub use transforms::FaceTransforms;

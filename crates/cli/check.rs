@@ -1,0 +1,79 @@
+//! `psi check CONFIG | MESH…`.
+
+use std::process::ExitCode;
+
+use psi_mesh::ValidationReport;
+use psi_pipeline::load::{Input, check_pair, read_input};
+
+use crate::Failure;
+use crate::args::CheckArgs;
+use crate::run::pipeline_failure;
+
+/// Loads the inputs, prints a report per mesh and checks that they correspond.
+pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
+    let is_config = args.inputs.len() == 1
+        && args.inputs[0]
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let files: Vec<(String, std::path::PathBuf)> = if is_config {
+        let plan = psi_config::load(&args.inputs[0])?;
+        println!("{}: configuration is valid", plan.config_path.display());
+        let mut files: Vec<_> = plan
+            .models
+            .iter()
+            .map(|m| (m.name.clone(), m.path.clone()))
+            .collect();
+        if let Some(d) = &plan.deformation {
+            files.push(("edited".to_string(), d.edited.clone()));
+        }
+        files
+    } else {
+        args.inputs
+            .iter()
+            .map(|p| (p.display().to_string(), p.clone()))
+            .collect()
+    };
+    let mut inputs: Vec<Input> = Vec::with_capacity(files.len());
+    for (name, path) in &files {
+        let input = read_input(name, path).map_err(pipeline_failure)?;
+        print_report(&input);
+        inputs.push(input);
+    }
+    let mut mismatched = 0;
+    if let Some((reference, rest)) = inputs.split_first() {
+        for other in rest {
+            if let Err(e) = check_pair(reference, other) {
+                println!("incompatible: {e}");
+                mismatched += 1;
+            }
+        }
+    }
+    if mismatched > 0 {
+        println!(
+            "{mismatched} of {} inputs do not correspond to {}",
+            inputs.len() - 1,
+            files[0].1.display()
+        );
+        return Ok(ExitCode::from(1));
+    }
+    if inputs.len() > 1 {
+        println!(
+            "all {} inputs correspond (same vertex count and faces)",
+            inputs.len()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_report(input: &Input) {
+    println!("{} ({}):", input.path.display(), input.name);
+    for line in ValidationReport::new(&input.loaded.mesh)
+        .to_string()
+        .lines()
+    {
+        println!("  {line}");
+    }
+    for note in &input.loaded.notes {
+        println!("  note: {note}");
+    }
+}

@@ -1,0 +1,84 @@
+//! `psi morph A B [C…] --frames N --out DIR`: a run without a config file.
+//!
+//! The command line becomes a config (absolute paths), which is validated like any other and
+//! written to `DIR/morph.toml`, so `psi run DIR/morph.toml` repeats the morph.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use psi_pipeline::Selection;
+
+use crate::Failure;
+use crate::args::{MethodArg, MorphArgs};
+use crate::report::Console;
+use crate::run::execute;
+
+/// Writes the frames of a key sequence through the given meshes.
+pub fn morph(args: &MorphArgs) -> Result<ExitCode, Failure> {
+    let console = Console::new(args.common.quiet);
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let out = absolute(&args.out);
+    let mut names: Vec<String> = Vec::new();
+    let mut toml = String::from(
+        "# Written by psi morph; `psi run` on this file repeats the morph.\n[models]\n",
+    );
+    for (i, mesh) in args.meshes.iter().enumerate() {
+        let stem = mesh
+            .file_stem()
+            .map_or_else(|| format!("model{i}"), |s| s.to_string_lossy().into_owned());
+        let name = if names.contains(&stem) {
+            format!("{stem}_{i}")
+        } else {
+            stem
+        };
+        toml.push_str(&format!(
+            "{} = {}\n",
+            quote(&name),
+            quote(&absolute(mesh).to_string_lossy())
+        ));
+        names.push(name);
+    }
+    let domain = names
+        .get(args.domain)
+        .cloned()
+        .unwrap_or_else(|| format!("#{}", args.domain));
+    let method = match args.method {
+        MethodArg::Poisson => "poisson",
+        MethodArg::Linear => "linear",
+    };
+    toml.push_str(&format!(
+        "\n[sequence]\nframes = {}\n\n[method]\ninterpolator = \"{method}\"\ndomain = {}\n\n[output]\ndir = {}\nmesh = [\"ply\"]\n",
+        args.frames,
+        quote(&domain),
+        quote(&out.to_string_lossy()),
+    ));
+    let file = out.join("morph.toml");
+    let plan = psi_config::parse(&toml, &file)?;
+    std::fs::create_dir_all(&out)?;
+    psi_io::write_atomic_bytes(&file, toml.as_bytes())?;
+    execute(&plan, &toml, &Selection::default(), &args.common, &console)
+}
+
+/// A TOML basic string.
+fn quote(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if c.is_control() => out.push_str(&format!("\\u{:04X}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn quoting_escapes() {
+        assert_eq!(super::quote("a\"b\\c\n"), "\"a\\\"b\\\\c\\u000A\"");
+    }
+}

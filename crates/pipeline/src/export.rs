@@ -1,0 +1,363 @@
+//! The export stage: exporters turn a solved frame into files.
+//!
+//! An [`Exporter`] runs in two places. [`Exporter::frame`] runs on the per-frame worker
+//! threads and turns a frame into [`Artifact`]s (encoded bytes, not yet written): meshes,
+//! previews, metrics. The runtime then writes every artifact atomically, in frame order, on one
+//! thread, and calls [`Exporter::after_write`] (where the `command` exporter runs its program).
+//! [`Exporter::finish`] makes the sequence-level files (contact sheet, animation, metrics table)
+//! after the last frame. Built-ins are chosen by name in [`exporters`].
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use psi_config::{MeshFormat, OutputPlan, PreviewPlan};
+use psi_io::{Attributes, FileKind, PlyOptions};
+use psi_mesh::DVec3;
+use psi_morph::SolveStats;
+use psi_render::{Camera, CameraSettings, Projection, Style};
+
+use crate::PipelineError;
+
+/// A file to write, relative to the output folder.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Artifact {
+    /// Path relative to the output folder (`frames/0007.ply`).
+    pub path: PathBuf,
+    /// The file's content.
+    pub bytes: Vec<u8>,
+}
+
+/// A computed frame, as exporters see it.
+#[derive(Debug, Clone, Copy)]
+pub struct SolvedFrame<'a> {
+    /// Frame index in the whole sequence.
+    pub index: usize,
+    /// Its time.
+    pub t: f64,
+    /// The file stem shared by the frame's files (`0007`).
+    pub stem: &'a str,
+    /// The computed positions.
+    pub positions: &'a [DVec3],
+    /// The vertex-wise linear blend at the same time.
+    pub linear: &'a [DVec3],
+    /// What the solve achieved.
+    pub stats: SolveStats,
+}
+
+/// One way of exporting frames.
+pub trait Exporter: Send + Sync {
+    /// The built-in's name, for messages.
+    fn name(&self) -> &'static str;
+
+    /// The files of one frame (runs on worker threads, in any order).
+    fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError>;
+
+    /// Runs after a frame's files are in place, in frame order; `written` are their absolute
+    /// paths, every exporter's.
+    fn after_write(&self, _frame: usize, _written: &[PathBuf]) -> Result<(), PipelineError> {
+        Ok(())
+    }
+
+    /// Sequence-level files, once every frame is exported (complete runs only).
+    fn finish(&self) -> Result<Vec<Artifact>, PipelineError> {
+        Ok(Vec::new())
+    }
+}
+
+/// What every exporter may need of the reference model and the sequence.
+pub struct ExportContext {
+    /// The reference model's faces.
+    pub faces: Arc<Vec<[u32; 3]>>,
+    /// The reference model's attributes (carried to every output).
+    pub attributes: Arc<Attributes>,
+    /// The union of the bounds of every input model.
+    pub bounds: (DVec3, DVec3),
+    /// Number of frames in the sequence.
+    pub frame_count: usize,
+}
+
+/// The exporters an output plan asks for, in the order their files are listed.
+pub fn exporters(
+    output: &OutputPlan,
+    ctx: &ExportContext,
+) -> Result<Vec<Box<dyn Exporter>>, PipelineError> {
+    let mut out: Vec<Box<dyn Exporter>> = Vec::new();
+    for format in &output.mesh {
+        out.push(Box::new(MeshExporter {
+            kind: match format {
+                MeshFormat::Ply => FileKind::Ply,
+                MeshFormat::Obj => FileKind::Obj,
+            },
+            faces: ctx.faces.clone(),
+            attributes: ctx.attributes.clone(),
+            options: PlyOptions {
+                ascii: output.ply_ascii,
+                double: output.double,
+            },
+        }));
+    }
+    if let Some(preview) = &output.preview {
+        out.push(Box::new(PreviewExporter::new(preview, ctx)?));
+    }
+    if let Some(words) = &output.command {
+        out.push(Box::new(CommandExporter {
+            words: words.clone(),
+        }));
+    }
+    Ok(out)
+}
+
+/// Frame meshes: `frames/NNNN.ply` or `.obj`, with the reference's attributes.
+struct MeshExporter {
+    kind: FileKind,
+    faces: Arc<Vec<[u32; 3]>>,
+    attributes: Arc<Attributes>,
+    options: PlyOptions,
+}
+
+impl Exporter for MeshExporter {
+    fn name(&self) -> &'static str {
+        match self.kind {
+            FileKind::Ply => "ply",
+            FileKind::Obj => "obj",
+            FileKind::Off => "off",
+        }
+    }
+
+    fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
+        let mut bytes = Vec::new();
+        psi_io::encode_mesh(
+            &mut bytes,
+            self.kind,
+            frame.positions,
+            &self.faces,
+            &self.attributes,
+            self.options,
+        )?;
+        Ok(vec![Artifact {
+            path: Path::new("frames").join(format!("{}.{}", frame.stem, self.kind.extension())),
+            bytes,
+        }])
+    }
+}
+
+/// Largest side of the animated preview's frames.
+const ANIMATION_SIDE: u32 = 256;
+/// Most frames in the animated preview (evenly picked).
+const ANIMATION_FRAMES: usize = 240;
+/// Tiles on the contact sheet.
+const SHEET_TILES: usize = 16;
+
+/// Rendered previews: `preview/NNNN.exr`, `preview/NNNN.png`, and at the end
+/// `preview/sheet.png` and `preview/animation.gif`.
+struct PreviewExporter {
+    plan: PreviewPlan,
+    camera: Camera,
+    small: Option<Camera>,
+    style: Style,
+    faces: Arc<Vec<[u32; 3]>>,
+    sheet_frames: Vec<usize>,
+    animation_frames: Vec<usize>,
+    kept: Mutex<BTreeMap<usize, Kept>>,
+}
+
+/// What the sequence-level previews keep of a frame.
+#[derive(Default)]
+struct Kept {
+    t: f64,
+    sheet: Option<Vec<u8>>,
+    animation: Option<Vec<u8>>,
+}
+
+impl PreviewExporter {
+    fn new(plan: &PreviewPlan, ctx: &ExportContext) -> Result<Self, PipelineError> {
+        let settings = |width: u32, height: u32| CameraSettings {
+            azimuth_deg: plan.azimuth,
+            elevation_deg: plan.elevation,
+            projection: match plan.fov {
+                Some(fov_y_deg) => Projection::Perspective { fov_y_deg },
+                None => Projection::Orthographic,
+            },
+            padding: CameraSettings::default().padding,
+            width,
+            height,
+        };
+        let camera = Camera::try_new(&settings(plan.width, plan.height), ctx.bounds)?;
+        let rendered: Vec<usize> = (0..ctx.frame_count).step_by(plan.every).collect();
+        let pick = |tiles: usize| -> Vec<usize> {
+            psi_render::sheet_picks(rendered.len(), tiles)
+                .into_iter()
+                .map(|i| rendered[i])
+                .collect()
+        };
+        let scale = (f64::from(ANIMATION_SIDE) / f64::from(plan.width.max(plan.height))).min(1.0);
+        let small = if plan.animation && scale < 1.0 {
+            let (w, h) = (
+                ((f64::from(plan.width) * scale).round() as u32).max(1),
+                ((f64::from(plan.height) * scale).round() as u32).max(1),
+            );
+            Some(Camera::try_new(&settings(w, h), ctx.bounds)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            plan: plan.clone(),
+            camera,
+            small,
+            style: Style::default(),
+            faces: ctx.faces.clone(),
+            sheet_frames: if plan.sheet {
+                pick(SHEET_TILES)
+            } else {
+                Vec::new()
+            },
+            animation_frames: if plan.animation {
+                pick(ANIMATION_FRAMES)
+            } else {
+                Vec::new()
+            },
+            kept: Mutex::new(BTreeMap::new()),
+        })
+    }
+
+    fn keep(&self, index: usize, update: impl FnOnce(&mut Kept)) {
+        if let Ok(mut kept) = self.kept.lock() {
+            update(kept.entry(index).or_default());
+        }
+    }
+}
+
+impl Exporter for PreviewExporter {
+    fn name(&self) -> &'static str {
+        "preview"
+    }
+
+    fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
+        if frame.index % self.plan.every != 0 {
+            return Ok(Vec::new());
+        }
+        let image = psi_render::render(frame.positions, &self.faces, &self.camera, &self.style)?;
+        let mut files = Vec::new();
+        let dir = Path::new("preview");
+        if self.plan.exr {
+            let bytes =
+                psi_io::encode_exr_rgbaz(image.width, image.height, &image.rgba, &image.depth)?;
+            files.push(Artifact {
+                path: dir.join(format!("{}.exr", frame.stem)),
+                bytes,
+            });
+        }
+        let wants_sheet = self.sheet_frames.binary_search(&frame.index).is_ok();
+        let wants_animation = self.animation_frames.binary_search(&frame.index).is_ok();
+        if self.plan.png || wants_sheet || (wants_animation && self.small.is_none()) {
+            let srgb = psi_render::to_srgb8(&image);
+            if self.plan.png {
+                let bytes = psi_io::encode_png_rgba8(image.width, image.height, &srgb)?;
+                files.push(Artifact {
+                    path: dir.join(format!("{}.png", frame.stem)),
+                    bytes,
+                });
+            }
+            self.keep(frame.index, |k| {
+                k.t = frame.t;
+                if wants_animation && self.small.is_none() {
+                    k.animation = Some(srgb.clone());
+                }
+                if wants_sheet {
+                    k.sheet = Some(srgb);
+                }
+            });
+        }
+        if let (true, Some(small)) = (wants_animation, &self.small) {
+            let image = psi_render::render(frame.positions, &self.faces, small, &self.style)?;
+            let srgb = psi_render::to_srgb8(&image);
+            self.keep(frame.index, |k| {
+                k.t = frame.t;
+                k.animation = Some(srgb);
+            });
+        }
+        Ok(files)
+    }
+
+    fn finish(&self) -> Result<Vec<Artifact>, PipelineError> {
+        let kept = self
+            .kept
+            .lock()
+            .map_err(|_| PipelineError::Internal("a preview worker panicked".into()))?;
+        let mut files = Vec::new();
+        let sheet: Vec<(f64, Vec<u8>)> = kept
+            .values()
+            .filter_map(|k| Some((k.t, k.sheet.clone()?)))
+            .collect();
+        if !sheet.is_empty() {
+            let columns = (sheet.len() as f64).sqrt().ceil() as u32;
+            let (w, h, rgba) =
+                psi_render::contact_sheet(&sheet, self.plan.width, self.plan.height, columns);
+            let bytes = psi_io::encode_png_rgba8(w, h, &rgba)?;
+            files.push(Artifact {
+                path: PathBuf::from("preview/sheet.png"),
+                bytes,
+            });
+        }
+        let frames: Vec<&Vec<u8>> = kept.values().filter_map(|k| k.animation.as_ref()).collect();
+        if !frames.is_empty() {
+            let camera = self.small.as_ref().unwrap_or(&self.camera);
+            let bytes = psi_io::encode_gif(camera.width(), camera.height(), &frames, 1000 / 24)?;
+            files.push(Artifact {
+                path: PathBuf::from("preview/animation.gif"),
+                bytes,
+            });
+        }
+        Ok(files)
+    }
+}
+
+/// Runs a program for every written frame, with the frame's first file in place of `{path}`
+/// (appended when no word is `{path}`); a non-zero exit stops the run.
+struct CommandExporter {
+    words: Vec<String>,
+}
+
+impl Exporter for CommandExporter {
+    fn name(&self) -> &'static str {
+        "command"
+    }
+
+    fn frame(&self, _frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
+        Ok(Vec::new())
+    }
+
+    fn after_write(&self, frame: usize, written: &[PathBuf]) -> Result<(), PipelineError> {
+        let Some(path) = written.first() else {
+            return Ok(());
+        };
+        let path = path.to_string_lossy();
+        let mut args: Vec<String> = self.words[1..]
+            .iter()
+            .map(|w| w.replace("{path}", &path))
+            .collect();
+        if !self.words.iter().any(|w| w.contains("{path}")) {
+            args.push(path.to_string());
+        }
+        let program = self.words[0].clone();
+        let fail = |status: String| PipelineError::Command {
+            frame,
+            program: program.clone(),
+            status,
+        };
+        let status = std::process::Command::new(&program)
+            .args(&args)
+            .stdin(std::process::Stdio::null())
+            .status()
+            .map_err(|e| fail(format!("could not start: {e}")))?;
+        if status.success() {
+            Ok(())
+        } else {
+            Err(fail(match status.code() {
+                Some(code) => format!("exited with status {code}"),
+                None => "was killed by a signal".to_string(),
+            }))
+        }
+    }
+}

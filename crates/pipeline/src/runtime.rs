@@ -1,0 +1,467 @@
+//! The runtime: runs the per-model stages once, then streams frames through bounded channels.
+//!
+//! ```text
+//!  producer ──groups──▶ workers × N ──frames──▶ writer (this thread)
+//!  (frame groups)       blend, compose,          reorders, writes atomically in frame
+//!                       solve, export            order, runs after-write hooks, manifest
+//! ```
+//!
+//! Channels are bounded, so at most a few groups per worker are in flight and memory does not
+//! grow with the sequence. Any error stops everything: the failing thread sets a shared flag,
+//! the others stop taking work, every thread is joined (scoped threads), and the first error is
+//! returned once.
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crossbeam_channel::bounded;
+use psi_config::{Interpolator as Method, Plan, Rest, Rotation, SolverPlan, Translation};
+use psi_mesh::DVec3;
+use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions, SolverKind};
+
+use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
+use crate::load::{Input, load_inputs};
+use crate::manifest::{FileEntry, Manifest};
+use crate::regions::memberships;
+use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
+use crate::{PipelineError, Reporter};
+
+/// Frames computed together on one worker (one pass over the factor for all of them).
+const GROUP: usize = psi_morph::FRAMES_PER_PANEL;
+
+/// Which frames a run computes.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Selection {
+    /// Only frames in this range (`--frames A..B`).
+    pub frames: Option<Range<usize>>,
+    /// Only shard `index` (1-based) of `count` contiguous shards (`--shard I/N`).
+    pub shard: Option<(usize, usize)>,
+}
+
+impl Selection {
+    /// The frames selected out of `total`, as a range; an error when empty or out of range.
+    pub fn resolve(&self, total: usize) -> Result<Range<usize>, PipelineError> {
+        let mut range = 0..total;
+        if let Some(r) = &self.frames {
+            if r.start >= r.end || r.end > total {
+                return Err(PipelineError::Selection(format!(
+                    "--frames {}..{} does not fit the sequence's {total} frames (0..{total})",
+                    r.start, r.end
+                )));
+            }
+            range = r.clone();
+        }
+        if let Some((i, n)) = self.shard {
+            if n == 0 || i == 0 || i > n {
+                return Err(PipelineError::Selection(format!(
+                    "--shard {i}/{n}: the shard index must be between 1 and {n}"
+                )));
+            }
+            let len = range.end - range.start;
+            let (lo, hi) = ((i - 1) * len / n, i * len / n);
+            range = range.start + lo..range.start + hi;
+        }
+        Ok(range)
+    }
+
+    /// True when every frame is selected.
+    pub fn is_complete(&self, total: usize) -> bool {
+        self.resolve(total).is_ok_and(|r| r == (0..total))
+    }
+}
+
+/// The per-model work of a plan, done once: inputs read and checked, transforms extracted,
+/// the domain factored, the blender, composer and exporters built.
+pub struct Prepared {
+    /// The plan.
+    pub plan: Plan,
+    /// The models (and the edited mesh last, when there is one).
+    pub inputs: Vec<Input>,
+    /// Warnings worth showing (degenerate faces, triangulated polygons, …).
+    pub warnings: Vec<String>,
+    interpolator: Interpolator,
+    blender: Box<dyn Blender>,
+    composer: Option<Box<dyn Composer>>,
+    exporters: Vec<Box<dyn Exporter>>,
+}
+
+/// Runs the per-model stages of `plan` (load, correspondence check, transform extraction,
+/// factorization) with up to `threads` threads for reading.
+pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
+    let mut files: Vec<(String, PathBuf)> = plan
+        .models
+        .iter()
+        .map(|m| (m.name.clone(), m.path.clone()))
+        .collect();
+    if let Some(d) = &plan.deformation {
+        files.push(("edited".to_string(), d.edited.clone()));
+    }
+    let inputs = load_inputs(&files, threads)?;
+    let mut warnings: Vec<String> = inputs
+        .iter()
+        .flat_map(|i| {
+            i.loaded
+                .notes
+                .iter()
+                .map(move |n| format!("{}: {n}", i.path.display()))
+        })
+        .collect();
+    let reference = &inputs[0];
+    let member = memberships(&plan.regions, reference)?;
+    let translation = match &plan.method.translation {
+        Some(Translation::Barycenter) => psi_morph::Translation::Barycenter,
+        Some(Translation::Anchor(ids)) => psi_morph::Translation::Anchor(ids.clone()),
+        None if plan.sequence.rest == Rest::Frozen && !member.is_empty() => {
+            let frozen: Vec<u32> = (0..reference.loaded.mesh.vertex_count())
+                .filter(|&v| member.iter().all(|m| m[v] == 0.0))
+                .map(|v| v as u32)
+                .collect();
+            if frozen.is_empty() {
+                psi_morph::Translation::Barycenter
+            } else {
+                psi_morph::Translation::Anchor(frozen)
+            }
+        }
+        None => psi_morph::Translation::Barycenter,
+    };
+    if plan.method.rotation == Rotation::Consistent {
+        return Err(PipelineError::Selection(
+            "rotation = \"consistent\" is not available yet; use \"shortest\"".into(),
+        ));
+    }
+    let options = MorphOptions {
+        domain: plan.method.domain,
+        method: match plan.method.interpolator {
+            Method::Poisson => psi_morph::Method::Poisson,
+            Method::Linear => psi_morph::Method::Linear,
+        },
+        translation,
+        solver: match plan.solver {
+            SolverPlan::Cholesky => SolverKind::Cholesky,
+            SolverPlan::ConjugateGradient {
+                tolerance,
+                max_iterations,
+            } => SolverKind::ConjugateGradient {
+                tolerance,
+                max_iterations,
+            },
+        },
+    };
+    let models: Vec<Model> = inputs
+        .iter()
+        .map(|i| Model {
+            name: i.name.clone(),
+            mesh: i.loaded.mesh.clone(),
+        })
+        .collect();
+    let interpolator = Interpolator::new(models, &options)?;
+    warnings.extend(interpolator.warnings().iter().cloned());
+    let blender = blender(plan, member);
+    let composer = composer(plan, plan.deformation.as_ref().map(|_| inputs.len() - 1));
+    let mut pairs = blender.pairs();
+    if let Some(d) = plan.deformation.as_ref().map(|_| inputs.len() - 1) {
+        pairs.push((0, d));
+        pairs.extend((1..plan.models.len()).map(|k| (0, k)));
+    }
+    warnings.extend(interpolator.prepare(&pairs)?);
+    let bounds = inputs
+        .iter()
+        .filter_map(|i| i.loaded.mesh.bounds())
+        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+        .unwrap_or((DVec3::ZERO, DVec3::ONE));
+    let ctx = ExportContext {
+        faces: Arc::new(reference.loaded.mesh.faces().to_vec()),
+        attributes: Arc::new(reference.loaded.attributes.clone()),
+        bounds,
+        frame_count: plan.sequence.frames,
+    };
+    let exporters = exporters(&plan.output, &ctx)?;
+    Ok(Prepared {
+        plan: plan.clone(),
+        inputs,
+        warnings,
+        interpolator,
+        blender,
+        composer,
+        exporters,
+    })
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunReport {
+    /// Frames written.
+    pub frames: Range<usize>,
+    /// Every file written, relative to the output folder, in order.
+    pub files: Vec<PathBuf>,
+    /// The manifest's file name.
+    pub manifest: PathBuf,
+}
+
+/// The file stem of frame `i` of `total`: four digits, more when there are 10,000 frames or
+/// more.
+pub fn frame_stem(i: usize, total: usize) -> String {
+    let width = total.saturating_sub(1).to_string().len().max(4);
+    format!("{i:0width$}")
+}
+
+/// One computed frame travelling from a worker to the writer.
+struct Done {
+    index: usize,
+    files: Vec<Artifact>,
+}
+
+impl Prepared {
+    /// The spec of frame `i`.
+    pub fn spec(&self, i: usize) -> FrameSpec {
+        let t = frame_time(i, self.plan.sequence.frames);
+        frame_spec(self.blender.as_ref(), self.composer.as_deref(), t)
+    }
+
+    /// The interpolator (per-model work done).
+    pub fn interpolator(&self) -> &Interpolator {
+        &self.interpolator
+    }
+
+    /// Computes and writes the selected frames with `threads` workers; `config_text` is
+    /// hashed into the manifest.
+    pub fn run(
+        &self,
+        selection: &Selection,
+        threads: usize,
+        config_text: &str,
+        reporter: &dyn Reporter,
+    ) -> Result<RunReport, PipelineError> {
+        let total = self.plan.sequence.frames;
+        let range = selection.resolve(total)?;
+        let out = &self.plan.output.dir;
+        for sub in ["frames", "preview"] {
+            if sub == "frames" || self.plan.output.preview.is_some() {
+                let dir = out.join(sub);
+                std::fs::create_dir_all(&dir).map_err(|e| {
+                    psi_io::IoError::from_io(&dir, "cannot create the output folder", e)
+                })?;
+            }
+        }
+        let groups = groups(&range, self.cg());
+        let cancel = AtomicBool::new(false);
+        let threads = threads.max(1);
+        let (job_tx, job_rx) = bounded::<Range<usize>>(threads);
+        let (done_tx, done_rx) = bounded::<Result<Done, PipelineError>>(2 * threads * GROUP);
+        reporter.begin(range.end - range.start);
+        let mut written: Vec<FileEntry> = Vec::new();
+        let result = std::thread::scope(|s| {
+            s.spawn(|| {
+                for g in groups {
+                    if cancel.load(Ordering::Relaxed) || job_tx.send(g).is_err() {
+                        break;
+                    }
+                }
+                drop(job_tx);
+            });
+            for _ in 0..threads {
+                let (job_rx, done_tx) = (job_rx.clone(), done_tx.clone());
+                let (cancel, range) = (&cancel, &range);
+                s.spawn(move || {
+                    for group in job_rx.iter() {
+                        if cancel.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        for done in self.compute(group, range) {
+                            let failed = done.is_err();
+                            if done_tx.send(done).is_err() || failed {
+                                cancel.store(true, Ordering::Relaxed);
+                                return;
+                            }
+                        }
+                    }
+                });
+            }
+            drop((job_rx, done_tx));
+            let result = self.write_in_order(&done_rx, &range, reporter, &mut written);
+            if result.is_err() {
+                cancel.store(true, Ordering::Relaxed);
+            }
+            drop(done_rx);
+            result
+        });
+        result?;
+        let complete = range == (0..total);
+        if complete {
+            for exporter in &self.exporters {
+                for artifact in exporter.finish()? {
+                    written.push(write_artifact(out, &artifact)?);
+                }
+            }
+        }
+        let manifest_name = if complete {
+            PathBuf::from("manifest.json")
+        } else {
+            PathBuf::from(format!(
+                "manifest.frames-{}-{}.json",
+                range.start, range.end
+            ))
+        };
+        let manifest = Manifest::new(&self.plan, config_text, &self.inputs, &range, &written);
+        let bytes = manifest.to_json();
+        psi_io::write_atomic_bytes(out.join(&manifest_name), &bytes)?;
+        reporter.end();
+        Ok(RunReport {
+            frames: range,
+            files: written.into_iter().map(|f| f.path).collect(),
+            manifest: manifest_name,
+        })
+    }
+
+    /// True when the solver is conjugate gradient (whose warm starts chain frames).
+    fn cg(&self) -> bool {
+        matches!(self.plan.solver, SolverPlan::ConjugateGradient { .. })
+    }
+
+    /// Blends, composes, solves and exports one group of frames; frames outside `keep` were
+    /// only computed to warm-start the others.
+    fn compute(
+        &self,
+        group: Range<usize>,
+        keep: &Range<usize>,
+    ) -> Vec<Result<Done, PipelineError>> {
+        let total = self.plan.sequence.frames;
+        let specs: Vec<FrameSpec> = group.clone().map(|i| self.spec(i)).collect();
+        let frames = match self.interpolator.frames(&specs) {
+            Ok(f) => f,
+            Err(e) => return vec![Err(e.into())],
+        };
+        group
+            .zip(frames)
+            .zip(&specs)
+            .filter(|((i, _), _)| keep.contains(i))
+            .map(|((index, frame), spec)| {
+                let linear = self.interpolator.linear_positions(spec);
+                let stem = frame_stem(index, total);
+                let solved = SolvedFrame {
+                    index,
+                    t: frame_time(index, total),
+                    stem: &stem,
+                    positions: &frame.positions,
+                    linear: &linear,
+                    stats: frame.stats,
+                };
+                let mut files = Vec::new();
+                for exporter in &self.exporters {
+                    files.extend(exporter.frame(&solved)?);
+                }
+                Ok(Done { index, files })
+            })
+            .collect()
+    }
+
+    /// Receives computed frames, and writes them in frame order.
+    fn write_in_order(
+        &self,
+        done: &crossbeam_channel::Receiver<Result<Done, PipelineError>>,
+        range: &Range<usize>,
+        reporter: &dyn Reporter,
+        written: &mut Vec<FileEntry>,
+    ) -> Result<(), PipelineError> {
+        let out = &self.plan.output.dir;
+        let mut pending: BTreeMap<usize, Done> = BTreeMap::new();
+        let mut next = range.start;
+        while next < range.end {
+            let Ok(item) = done.recv() else {
+                return Err(PipelineError::Internal(
+                    "a worker stopped without a result".into(),
+                ));
+            };
+            let item = item?;
+            pending.insert(item.index, item);
+            while let Some(frame) = pending.remove(&next) {
+                let mut paths = Vec::with_capacity(frame.files.len());
+                for artifact in &frame.files {
+                    let entry = write_artifact(out, artifact)?;
+                    paths.push(out.join(&entry.path));
+                    written.push(entry);
+                }
+                for exporter in &self.exporters {
+                    exporter.after_write(next, &paths)?;
+                }
+                reporter.frame(next);
+                next += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Writes one artifact atomically and returns its manifest entry.
+fn write_artifact(out: &Path, artifact: &Artifact) -> Result<FileEntry, PipelineError> {
+    psi_io::write_atomic_bytes(out.join(&artifact.path), &artifact.bytes)?;
+    Ok(FileEntry::new(&artifact.path, &artifact.bytes))
+}
+
+/// The groups of frames solved together: aligned to multiples of [`GROUP`] in the whole
+/// sequence, so a frame is solved with the same neighbours whatever the selection. With
+/// conjugate gradient (where each frame starts from the one before), a group that the
+/// selection cuts is computed whole from its aligned start; with Cholesky only selected frames
+/// are computed (its results do not depend on the grouping).
+fn groups(range: &Range<usize>, whole: bool) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = range.start;
+    while start < range.end {
+        let aligned = start - start % GROUP;
+        let end = (aligned + GROUP).min(range.end);
+        out.push(if whole { aligned..end } else { start..end });
+        start = end;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_cover_the_sequence_once() {
+        let total = 103;
+        let mut covered = Vec::new();
+        for i in 1..=4 {
+            let s = Selection {
+                frames: None,
+                shard: Some((i, 4)),
+            };
+            covered.extend(s.resolve(total).unwrap());
+        }
+        assert_eq!(covered, (0..total).collect::<Vec<_>>());
+        assert!(
+            Selection {
+                frames: None,
+                shard: Some((0, 4))
+            }
+            .resolve(total)
+            .is_err()
+        );
+        assert!(
+            Selection {
+                frames: Some(5..200),
+                shard: None
+            }
+            .resolve(total)
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn groups_are_aligned() {
+        assert_eq!(groups(&(2..11), false), vec![2..4, 4..8, 8..11]);
+        assert_eq!(groups(&(2..11), true), vec![0..4, 4..8, 8..11]);
+    }
+
+    #[test]
+    fn stems_widen_past_ten_thousand() {
+        assert_eq!(frame_stem(7, 60), "0007");
+        assert_eq!(frame_stem(7, 10_000), "0007");
+        assert_eq!(frame_stem(7, 10_001), "00007");
+    }
+}
