@@ -1,0 +1,109 @@
+//! Cost of one frame's metrics against the cost of computing the frame.
+//!
+//! Run with `cargo bench -p psi-metrics --bench metrics` (25k and 100k vertices) or pass sizes
+//! in thousands of vertices: `cargo bench -p psi-metrics --bench metrics -- 10 400`. Everything
+//! runs on one thread. The pair is the one of psi-morph's `interpolate` bench: a torus and the
+//! same torus twisted about the x axis.
+//!
+//! Columns: vertices; faces; [`Metrics::frame`] (volume and area of the frame and of the linear
+//! blend, distortion, flips); the linear blend the metrics need
+//! (`Interpolator::linear_positions`); [`field_normals`] of a gradient field (the expected
+//! normals); one Poisson frame alone; per frame in a batch of 16; and the metrics as a share of
+//! the batched frame.
+
+use std::time::Instant;
+
+use psi_mesh::shapes;
+use psi_metrics::{Metrics, Sample, field_normals};
+use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
+
+const BATCH: usize = 16;
+
+/// Median of the timings of `runs` calls, in milliseconds.
+fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..runs)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+fn main() {
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let sizes = if args.is_empty() { vec![25, 100] } else { args };
+    println!(
+        "| vertices | faces | metrics ms | linear blend ms | field normals ms | 1 frame ms | per frame in batch of {BATCH} ms | metrics / batched frame |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for k in sizes {
+        let side = ((k * 1000) as f64).sqrt().round() as u32;
+        let a = shapes::torus(2.0, 0.6, side * 2, side / 2);
+        let b = shapes::twist_bar(&a, 2.0, 2.0);
+        let interp = Interpolator::new(
+            vec![
+                Model {
+                    name: "torus".into(),
+                    mesh: a.clone(),
+                },
+                Model {
+                    name: "twisted".into(),
+                    mesh: b,
+                },
+            ],
+            &MorphOptions::default(),
+        )
+        .expect("valid pair");
+        interp.prepare(&[(0, 1)]).expect("valid pair");
+        let spec = FrameSpec::pair(0, 1, 0.37);
+        let frame = interp.frame(&spec).expect("frame");
+        let linear = interp.linear_positions(&spec);
+        let geometry = interp.geometry();
+        let metrics = Metrics::new(geometry, a.faces());
+        let sample = Sample {
+            frame: 0,
+            t: 0.37,
+            positions: &frame.positions,
+            linear: &linear,
+            expected_normals: geometry.normals(),
+            residual: frame.stats.residual,
+        };
+        let runs = 9;
+        let measure = median_ms(runs, || {
+            std::hint::black_box(metrics.frame(&sample));
+        });
+        let blend = median_ms(runs, || {
+            std::hint::black_box(interp.linear_positions(&spec));
+        });
+        let field = interp.jacobian_field(1);
+        let normals = median_ms(runs, || {
+            std::hint::black_box(field_normals(geometry, field));
+        });
+        let one = median_ms(5, || {
+            interp.frame(&spec).expect("frame");
+        });
+        let specs: Vec<FrameSpec> = (0..BATCH)
+            .map(|i| FrameSpec::pair(0, 1, i as f64 / (BATCH - 1) as f64))
+            .collect();
+        let batch = median_ms(3, || {
+            interp.frames(&specs).expect("frames");
+        }) / BATCH as f64;
+        println!(
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} % |",
+            a.vertex_count(),
+            a.face_count(),
+            measure,
+            blend,
+            normals,
+            one,
+            batch,
+            100.0 * measure / batch,
+        );
+    }
+}

@@ -1,0 +1,57 @@
+//! Per-frame evidence that a morph is good: the numbers behind `metrics.csv`, `report.png` and
+//! the last line of `psi run`.
+//!
+//! The paper argues for Poisson Shape Interpolation with a volume curve (its Fig. 7): a part
+//! that turns keeps its volume under Poisson interpolation and collapses under a vertex-wise
+//! linear blend (a half-way blend of a 150° turn keeps `cos² 75° ≈ 6.7 %` of the volume). This
+//! crate measures that, and what production needs to catch a bad frame before it is rendered,
+//! for every frame of a run:
+//!
+//! - [`signed_volume`] and [`surface_area`], of the frame and of the linear blend at the same
+//!   `t`. The volume is the divergence-theorem sum of the tetrahedra from the vertex centroid to
+//!   the faces: the enclosed volume of a closed mesh, and for an open mesh the volume of the
+//!   cone from the centroid, which does not change when the mesh moves (the CSV header says
+//!   which of the two the numbers are, see [`Surface`]).
+//! - [`face_distortion`]: how far a face's Jacobian on the domain mesh is from a rotation times
+//!   a scale, `|σ1 − σ2| / √(2 (σ1² + σ2²))`, from a closed form in the face's tangent plane
+//!   (no SVD); [`distortion`] gives its area-weighted mean and its maximum.
+//! - [`flipped_faces`]: faces whose normal points against the one the morph asked for
+//!   ([`field_normals`] of the target gradient field, or the domain normals).
+//! - [`Metrics`] measures a whole frame ([`Sample`] in, [`FrameMetrics`] out), [`Thresholds`]
+//!   turns a row into [`Flag`]s, [`csv`] writes the rows as exact, deterministic text,
+//!   [`summary`] makes the one-line report and [`report_png_rgb`] draws the Fig. 7-style plot
+//!   into an RGB buffer.
+//!
+//! Everything here computes and formats; nothing reads or writes files (the pipeline writes
+//! them, atomically). The Jacobians come from [`psi_ops::FaceGeometry`], the same ones the
+//! Poisson solve uses, so the distortion measures exactly what the solve minimised against.
+//!
+//! Cost: one frame's metrics are five passes over the faces, linear in the mesh size. On the
+//! two-core development machine (shared with other builds) that was about 2 ms at 25k vertices
+//! and 14 ms at 100k, a fifth to a third of a frame's Poisson solve in a batch; the distortion
+//! (one Jacobian and two square roots per face) is most of it. `benches/metrics.rs` measures it.
+//!
+//! The plot is drawn by plotters without its system-font backend (font-kit, fontconfig,
+//! freetype): the labels are rasterised by `ab_glyph` from DejaVu Sans, which the `dejavu`
+//! crate embeds. DejaVu Sans is under the Bitstream Vera licence (DejaVu's changes are in the
+//! public domain), which allows redistribution, embedded or not, provided its copyright and
+//! permission notice go with copies of the font software; it must not be sold on its own.
+
+#![deny(missing_docs)]
+
+mod csv;
+mod flags;
+mod frame;
+mod measure;
+mod plot;
+mod summary;
+
+pub use csv::{COLUMNS, Surface, csv};
+pub use flags::{Flag, Thresholds};
+pub use frame::{FrameMetrics, Metrics, Sample};
+pub use measure::{
+    Distortion, Flips, LISTED_FLIPS, distortion, face_distortion, field_normals, flipped_faces,
+    signed_volume, surface_area, vertex_centroid,
+};
+pub use plot::{MAX_SIZE, MIN_SIZE, PlotError, report_png_rgb};
+pub use summary::summary;

@@ -1,0 +1,315 @@
+//! Volumes, areas, distortion and flips against closed forms, and the paper's Fig. 7 experiment
+//! (a 150° rigid turn) through `psi_morph::Interpolator`.
+
+use std::f64::consts::PI;
+
+use glam::{DMat3, DVec3};
+use psi_mesh::{TriMesh, shapes};
+use psi_metrics::{
+    FrameMetrics, LISTED_FLIPS, Metrics, Sample, Surface, distortion, face_distortion,
+    field_normals, flipped_faces, signed_volume, surface_area,
+};
+use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
+use psi_ops::FaceGeometry;
+
+/// The unit cube `[0, 1]³`: vertex `x + 2y + 4z`, two outward triangles per side.
+fn unit_cube() -> TriMesh {
+    let positions = (0..8)
+        .map(|i| DVec3::new(f64::from(i & 1), f64::from((i >> 1) & 1), f64::from(i >> 2)))
+        .collect();
+    let faces = vec![
+        [0, 2, 3],
+        [0, 3, 1], // z = 0
+        [4, 5, 7],
+        [4, 7, 6], // z = 1
+        [0, 1, 5],
+        [0, 5, 4], // y = 0
+        [2, 6, 7],
+        [2, 7, 3], // y = 1
+        [0, 4, 6],
+        [0, 6, 2], // x = 0
+        [1, 3, 7],
+        [1, 7, 5], // x = 1
+    ];
+    TriMesh::try_new(positions, faces).unwrap()
+}
+
+fn moved(mesh: &TriMesh, f: impl Fn(DVec3) -> DVec3) -> TriMesh {
+    mesh.with_positions(mesh.positions().iter().map(|&p| f(p)).collect())
+        .unwrap()
+}
+
+fn rotation(axis: DVec3, angle: f64) -> DMat3 {
+    DMat3::from_axis_angle(axis.normalize(), angle)
+}
+
+#[test]
+fn unit_cube_volume_and_area_are_exact() {
+    let cube = unit_cube();
+    assert_eq!(Surface::of(cube.faces()), Surface::Closed);
+    let (v, a) = (
+        signed_volume(cube.positions(), cube.faces()),
+        surface_area(cube.positions(), cube.faces()),
+    );
+    assert!((v - 1.0).abs() <= 1e-15, "{v:e}");
+    assert!((a - 6.0).abs() <= 1e-15, "{a:e}");
+    // Moved and turned: the same numbers to rounding.
+    let r = rotation(DVec3::new(1.0, -2.0, 0.5), 2.2);
+    let far = moved(&cube, |p| r * p + DVec3::new(1e3, -3.0, 7.0));
+    assert!((signed_volume(far.positions(), far.faces()) - 1.0).abs() < 1e-12);
+    assert!((surface_area(far.positions(), far.faces()) - 6.0).abs() < 1e-12);
+    // Inside out: the volume changes sign, the area does not.
+    let flipped: Vec<[u32; 3]> = cube.faces().iter().map(|&[a, b, c]| [a, c, b]).collect();
+    assert!((signed_volume(cube.positions(), &flipped) + 1.0).abs() <= 1e-15);
+    assert!((surface_area(cube.positions(), &flipped) - 6.0).abs() <= 1e-15);
+}
+
+#[test]
+fn open_mesh_volume_is_the_cone_from_the_centroid_and_moves_with_the_mesh() {
+    // The cube without its top: 5 unit squares, each 1/2 from the centroid (1/2, 1/2, 1/2) of
+    // the 8 vertices (the top ones stay): a cone of volume 1/6 over each.
+    let cube = unit_cube();
+    let open = TriMesh::try_new(
+        cube.positions().to_vec(),
+        cube.faces()[..2]
+            .iter()
+            .chain(&cube.faces()[4..])
+            .copied()
+            .collect(),
+    )
+    .unwrap();
+    assert_eq!(
+        Surface::of(open.faces()),
+        Surface::Open { boundary_edges: 4 }
+    );
+    let v = signed_volume(open.positions(), open.faces());
+    let expect = 5.0 / 6.0;
+    assert!((v - expect).abs() < 1e-15, "{v} vs {expect}");
+    let r = rotation(DVec3::new(0.3, 1.0, -0.2), 1.1);
+    let far = moved(&open, |p| r * p + DVec3::new(-40.0, 12.0, 5.0));
+    let vf = signed_volume(far.positions(), far.faces());
+    assert!((vf - v).abs() < 1e-12, "{vf} vs {v}");
+    // A flat grid spans no cone at all.
+    let g = shapes::grid(5, 3);
+    assert!(signed_volume(g.positions(), g.faces()).abs() < 1e-17);
+    assert!((surface_area(g.positions(), g.faces()) - 1.0).abs() < 1e-15);
+}
+
+#[test]
+fn icosahedron_matches_its_closed_form() {
+    let m = shapes::icosphere(0);
+    // Circumradius 1: edge a = 1 / sin(2π/5), V = 5 (3 + √5) a³ / 12, A = 5 √3 a².
+    let a = 1.0 / (2.0 * PI / 5.0).sin();
+    let volume = 5.0 * (3.0 + 5f64.sqrt()) * a.powi(3) / 12.0;
+    let area = 5.0 * 3f64.sqrt() * a * a;
+    let v = signed_volume(m.positions(), m.faces());
+    let s = surface_area(m.positions(), m.faces());
+    assert!((v - volume).abs() < 1e-14, "{v} vs {volume}");
+    assert!((s - area).abs() < 1e-14, "{s} vs {area}");
+}
+
+#[test]
+fn icospheres_lie_between_their_inscribed_and_circumscribed_balls() {
+    // Every vertex is on the unit sphere, so the polyhedron is inside the unit ball; every face
+    // plane is at least r_in from the centre, so (star-shaped about it) the polyhedron holds the
+    // ball of radius r_in. Both bodies are convex (checked), so volume and area are monotone:
+    // 4π/3 r_in³ ≤ V ≤ 4π/3 and 4π r_in² ≤ A ≤ 4π.
+    let mut previous_gap = f64::INFINITY;
+    for s in 1..=4 {
+        let m = shapes::icosphere(s);
+        let g = FaceGeometry::new(&m);
+        let p = m.positions();
+        let mut r_in = f64::INFINITY;
+        for (f, &[a, _, _]) in m.faces().iter().enumerate() {
+            let (n, x) = (g.normals()[f], p[a as usize]);
+            r_in = r_in.min(n.dot(x));
+            if s <= 3 {
+                let above = p.iter().map(|q| n.dot(*q - x)).fold(f64::MIN, f64::max);
+                assert!(above < 1e-12, "s = {s}: face {f} is not on the hull");
+            }
+        }
+        let v = signed_volume(p, m.faces());
+        let a = surface_area(p, m.faces());
+        let (ball_v, ball_a) = (4.0 / 3.0 * PI, 4.0 * PI);
+        assert!(
+            ball_v * r_in.powi(3) <= v && v <= ball_v,
+            "s = {s}: {v}, r_in {r_in}"
+        );
+        assert!(
+            ball_a * r_in.powi(2) <= a && a <= ball_a,
+            "s = {s}: {a}, r_in {r_in}"
+        );
+        let gap = ball_v - v;
+        assert!(gap < previous_gap / 3.5, "s = {s}: O(h²) convergence");
+        previous_gap = gap;
+    }
+}
+
+#[test]
+fn distortion_is_zero_for_similarities_and_known_for_a_shear() {
+    let m = shapes::icosphere(2);
+    let g = FaceGeometry::new(&m);
+    let r = rotation(DVec3::new(0.4, -1.0, 2.0), 2.7);
+    let similar = moved(&m, |p| 2.5 * (r * p) + DVec3::new(3.0, 1.0, -2.0));
+    let d = distortion(&g, m.faces(), similar.positions());
+    assert!(d.max < 1e-14 && d.mean < 1e-14, "{d:?}");
+    assert!(distortion(&g, m.faces(), m.positions()).max < 1e-15);
+
+    let grid = shapes::grid(4, 3);
+    let gg = FaceGeometry::new(&grid);
+    for k in [0.1, 0.5, 2.0] {
+        let sheared = moved(&grid, |p| DVec3::new(p.x + k * p.y, p.y, p.z));
+        // J = [[1, k], [0, 1]]: σ1 σ2 = 1 and σ1² + σ2² = 2 + k², so (σ1 − σ2)² = k².
+        let expect = k / (2.0 * (2.0 + k * k)).sqrt();
+        let d = distortion(&gg, grid.faces(), sheared.positions());
+        assert!((d.max - expect).abs() < 1e-14, "k = {k}: {d:?} vs {expect}");
+        assert!(
+            (d.mean - expect).abs() < 1e-14,
+            "k = {k}: {d:?} vs {expect}"
+        );
+    }
+    // Stretched three times one way: (3 − 1) / √(2 · 10).
+    let stretched = moved(&grid, |p| DVec3::new(3.0 * p.x, p.y, p.z));
+    let d = distortion(&gg, grid.faces(), stretched.positions());
+    assert!((d.max - 2.0 / 20f64.sqrt()).abs() < 1e-14, "{d:?}");
+    // Collapsed to a segment: the largest value, 1/√2.
+    let j = DMat3::from_cols(DVec3::X, DVec3::ZERO, DVec3::ZERO);
+    assert!((face_distortion(j, DVec3::Z) - 0.5f64.sqrt()).abs() < 1e-15);
+    assert_eq!(face_distortion(DMat3::ZERO, DVec3::Z), 0.0);
+}
+
+#[test]
+fn a_vertex_pushed_through_an_edge_flips_exactly_the_faces_it_crosses() {
+    // grid(2, 2): vertex 4 is the centre (1/2, 1/2). Pushed to (3/2, 1/2) it crosses the
+    // edges 1–5 and 5–8: faces 3 = [1, 5, 4] and 6 = [4, 5, 8] turn over, the other four
+    // faces around it stay the right way up.
+    let grid = shapes::grid(2, 2);
+    assert_eq!(grid.faces()[3], [1, 5, 4]);
+    assert_eq!(grid.faces()[6], [4, 5, 8]);
+    let g = FaceGeometry::new(&grid);
+    let mut p = grid.positions().to_vec();
+    p[4] = DVec3::new(1.5, 0.5, 0.0);
+    let flips = flipped_faces(&p, grid.faces(), g.normals());
+    assert_eq!(flips.count, 2);
+    assert_eq!(flips.faces, vec![3, 6]);
+    assert_eq!(
+        flipped_faces(grid.positions(), grid.faces(), g.normals()).count,
+        0
+    );
+
+    // The same through Metrics.
+    let row = Metrics::new(&g, grid.faces()).frame(&Sample {
+        frame: 3,
+        t: 0.5,
+        positions: &p,
+        linear: grid.positions(),
+        expected_normals: g.normals(),
+        residual: 0.0,
+    });
+    assert_eq!(row.flipped.faces, vec![3, 6]);
+
+    // A mirrored grid flips every face; the list stops at LISTED_FLIPS.
+    let big = shapes::grid(4, 4);
+    let mirrored = moved(&big, |q| DVec3::new(-q.x, q.y, q.z));
+    let flips = flipped_faces(
+        mirrored.positions(),
+        big.faces(),
+        FaceGeometry::new(&big).normals(),
+    );
+    assert_eq!(flips.count, 32);
+    assert_eq!(flips.faces, (0..LISTED_FLIPS as u32).collect::<Vec<_>>());
+}
+
+#[test]
+fn field_normals_are_the_normals_of_an_embedding_s_jacobians() {
+    let m = shapes::torus(2.0, 0.6, 16, 8);
+    let g = FaceGeometry::new(&m);
+    let own = field_normals(&g, &g.jacobians(m.faces(), m.positions()));
+    for (n, e) in own.iter().zip(g.normals()) {
+        assert!((*n - *e).length() < 1e-13);
+    }
+    let r = rotation(DVec3::new(1.0, 1.0, 0.0), 2.8);
+    let turned = moved(&m, |p| 0.5 * (r * p));
+    let normals = field_normals(&g, &g.jacobians(m.faces(), turned.positions()));
+    for (n, e) in normals.iter().zip(g.normals()) {
+        assert!((*n - r * *e).length() < 1e-12);
+    }
+}
+
+/// The paper's Fig. 7 experiment on a closed bar turned rigidly by 150°.
+#[test]
+fn rigid_turn_keeps_the_poisson_volume_and_collapses_the_linear_one() {
+    let theta = 150f64.to_radians();
+    let axis = DVec3::new(0.0, 0.3, 1.0).normalize();
+    let r = rotation(axis, theta);
+    let source = shapes::bar(12, 24, 0.3, 4.0, true);
+    let target = moved(&source, |p| r * p + DVec3::new(1.0, 2.0, 0.0));
+    let interp = Interpolator::new(
+        vec![
+            Model {
+                name: "source".into(),
+                mesh: source.clone(),
+            },
+            Model {
+                name: "target".into(),
+                mesh: target,
+            },
+        ],
+        &MorphOptions::default(),
+    )
+    .unwrap();
+    let geometry = interp.geometry();
+    let metrics = Metrics::new(geometry, source.faces());
+    let ts = [0.0, 0.25, 0.5, 0.75, 1.0];
+    let rows: Vec<FrameMetrics> = ts
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| {
+            let spec = FrameSpec::pair(0, 1, t);
+            let frame = interp.frame(&spec).unwrap();
+            let linear = interp.linear_positions(&spec);
+            // The field the solve aims at: the source turned by tθ.
+            let rt = rotation(axis, t * theta);
+            let exact = moved(&source, |p| rt * p);
+            let expected = field_normals(
+                geometry,
+                &geometry.jacobians(source.faces(), exact.positions()),
+            );
+            metrics.frame(&Sample {
+                frame: i,
+                t,
+                positions: &frame.positions,
+                linear: &linear,
+                expected_normals: &expected,
+                residual: frame.stats.residual,
+            })
+        })
+        .collect();
+    let (v0, a0) = (rows[0].volume, rows[0].area);
+    assert!(v0 > 0.0);
+    for row in &rows {
+        let t = row.t;
+        assert!(
+            (row.volume / v0 - 1.0).abs() < 1e-9,
+            "t = {t}: {}",
+            row.volume / v0
+        );
+        assert!((row.area / a0 - 1.0).abs() < 1e-9, "t = {t}");
+        assert!(row.distortion_max < 1e-7, "t = {t}: {}", row.distortion_max);
+        assert_eq!(row.flipped.count, 0, "t = {t}");
+        // The blend (1 − t) I + t R scales volume by its determinant,
+        // (1 − t)² + t² + 2 t (1 − t) cos θ (1 along the axis, |(1 − t) + t e^{iθ}|² across).
+        let det = (1.0 - t).powi(2) + t * t + 2.0 * t * (1.0 - t) * theta.cos();
+        assert!((row.linear_volume / v0 - det).abs() < 1e-12, "t = {t}");
+    }
+    let half = rows[2].linear_volume / v0;
+    assert!(
+        (half - 75f64.to_radians().cos().powi(2)).abs() < 1e-12,
+        "{half}"
+    );
+    assert!((half - 0.06699).abs() < 1e-5);
+    // Checked against the domain's normals instead, the turned frame looks flipped: for a morph
+    // the expected normals must come from the target field.
+    let end = interp.frame(&FrameSpec::pair(0, 1, 1.0)).unwrap();
+    assert!(flipped_faces(&end.positions, source.faces(), geometry.normals()).count > 0);
+}
