@@ -1,0 +1,11 @@
+//! Fuzz the off reader through the entry point `read_mesh` uses.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+#[path = "common.rs"]
+mod common;
+
+fuzz_target!(|data: &[u8]| {
+    common::check(data, psi_io::FileKind::Off, "fuzz.off");
+});
