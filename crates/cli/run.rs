@@ -42,6 +42,9 @@ pub fn execute(
     let report = prepared
         .run(selection, threads, config_text, console)
         .map_err(pipeline_failure)?;
+    for summary in &report.summaries {
+        console.info(summary);
+    }
     console.info(&format!(
         "wrote frames {}..{} ({} files) to {} in {:.1} s; manifest {}",
         report.frames.start,

@@ -153,6 +153,9 @@ pub struct Frame {
     pub positions: Vec<DVec3>,
     /// What the solve achieved (zero for the linear method).
     pub stats: SolveStats,
+    /// The target gradient field `G_T` the frame was solved for, one matrix per face (`None`
+    /// for the linear method, which solves nothing).
+    pub field: Option<Vec<DMat3>>,
 }
 
 /// Why an interpolator could not be built or a frame computed.
@@ -402,14 +405,16 @@ impl Interpolator {
                 .map(|positions| Frame {
                     positions,
                     stats: SolveStats::default(),
+                    field: None,
                 })
                 .collect());
         };
         let n = self.models[0].mesh.vertex_count();
         let faces = self.models[0].mesh.faces();
-        let b: Vec<Vec<DVec3>> = specs
+        let fields: Vec<Vec<DMat3>> = specs.iter().map(|spec| self.gradients(spec)).collect();
+        let b: Vec<Vec<DVec3>> = fields
             .iter()
-            .map(|spec| self.geometry.divergence(faces, &self.gradients(spec), n))
+            .map(|g| self.geometry.divergence(faces, g, n))
             .collect();
         let mut x = linear.clone();
         let stats = if self.factor_batches() {
@@ -426,12 +431,18 @@ impl Interpolator {
             stats
         };
         let mut frames = Vec::with_capacity(specs.len());
-        for ((mut positions, lin), stats) in x.into_iter().zip(&linear).zip(stats) {
+        for (((mut positions, lin), stats), field) in
+            x.into_iter().zip(&linear).zip(stats).zip(fields)
+        {
             translate(solver, &mut positions, lin);
             if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
                 return Err(MorphError::NonFiniteResult { vertex });
             }
-            frames.push(Frame { positions, stats });
+            frames.push(Frame {
+                positions,
+                stats,
+                field: Some(field),
+            });
         }
         Ok(frames)
     }

@@ -8,13 +8,17 @@
 //! after the last frame. Built-ins are chosen by name in [`exporters`].
 
 use std::collections::BTreeMap;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
+use glam::DMat3;
 use psi_config::{MeshFormat, OutputPlan, PreviewPlan};
 use psi_io::{Attributes, FileKind, PlyOptions};
 use psi_mesh::DVec3;
+use psi_metrics::{FrameMetrics, Metrics, Sample, Surface, Thresholds};
 use psi_morph::SolveStats;
+use psi_ops::FaceGeometry;
 use psi_render::{Camera, CameraSettings, Projection, Style};
 
 use crate::PipelineError;
@@ -43,6 +47,8 @@ pub struct SolvedFrame<'a> {
     pub linear: &'a [DVec3],
     /// What the solve achieved.
     pub stats: SolveStats,
+    /// The target gradient field the frame was solved for (`None` for the linear method).
+    pub field: Option<&'a [DMat3]>,
 }
 
 /// One way of exporting frames.
@@ -59,9 +65,19 @@ pub trait Exporter: Send + Sync {
         Ok(())
     }
 
-    /// Sequence-level files, once every frame is exported (complete runs only).
-    fn finish(&self) -> Result<Vec<Artifact>, PipelineError> {
+    /// Sequence-level files, once the selected `frames` are exported; `complete` tells
+    /// whether they are the whole sequence.
+    fn finish(
+        &self,
+        _frames: &Range<usize>,
+        _complete: bool,
+    ) -> Result<Vec<Artifact>, PipelineError> {
         Ok(Vec::new())
+    }
+
+    /// A one-line summary for the end of the run, if the exporter has one.
+    fn summary(&self) -> Option<String> {
+        None
     }
 }
 
@@ -75,6 +91,8 @@ pub struct ExportContext {
     pub bounds: (DVec3, DVec3),
     /// Number of frames in the sequence.
     pub frame_count: usize,
+    /// The domain's per-face geometry (for metrics).
+    pub geometry: Arc<FaceGeometry>,
 }
 
 /// The exporters an output plan asks for, in the order their files are listed.
@@ -99,6 +117,13 @@ pub fn exporters(
     }
     if let Some(preview) = &output.preview {
         out.push(Box::new(PreviewExporter::new(preview, ctx)?));
+    }
+    if output.metrics {
+        out.push(Box::new(MetricsExporter {
+            geometry: ctx.geometry.clone(),
+            faces: ctx.faces.clone(),
+            rows: Mutex::new(BTreeMap::new()),
+        }));
     }
     if let Some(words) = &output.command {
         out.push(Box::new(CommandExporter {
@@ -280,7 +305,14 @@ impl Exporter for PreviewExporter {
         Ok(files)
     }
 
-    fn finish(&self) -> Result<Vec<Artifact>, PipelineError> {
+    fn finish(
+        &self,
+        _frames: &Range<usize>,
+        complete: bool,
+    ) -> Result<Vec<Artifact>, PipelineError> {
+        if !complete {
+            return Ok(Vec::new());
+        }
         let kept = self
             .kept
             .lock()
@@ -310,6 +342,87 @@ impl Exporter for PreviewExporter {
             });
         }
         Ok(files)
+    }
+}
+
+/// Size of `report.png`.
+const REPORT_SIZE: (u32, u32) = (960, 720);
+
+/// Per-frame metrics: `metrics.csv` (every selected frame) and `report.png` (complete runs).
+struct MetricsExporter {
+    geometry: Arc<FaceGeometry>,
+    faces: Arc<Vec<[u32; 3]>>,
+    rows: Mutex<BTreeMap<usize, FrameMetrics>>,
+}
+
+impl MetricsExporter {
+    fn rows(&self) -> Result<Vec<FrameMetrics>, PipelineError> {
+        let rows = self
+            .rows
+            .lock()
+            .map_err(|_| PipelineError::Internal("a metrics worker panicked".into()))?;
+        Ok(rows.values().cloned().collect())
+    }
+}
+
+impl Exporter for MetricsExporter {
+    fn name(&self) -> &'static str {
+        "metrics"
+    }
+
+    fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
+        let expected = match frame.field {
+            Some(field) => psi_metrics::field_normals(&self.geometry, field),
+            None => self.geometry.normals().to_vec(),
+        };
+        let row = Metrics::new(&self.geometry, &self.faces).frame(&Sample {
+            frame: frame.index,
+            t: frame.t,
+            positions: frame.positions,
+            linear: frame.linear,
+            expected_normals: &expected,
+            residual: frame.stats.residual,
+        });
+        if let Ok(mut rows) = self.rows.lock() {
+            rows.insert(frame.index, row);
+        }
+        Ok(Vec::new())
+    }
+
+    fn finish(
+        &self,
+        frames: &Range<usize>,
+        complete: bool,
+    ) -> Result<Vec<Artifact>, PipelineError> {
+        let rows = self.rows()?;
+        let name = if complete {
+            "metrics.csv".to_string()
+        } else {
+            format!("metrics.frames-{}-{}.csv", frames.start, frames.end)
+        };
+        let mut files = vec![Artifact {
+            path: PathBuf::from(name),
+            bytes: psi_metrics::csv(&rows, Surface::of(&self.faces)).into_bytes(),
+        }];
+        if complete {
+            let (w, h) = REPORT_SIZE;
+            let rgb = psi_metrics::report_png_rgb(&rows, &Thresholds::default(), w, h)
+                .map_err(|e| PipelineError::Internal(format!("drawing report.png failed: {e}")))?;
+            let rgba: Vec<u8> = rgb
+                .chunks_exact(3)
+                .flat_map(|p| [p[0], p[1], p[2], 255])
+                .collect();
+            files.push(Artifact {
+                path: PathBuf::from("report.png"),
+                bytes: psi_io::encode_png_rgba8(w, h, &rgba)?,
+            });
+        }
+        Ok(files)
+    }
+
+    fn summary(&self) -> Option<String> {
+        let rows = self.rows().ok()?;
+        (!rows.is_empty()).then(|| psi_metrics::summary(&rows))
     }
 }
 

@@ -177,6 +177,7 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
         attributes: Arc::new(reference.loaded.attributes.clone()),
         bounds,
         frame_count: plan.sequence.frames,
+        geometry: Arc::new(interpolator.geometry().clone()),
     };
     let exporters = exporters(&plan.output, &ctx)?;
     Ok(Prepared {
@@ -199,6 +200,8 @@ pub struct RunReport {
     pub files: Vec<PathBuf>,
     /// The manifest's file name.
     pub manifest: PathBuf,
+    /// One-line summaries of the exporters (the metrics' worst frame and volume range).
+    pub summaries: Vec<String>,
 }
 
 /// The file stem of frame `i` of `total`: four digits, more when there are 10,000 frames or
@@ -290,12 +293,12 @@ impl Prepared {
         });
         result?;
         let complete = range == (0..total);
-        if complete {
-            for exporter in &self.exporters {
-                for artifact in exporter.finish()? {
-                    written.push(write_artifact(out, &artifact)?);
-                }
+        let mut summaries = Vec::new();
+        for exporter in &self.exporters {
+            for artifact in exporter.finish(&range, complete)? {
+                written.push(write_artifact(out, &artifact)?);
             }
+            summaries.extend(exporter.summary());
         }
         let manifest_name = if complete {
             PathBuf::from("manifest.json")
@@ -313,6 +316,7 @@ impl Prepared {
             frames: range,
             files: written.into_iter().map(|f| f.path).collect(),
             manifest: manifest_name,
+            summaries,
         })
     }
 
@@ -348,6 +352,7 @@ impl Prepared {
                     positions: &frame.positions,
                     linear: &linear,
                     stats: frame.stats,
+                    field: frame.field.as_deref(),
                 };
                 let mut files = Vec::new();
                 for exporter in &self.exporters {
