@@ -47,6 +47,9 @@ pub struct RunArgs {
     /// Only shard I of N (1-based), for array jobs: the union of all shards equals one run.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     pub shard: Option<(usize, usize)>,
+    /// Write to this folder instead of the config's `[output] dir`.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
     /// Thread and output options.
     #[command(flatten)]
     pub common: Common,

@@ -12,7 +12,10 @@ use crate::report::Console;
 pub fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
     let console = Console::new(args.common.quiet);
     let text = std::fs::read_to_string(&args.config).unwrap_or_default();
-    let plan = psi_config::load(&args.config)?;
+    let mut plan = psi_config::load(&args.config)?;
+    if let Some(out) = &args.out {
+        plan.output.dir = std::path::absolute(out)?;
+    }
     execute(
         &plan,
         &text,
@@ -36,6 +39,9 @@ pub fn execute(
     let threads = common.thread_count();
     let start = std::time::Instant::now();
     let prepared = psi_pipeline::prepare(plan, threads).map_err(pipeline_failure)?;
+    for note in &prepared.notes {
+        console.info(&format!("note: {note}"));
+    }
     for w in &prepared.warnings {
         console.warn(w);
     }

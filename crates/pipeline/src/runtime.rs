@@ -80,8 +80,10 @@ pub struct Prepared {
     pub plan: Plan,
     /// The models (and the edited mesh last, when there is one).
     pub inputs: Vec<Input>,
-    /// Warnings worth showing (degenerate faces, triangulated polygons, …).
+    /// Warnings worth showing (degenerate faces, faces blended linearly, …).
     pub warnings: Vec<String>,
+    /// What the readers noted about the inputs (triangulated polygons, skipped elements, …).
+    pub notes: Vec<String>,
     interpolator: Interpolator,
     blender: Box<dyn Blender>,
     composer: Option<Box<dyn Composer>>,
@@ -100,7 +102,7 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
         files.push(("edited".to_string(), d.edited.clone()));
     }
     let inputs = load_inputs(&files, threads)?;
-    let mut warnings: Vec<String> = inputs
+    let notes: Vec<String> = inputs
         .iter()
         .flat_map(|i| {
             i.loaded
@@ -109,6 +111,7 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
                 .map(move |n| format!("{}: {n}", i.path.display()))
         })
         .collect();
+    let mut warnings = Vec::new();
     let reference = &inputs[0];
     let member = memberships(&plan.regions, reference)?;
     let translation = match &plan.method.translation {
@@ -184,6 +187,7 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
         plan: plan.clone(),
         inputs,
         warnings,
+        notes,
         interpolator,
         blender,
         composer,

@@ -1,0 +1,92 @@
+//! Helpers: the `psi` binary, temporary folders, the shared data folder, file comparisons.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The shared data folder (`PSI_DATA`, or `../shared/data` beside the repository), if present.
+pub fn data() -> Option<PathBuf> {
+    let dir = std::env::var_os("PSI_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("../shared/data"));
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "skipped: no shared data at {} (set PSI_DATA)",
+            dir.display()
+        );
+        None
+    }
+}
+
+/// Runs `psi` with `args` in `cwd`.
+pub fn psi(cwd: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_psi"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the psi binary runs")
+}
+
+/// stderr as text, with `dir` replaced by `<tmp>` and the repository by `<repo>`.
+pub fn stderr(out: &Output, dir: &Path) -> String {
+    let text = String::from_utf8_lossy(&out.stderr).into_owned();
+    text.replace(&dir.display().to_string(), "<tmp>")
+        .replace(&root().display().to_string(), "<repo>")
+}
+
+/// stdout as text, with `dir` replaced by `<tmp>` and the repository by `<repo>`.
+pub fn stdout(out: &Output, dir: &Path) -> String {
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    text.replace(&dir.display().to_string(), "<tmp>")
+        .replace(&root().display().to_string(), "<repo>")
+}
+
+/// Every file under `dir` (relative path → bytes).
+pub fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(base: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for entry in std::fs::read_dir(dir).expect("readable folder") {
+            let path = entry.expect("entry").path();
+            if path.is_dir() {
+                walk(base, &path, out);
+            } else {
+                let rel = path.strip_prefix(base).expect("under base").to_path_buf();
+                out.insert(rel, std::fs::read(&path).expect("readable file"));
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    if dir.is_dir() {
+        walk(dir, dir, &mut out);
+    }
+    out
+}
+
+/// A config from one of `configs/`, copied into `dir` with its output folder set to
+/// `dir/out`, and the number of frames replaced by `frames`.
+pub fn config_copy(name: &str, dir: &Path, frames: usize) -> PathBuf {
+    let src = root().join("configs").join(name);
+    let text = std::fs::read_to_string(&src).expect("bundled config");
+    let meshes = root().join("configs/meshes");
+    let mut out = String::new();
+    for line in text.lines() {
+        let line = if line.starts_with("frames = ") {
+            format!("frames = {frames}")
+        } else if line.starts_with("dir = ") {
+            "dir = \"out\"".to_string()
+        } else {
+            line.replace("\"meshes/", &format!("\"{}/", meshes.display()))
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    let path = dir.join(name);
+    std::fs::write(&path, out).expect("writable temp folder");
+    path
+}
