@@ -7,6 +7,7 @@ use psi_mesh::{Mismatch, TriMesh, check_correspondence};
 use psi_ops::{FaceGeometry, PoissonSolver, SolveError, SolveStats, SolverKind};
 
 use crate::FaceTransforms;
+use crate::branches::RotationBranch;
 
 /// How in-between shapes are made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -44,6 +45,9 @@ pub struct MorphOptions {
     pub translation: Translation,
     /// Cholesky (default) or conjugate gradient.
     pub solver: SolverKind,
+    /// Which branch of each face's rotation the pairs follow: the paper's shortest one (default)
+    /// or one continuous across neighbouring faces ([`crate::branches`]).
+    pub rotation: RotationBranch,
 }
 
 impl Default for MorphOptions {
@@ -53,6 +57,7 @@ impl Default for MorphOptions {
             method: Method::Poisson,
             translation: Translation::Barycenter,
             solver: SolverKind::Cholesky,
+            rotation: RotationBranch::Shortest,
         }
     }
 }
@@ -151,10 +156,13 @@ impl FrameSpec {
 pub struct Frame {
     /// Vertex positions, in the models' vertex order.
     pub positions: Vec<DVec3>,
+    /// The vertex-wise linear blend of the same spec (the linear method's result, and what the
+    /// translation rule and anchors follow).
+    pub linear: Vec<DVec3>,
     /// What the solve achieved (zero for the linear method).
     pub stats: SolveStats,
-    /// The target gradient field `G_T` the frame was solved for, one matrix per face (`None`
-    /// for the linear method, which solves nothing).
+    /// The target gradient field `G_T` the frame was solved for, one matrix per face; only
+    /// from [`Interpolator::frames_with_fields`], and never for the linear method.
     pub field: Option<Vec<DMat3>>,
 }
 
@@ -232,7 +240,9 @@ pub struct Interpolator {
     geometry: FaceGeometry,
     solver: Option<PoissonSolver>,
     jacobians: Vec<OnceLock<Vec<DMat3>>>,
+    corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     transforms: Vec<OnceLock<FaceTransforms>>,
+    rotation: RotationBranch,
     warnings: Vec<String>,
 }
 
@@ -296,7 +306,9 @@ impl Interpolator {
         let k = models.len();
         Ok(Self {
             jacobians: (0..k).map(|_| OnceLock::new()).collect(),
+            corners: (0..k).map(|_| OnceLock::new()).collect(),
             transforms: (0..k * k).map(|_| OnceLock::new()).collect(),
+            rotation: options.rotation,
             models,
             geometry,
             solver,
@@ -334,13 +346,13 @@ impl Interpolator {
         &self.warnings
     }
 
-    /// Computes the transforms of the given `(source, target)` model pairs and the Jacobians of
-    /// every model now rather than on first use, and returns warnings about faces that have no
+    /// Computes the transforms of the given `(source, target)` model pairs and the divergence
+    /// terms of every model now rather than on first use, and returns warnings about faces that have no
     /// transform (degenerate in the source) and are blended linearly.
     pub fn prepare(&self, pairs: &[(usize, usize)]) -> Result<Vec<String>, MorphError> {
         let mut warnings = Vec::new();
         for k in 0..self.models.len() {
-            self.jacobian_field(k);
+            self.corner_field(k);
         }
         for &(s, t) in pairs {
             self.check_model("source", s)?;
@@ -359,7 +371,8 @@ impl Interpolator {
         Ok(warnings)
     }
 
-    /// The per-face transforms from model `s` to model `t` (computed on first use).
+    /// The per-face transforms from model `s` to model `t` (computed on first use), with the
+    /// rotation branches of [`MorphOptions::rotation`].
     ///
     /// # Panics
     /// If `s` or `t` is not a model index.
@@ -369,7 +382,8 @@ impl Interpolator {
             if s == t {
                 FaceTransforms::identity(self.models[s].mesh.face_count())
             } else {
-                FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh)
+                let shortest = FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh);
+                self.rotation.choose(self.models[s].mesh.faces(), shortest)
             }
         })
     }
@@ -385,64 +399,96 @@ impl Interpolator {
         })
     }
 
+    /// The divergence terms of model `k`: per face `T` and corner `c`, `A_T J_T(V_k) ∇φ_c`
+    /// (computed on first use). A field `G_T = M_T J_T(V_k)` then has the divergence
+    /// `b_i = Σ_{T ∋ i} M_T · (A_T J_T(V_k) ∇φ_i)`, without forming `G`.
+    fn corner_field(&self, k: usize) -> &[[DVec3; 3]] {
+        self.corners[k].get_or_init(|| {
+            let m = &self.models[k].mesh;
+            let g = &self.geometry;
+            m.faces()
+                .iter()
+                .enumerate()
+                .map(|(f, &tri)| {
+                    let j = g.jacobian(f, tri, m.positions()) * g.areas()[f];
+                    g.gradients()[f].map(|grad| j * grad)
+                })
+                .collect()
+        })
+    }
+
     /// Computes one frame.
     pub fn frame(&self, spec: &FrameSpec) -> Result<Frame, MorphError> {
         let mut frames = self.frames(std::slice::from_ref(spec))?;
         Ok(frames.remove(0))
     }
 
-    /// Computes several frames. With Cholesky all frames are solved in one pass over the factor;
-    /// with conjugate gradient each frame is warm-started from the previous one in the slice
-    /// (so the result of CG depends on how frames are grouped; Cholesky's does not).
+    /// Computes several frames. With Cholesky, frames go through the factor
+    /// [`FRAMES_PER_PANEL`](psi_ops::FRAMES_PER_PANEL) at a time, and each frame's result is the
+    /// same bits however the frames are grouped; with conjugate gradient each frame is
+    /// warm-started from the previous one in the slice (so CG's result depends on the grouping).
+    /// Memory stays that of a few frames however many are asked for at once.
     pub fn frames(&self, specs: &[FrameSpec]) -> Result<Vec<Frame>, MorphError> {
+        self.compute(specs, false)
+    }
+
+    /// [`Interpolator::frames`], keeping each frame's target gradient field in
+    /// [`Frame::field`] (for metrics that compare the result with what was asked for).
+    pub fn frames_with_fields(&self, specs: &[FrameSpec]) -> Result<Vec<Frame>, MorphError> {
+        self.compute(specs, true)
+    }
+
+    fn compute(&self, specs: &[FrameSpec], keep_fields: bool) -> Result<Vec<Frame>, MorphError> {
         for spec in specs {
             self.validate(spec)?;
         }
-        let linear: Vec<Vec<DVec3>> = specs.iter().map(|s| self.linear_positions(s)).collect();
         let Some(solver) = &self.solver else {
-            return Ok(linear
-                .into_iter()
-                .map(|positions| Frame {
-                    positions,
-                    stats: SolveStats::default(),
-                    field: None,
+            return Ok(specs
+                .iter()
+                .map(|spec| {
+                    let linear = self.linear_positions(spec);
+                    Frame {
+                        positions: linear.clone(),
+                        linear,
+                        stats: SolveStats::default(),
+                        field: None,
+                    }
                 })
                 .collect());
         };
-        let n = self.models[0].mesh.vertex_count();
-        let faces = self.models[0].mesh.faces();
-        let fields: Vec<Vec<DMat3>> = specs.iter().map(|spec| self.gradients(spec)).collect();
-        let b: Vec<Vec<DVec3>> = fields
-            .iter()
-            .map(|g| self.geometry.divergence(faces, g, n))
-            .collect();
-        let mut x = linear.clone();
-        let stats = if self.factor_batches() {
-            solver.solve(&b, &mut x)?
-        } else {
-            let mut stats = Vec::with_capacity(specs.len());
-            for i in 0..specs.len() {
-                let (done, rest) = x.split_at_mut(i);
-                if let Some(previous) = done.last() {
-                    warm_start(solver, previous, &mut rest[0]);
+        let mut frames: Vec<Frame> = Vec::with_capacity(specs.len());
+        for chunk in specs.chunks(psi_ops::FRAMES_PER_PANEL) {
+            let linear: Vec<Vec<DVec3>> = chunk.iter().map(|s| self.linear_positions(s)).collect();
+            let (b, fields): (Vec<Vec<DVec3>>, Vec<Option<Vec<DMat3>>>) =
+                chunk.iter().map(|s| self.assemble(s, keep_fields)).unzip();
+            let mut x = linear.clone();
+            let stats = if self.factor_batches() {
+                solver.solve(&b, &mut x)?
+            } else {
+                let mut stats = Vec::with_capacity(chunk.len());
+                for i in 0..chunk.len() {
+                    let (done, rest) = x.split_at_mut(i);
+                    if let Some(previous) = done.last().or(frames.last().map(|f| &f.positions)) {
+                        warm_start(solver, previous, &mut rest[0]);
+                    }
+                    stats.extend(solver.solve(&b[i..=i], &mut rest[..1])?);
                 }
-                stats.extend(solver.solve(&b[i..=i], &mut rest[..1])?);
+                stats
+            };
+            for (((mut positions, linear), stats), field) in
+                x.into_iter().zip(linear).zip(stats).zip(fields)
+            {
+                translate(solver, &mut positions, &linear);
+                if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
+                    return Err(MorphError::NonFiniteResult { vertex });
+                }
+                frames.push(Frame {
+                    positions,
+                    linear,
+                    stats,
+                    field,
+                });
             }
-            stats
-        };
-        let mut frames = Vec::with_capacity(specs.len());
-        for (((mut positions, lin), stats), field) in
-            x.into_iter().zip(&linear).zip(stats).zip(fields)
-        {
-            translate(solver, &mut positions, lin);
-            if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
-                return Err(MorphError::NonFiniteResult { vertex });
-            }
-            frames.push(Frame {
-                positions,
-                stats,
-                field: Some(field),
-            });
         }
         Ok(frames)
     }
@@ -551,44 +597,71 @@ impl Interpolator {
         out
     }
 
-    /// The target gradient `G_T` of every face for a spec.
-    fn gradients(&self, spec: &FrameSpec) -> Vec<DMat3> {
-        let faces = self.models[0].mesh.faces();
-        let reference = self.jacobian_field(0);
-        let edit = spec.edit.filter(|e| e.weight != 0.0).map(|e| {
-            (
-                self.pair(0, e.model),
-                self.jacobian_field(e.model),
-                e.weight,
-            )
+    /// The right-hand side of a spec (the divergence of its target field) and, when asked,
+    /// the field itself.
+    fn assemble(&self, spec: &FrameSpec, keep_field: bool) -> (Vec<DVec3>, Option<Vec<DMat3>>) {
+        let mesh = &self.models[0].mesh;
+        let faces = mesh.faces();
+        let corners: Vec<&[[DVec3; 3]]> = (0..self.models.len())
+            .map(|k| self.corner_field(k))
+            .collect();
+        let mut b = vec![DVec3::ZERO; mesh.vertex_count()];
+        let mut field = keep_field.then(|| vec![DMat3::ZERO; faces.len()]);
+        self.field_terms(spec, |f, m, k| {
+            let tri = faces[f];
+            for (c, term) in corners[k][f].iter().enumerate() {
+                b[tri[c] as usize] += m * *term;
+            }
+            if let Some(field) = &mut field {
+                let model = self.models[k].mesh.positions();
+                field[f] += m * self.geometry.jacobian(f, tri, model);
+            }
         });
+        (b, field)
+    }
+
+    /// The target field of a spec, face by face, as terms: `sink(f, M, k)` adds `M · J_f(V_k)`
+    /// to face `f`'s target gradient `G_f`. A face with a transform gives one term; a face
+    /// without one (degenerate in a source model) is blended linearly, one term per model.
+    fn field_terms(&self, spec: &FrameSpec, mut sink: impl FnMut(usize, DMat3, usize)) {
+        let faces = self.models[0].mesh.faces();
+        let scaled = |w: f64| DMat3::from_diagonal(DVec3::splat(w));
+        let edit = spec
+            .edit
+            .filter(|e| e.weight != 0.0)
+            .map(|e| (self.pair(0, e.model), e.model, e.weight));
+        // The linear terms of an edit: + w (J_e − J_r).
+        let linear_edit = |f: usize, sink: &mut dyn FnMut(usize, DMat3, usize)| {
+            if let Some((_, e, w)) = edit {
+                sink(f, scaled(w), e);
+                sink(f, scaled(-w), 0);
+            }
+        };
         match &spec.mix {
             Mix::Pair { source, target, h } => {
                 let (s, t) = (*source, *target);
                 let tr = self.pair(s, t);
-                let (js, jt) = (self.jacobian_field(s), self.jacobian_field(t));
                 // With an edit the morph's transform acts after the edit, in the reference's
                 // frame: G = H_h(s→t) · H(r→s) · D_w · J(V_r).
                 let to_source = edit.map(|_| self.pair(0, s));
-                (0..faces.len())
-                    .map(|f| {
-                        let hf = h.face(faces[f]);
-                        let singular = tr.is_singular(f)
-                            || to_source.is_some_and(|p| p.is_singular(f))
-                            || edit.is_some_and(|(d, _, _)| d.is_singular(f));
-                        if singular {
-                            let g = js[f] * (1.0 - hf) + jt[f] * hf;
-                            return g + edit
-                                .map_or(DMat3::ZERO, |(_, je, w)| (je[f] - reference[f]) * w);
+                for f in 0..faces.len() {
+                    let hf = h.face(faces[f]);
+                    let singular = tr.is_singular(f)
+                        || to_source.is_some_and(|p| p.is_singular(f))
+                        || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+                    if singular {
+                        sink(f, scaled(1.0 - hf), s);
+                        sink(f, scaled(hf), t);
+                        linear_edit(f, &mut sink);
+                        continue;
+                    }
+                    match (edit, to_source) {
+                        (Some((d, _, w)), Some(p)) => {
+                            sink(f, tr.at(f, hf) * p.full(f) * d.at(f, w), 0);
                         }
-                        match (edit, to_source) {
-                            (Some((d, _, w)), Some(p)) => {
-                                tr.at(f, hf) * p.full(f) * d.at(f, w) * reference[f]
-                            }
-                            _ => tr.at(f, hf) * js[f],
-                        }
-                    })
-                    .collect()
+                        _ => sink(f, tr.at(f, hf), s),
+                    }
+                }
             }
             Mix::Blend { weights } => {
                 let active: Vec<(usize, f64)> = weights
@@ -599,31 +672,28 @@ impl Interpolator {
                     .collect();
                 let pairs: Vec<(&FaceTransforms, f64)> =
                     active.iter().map(|&(k, w)| (self.pair(0, k), w)).collect();
-                (0..faces.len())
-                    .map(|f| {
-                        let singular = pairs.iter().any(|(p, _)| p.is_singular(f))
-                            || edit.is_some_and(|(d, _, _)| d.is_singular(f));
-                        if singular {
-                            let mut g = DMat3::ZERO;
-                            for &(k, w) in &active {
-                                g += self.jacobian_field(k)[f] * w;
-                            }
-                            return g + edit
-                                .map_or(DMat3::ZERO, |(_, je, w)| (je[f] - reference[f]) * w);
+                for f in 0..faces.len() {
+                    let singular = pairs.iter().any(|(p, _)| p.is_singular(f))
+                        || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+                    if singular {
+                        for &(k, w) in &active {
+                            sink(f, scaled(w), k);
                         }
-                        let mut omega = DVec3::ZERO;
-                        let mut stretch = DMat3::ZERO;
-                        for &(p, w) in &pairs {
-                            omega += w * p.rotations()[f];
-                            stretch += p.stretches()[f] * w;
-                        }
-                        let blended = crate::rotation::exp_rotation(omega) * stretch;
-                        match edit {
-                            Some((d, _, w)) => blended * d.at(f, w) * reference[f],
-                            None => blended * reference[f],
-                        }
-                    })
-                    .collect()
+                        linear_edit(f, &mut sink);
+                        continue;
+                    }
+                    let mut omega = DVec3::ZERO;
+                    let mut stretch = DMat3::ZERO;
+                    for &(p, w) in &pairs {
+                        omega += w * p.rotations()[f];
+                        stretch += p.stretches()[f] * w;
+                    }
+                    let blended = crate::rotation::exp_rotation(omega) * stretch;
+                    match edit {
+                        Some((d, _, w)) => sink(f, blended * d.at(f, w), 0),
+                        None => sink(f, blended, 0),
+                    }
+                }
             }
         }
     }

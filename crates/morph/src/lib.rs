@@ -21,6 +21,7 @@
 
 #![deny(missing_docs)]
 
+pub mod branches;
 mod interpolator;
 pub mod rotation;
 mod transforms;

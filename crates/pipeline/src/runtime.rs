@@ -20,6 +20,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crossbeam_channel::bounded;
 use psi_config::{Interpolator as Method, Plan, Rest, Rotation, SolverPlan, Translation};
 use psi_mesh::DVec3;
+use psi_morph::branches::RotationBranch;
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions, SolverKind};
 
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
@@ -130,12 +131,11 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
         }
         None => psi_morph::Translation::Barycenter,
     };
-    if plan.method.rotation == Rotation::Consistent {
-        return Err(PipelineError::Selection(
-            "rotation = \"consistent\" is not available yet; use \"shortest\"".into(),
-        ));
-    }
     let options = MorphOptions {
+        rotation: match plan.method.rotation {
+            Rotation::Shortest => RotationBranch::Shortest,
+            Rotation::Consistent => RotationBranch::Consistent,
+        },
         domain: plan.method.domain,
         method: match plan.method.interpolator {
             Method::Poisson => psi_morph::Method::Poisson,
@@ -338,23 +338,26 @@ impl Prepared {
     ) -> Vec<Result<Done, PipelineError>> {
         let total = self.plan.sequence.frames;
         let specs: Vec<FrameSpec> = group.clone().map(|i| self.spec(i)).collect();
-        let frames = match self.interpolator.frames(&specs) {
+        let computed = if self.plan.output.metrics {
+            self.interpolator.frames_with_fields(&specs)
+        } else {
+            self.interpolator.frames(&specs)
+        };
+        let frames = match computed {
             Ok(f) => f,
             Err(e) => return vec![Err(e.into())],
         };
         group
             .zip(frames)
-            .zip(&specs)
-            .filter(|((i, _), _)| keep.contains(i))
-            .map(|((index, frame), spec)| {
-                let linear = self.interpolator.linear_positions(spec);
+            .filter(|(i, _)| keep.contains(i))
+            .map(|(index, frame)| {
                 let stem = frame_stem(index, total);
                 let solved = SolvedFrame {
                     index,
                     t: frame_time(index, total),
                     stem: &stem,
                     positions: &frame.positions,
-                    linear: &linear,
+                    linear: &frame.linear,
                     stats: frame.stats,
                     field: frame.field.as_deref(),
                 };

@@ -1,0 +1,763 @@
+//! Rotation branches: which way round, and how many times, each face turns.
+//!
+//! [`FaceTransforms::between`] stores each face's rotation as the *shortest* rotation vector
+//! `ω` (`|ω| ≤ π`, see [`crate::rotation::log_rotation`]), and the interpolator turns a face by
+//! `R(hω)`. Every vector `ω + 2πk ω̂` (`k` an integer) is the same rotation at `h = 1`, but a
+//! different path in between. Where a part turns by about half a turn or more, the shortest choice
+//! flips between neighbouring faces (one takes 179° one way, its neighbour 179° the other way) and
+//! the in-between shape tears; where a part turns by more than half a turn the shortest choice
+//! goes the wrong way round.
+//!
+//! [`consistent_rotations`] chooses one branch per face so that neighbouring faces' rotation
+//! vectors are close, by a deterministic traversal of the face adjacency graph ([`FaceGraph`]):
+//!
+//! 1. Faces that have no transform ([`FaceTransforms::is_singular`]) are left out of the graph
+//!    and keep their (zero) vector.
+//! 2. Each connected component of the remaining faces is seeded at its least-turning face
+//!    (smallest `|ω|`, lowest index on ties), which keeps its shortest vector: that face's
+//!    rotation is the best determined one of the component.
+//! 3. From the seed, faces are placed in the order of a maximum spanning tree of the graph with
+//!    edges weighted by rotation similarity (Prim's algorithm; the distance of an edge is the
+//!    chord `min(|q_f − q_g|, |q_f + q_g|)` between the faces' unit quaternions, which does not
+//!    depend on the branch). Each face placed takes the branch nearest to the vector of the face
+//!    it was reached from: for `ω = θ ω̂` and the neighbour's vector `p`, `k = round((ω̂·p − θ) /
+//!    2π)`. Faces that agree best are thus joined first, and a face whose rotation is far from
+//!    all its neighbours' (a flipped or sliver face) is placed last, from its most similar
+//!    neighbour, and cannot steer the branch of the rest.
+//!
+//! The result is exactly the input, bit for bit, on every face whose chosen `k` is 0: a face keeps
+//! its shortest vector whenever `|ω̂·(p − ω)| ≤ π`, in particular whenever its shortest vector
+//! differs from its tree neighbour's by at most π. So on a pair where neighbouring shortest
+//! vectors never differ by that much (no part turns by anything near half a turn) the
+//! consistent choice changes nothing at all.
+//!
+//! *Time.* In a key sequence A → B → C the transforms of B → C are taken relative to B, so
+//! spatial consistency already carries each pair; what is left free is the overall "which way
+//! round" of a component whose least-turning face is itself ambiguous (it turns by more than
+//! [`LARGE_TURN`], e.g. a separate part or a whole body half-turning rigidly at every key). With
+//! a reference field (the consistent vectors of the previous pair A → B), such a seed takes
+//! whichever of its two ways round (`ω` or `ω − 2π ω̂`) is nearer to the reference vector of that
+//! face, so the part keeps turning the way it turned before instead of swinging back; the rest of
+//! the component follows by the traversal. A seed that turns by less than [`LARGE_TURN`] is well
+//! determined and ignores the reference: a genuine reversal of direction between keys stays a
+//! reversal.
+//!
+//! *Extra turns.* No face-local choice can see a rotation beyond a full turn that is not spread
+//! over many faces (a wheel spinning by 400° looks like 40°); [`add_turns`] adds deliberate full
+//! turns to a set of faces, `ω + 2π·turns·ω̂` (the per-region `turns` override).
+//!
+//! *Checks.* [`large_turns`] counts and locates the faces of a pair that turn by more than a
+//! threshold, for `psi check`.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::f64::consts::{PI, TAU};
+use std::fmt;
+
+use glam::{DQuat, DVec3};
+use psi_mesh::{EdgeTopology, TriMesh};
+
+use crate::FaceTransforms;
+
+/// 170° in radians: a face turning by more than this is near the ambiguity of the shortest
+/// representation at 180° (the threshold of [`large_turns`] in `psi check`, and the angle beyond
+/// which a seed face is taken as ambiguous in time by [`consistent_rotations`]).
+pub const LARGE_TURN: f64 = 170.0 * (PI / 180.0);
+
+/// How many face indices a [`TurnReport`] lists.
+const LISTED_FACES: usize = 10;
+
+/// How many patches a [`TurnReport`] describes.
+const LISTED_PATCHES: usize = 5;
+
+/// Which branch `ω + 2πk ω̂` of each face's rotation the interpolation follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RotationBranch {
+    /// The shortest rotation vector of every face (`|ω| ≤ π`), as in the paper; tears where a
+    /// part turns by about half a turn or more.
+    #[default]
+    Shortest,
+    /// Branches continuous across neighbouring faces ([`consistent_rotations`] without a time
+    /// reference); identical to [`RotationBranch::Shortest`] where no part turns near half a turn.
+    Consistent,
+}
+
+impl RotationBranch {
+    /// Applies the choice to transforms with shortest rotation vectors (as made by
+    /// [`FaceTransforms::between`]) on the faces `faces` of the models.
+    ///
+    /// # Panics
+    /// If the face count differs from the transforms'.
+    pub fn choose(self, faces: &[[u32; 3]], mut transforms: FaceTransforms) -> FaceTransforms {
+        if self == RotationBranch::Consistent {
+            let rotations = consistent_rotations(&FaceGraph::new(faces), &transforms, None);
+            transforms.set_rotations(rotations);
+        }
+        transforms
+    }
+}
+
+/// The face adjacency graph: faces as nodes, an edge between two faces that share a manifold
+/// edge (an edge with exactly two faces, [`EdgeTopology::face_adjacency`]). Built once per
+/// connectivity and reused for every pair of models.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FaceGraph {
+    offsets: Vec<usize>,
+    neighbours: Vec<u32>,
+}
+
+impl FaceGraph {
+    /// The graph of a face list.
+    pub fn new(faces: &[[u32; 3]]) -> Self {
+        Self::from_adjacency(faces.len(), EdgeTopology::new(faces).face_adjacency())
+    }
+
+    /// The graph of `face_count` faces with the given adjacent pairs (in any order, repeats
+    /// allowed; a pair of a face with itself is ignored).
+    ///
+    /// # Panics
+    /// If a pair names a face `≥ face_count`.
+    pub fn from_adjacency(face_count: usize, pairs: impl IntoIterator<Item = (u32, u32)>) -> Self {
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); face_count];
+        for (f, g) in pairs {
+            if f != g {
+                lists[f as usize].push(g);
+                lists[g as usize].push(f);
+            }
+        }
+        let mut offsets = Vec::with_capacity(face_count + 1);
+        let mut neighbours = Vec::new();
+        offsets.push(0);
+        for mut list in lists {
+            list.sort_unstable();
+            list.dedup();
+            neighbours.extend(list);
+            offsets.push(neighbours.len());
+        }
+        Self {
+            offsets,
+            neighbours,
+        }
+    }
+
+    /// Number of faces (nodes).
+    pub fn face_count(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// The faces adjacent to face `f`, in increasing order.
+    ///
+    /// # Panics
+    /// If `f` is not a face index.
+    pub fn neighbours(&self, f: usize) -> &[u32] {
+        &self.neighbours[self.offsets[f]..self.offsets[f + 1]]
+    }
+}
+
+/// A candidate tree edge of the traversal: reach `to` from the placed face `from`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Reach {
+    distance: f64,
+    from: u32,
+    to: u32,
+}
+
+impl Eq for Reach {}
+
+impl Ord for Reach {
+    /// Reversed, so that the max-heap pops the smallest distance first; ties by face indices.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .distance
+            .total_cmp(&self.distance)
+            .then_with(|| other.to.cmp(&self.to))
+            .then_with(|| other.from.cmp(&self.from))
+    }
+}
+
+impl PartialOrd for Reach {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// Distance between two rotations given as unit quaternions, independent of their signs.
+fn chord(a: DQuat, b: DQuat) -> f64 {
+    (a - b).length().min((a + b).length())
+}
+
+/// The branch `ω + 2πk ω̂` of `omega` nearest to `target`, with `k` limited to `ks`; `omega`
+/// itself (bit for bit) when that is `k = 0` or when `omega` is zero (no axis).
+fn nearest_branch(omega: DVec3, target: DVec3, ks: (f64, f64)) -> DVec3 {
+    let theta = omega.length();
+    if theta == 0.0 {
+        return omega;
+    }
+    let axis = omega / theta;
+    let k = ((axis.dot(target) - theta) / TAU).round().clamp(ks.0, ks.1);
+    if k == 0.0 {
+        omega
+    } else {
+        axis * (theta + TAU * k)
+    }
+}
+
+/// Rotation vectors, one per face, that are continuous across neighbouring faces: each face's
+/// shortest vector of `transforms` moved to the branch `ω + 2πk ω̂` chosen by the traversal of the
+/// module documentation. Singular faces keep their vector and do not connect their neighbours.
+///
+/// `previous`, the consistent vectors of the preceding pair of a key sequence (one per face),
+/// decides which way round a component turns when its least-turning face turns by more than
+/// [`LARGE_TURN`]; without it such a seed keeps its shortest vector.
+///
+/// Deterministic: the same input gives the same bits. `exp` of every output vector is the input
+/// rotation, so the end points of an interpolation stay exact.
+///
+/// # Panics
+/// If `graph` or `previous` has another face count than `transforms`.
+pub fn consistent_rotations(
+    graph: &FaceGraph,
+    transforms: &FaceTransforms,
+    previous: Option<&[DVec3]>,
+) -> Vec<DVec3> {
+    let m = transforms.face_count();
+    assert_eq!(graph.face_count(), m, "one graph node per face");
+    if let Some(p) = previous {
+        assert_eq!(p.len(), m, "one previous rotation per face");
+    }
+    let shortest = transforms.rotations();
+    let angle: Vec<f64> = shortest.iter().map(|w| w.length()).collect();
+    let quats: Vec<DQuat> = shortest
+        .iter()
+        .map(|&w| DQuat::from_scaled_axis(w))
+        .collect();
+    let usable = |f: usize| !transforms.is_singular(f);
+    let mut out = shortest.to_vec();
+    let mut seen = vec![false; m];
+    let mut placed = vec![false; m];
+    let mut stack = Vec::new();
+    let mut heap = BinaryHeap::new();
+    let reach_from = |f: usize, heap: &mut BinaryHeap<Reach>, placed: &[bool]| {
+        for &g in graph.neighbours(f) {
+            let gu = g as usize;
+            if usable(gu) && !placed[gu] {
+                heap.push(Reach {
+                    distance: chord(quats[f], quats[gu]),
+                    from: f as u32,
+                    to: g,
+                });
+            }
+        }
+    };
+    for start in 0..m {
+        if seen[start] || !usable(start) {
+            continue;
+        }
+        // The component of `start`, and its least-turning face.
+        seen[start] = true;
+        stack.push(start);
+        let mut seed = start;
+        while let Some(f) = stack.pop() {
+            if angle[f] < angle[seed] || (angle[f] == angle[seed] && f < seed) {
+                seed = f;
+            }
+            for &g in graph.neighbours(f) {
+                let g = g as usize;
+                if usable(g) && !seen[g] {
+                    seen[g] = true;
+                    stack.push(g);
+                }
+            }
+        }
+        if let Some(reference) = previous.filter(|_| angle[seed] > LARGE_TURN) {
+            out[seed] = nearest_branch(shortest[seed], reference[seed], (-1.0, 0.0));
+        }
+        placed[seed] = true;
+        reach_from(seed, &mut heap, &placed);
+        while let Some(Reach { from, to, .. }) = heap.pop() {
+            let to = to as usize;
+            if placed[to] {
+                continue;
+            }
+            placed[to] = true;
+            out[to] = nearest_branch(
+                shortest[to],
+                out[from as usize],
+                (f64::NEG_INFINITY, f64::INFINITY),
+            );
+            reach_from(to, &mut heap, &placed);
+        }
+    }
+    out
+}
+
+/// Adds `turns` full turns to the rotation of each face in `faces`: `ω ← ω + 2π·turns·ω̂`, the
+/// same rotation at the end point, turned `turns` more times on the way (negative: fewer, or the
+/// other way round). A zero vector has no axis and is left unchanged.
+///
+/// The override is per face: where the set borders faces without the extra turns, the extra turns
+/// happen across that border, so the set should hold the whole part that turns (a separate
+/// component, or everything beyond a joint).
+///
+/// # Panics
+/// If a face index is out of range.
+pub fn add_turns(rotations: &mut [DVec3], faces: &[u32], turns: i32) {
+    for &f in faces {
+        let w = &mut rotations[f as usize];
+        let theta = w.length();
+        if theta > 0.0 {
+            *w += *w * (TAU * f64::from(turns) / theta);
+        }
+    }
+}
+
+/// A connected group of faces that turn by more than the threshold of a [`TurnReport`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TurnPatch {
+    /// Number of faces in the patch.
+    pub faces: usize,
+    /// The face that turns the most.
+    pub largest_face: u32,
+    /// Its rotation angle, radians.
+    pub max_angle: f64,
+    /// Area-weighted centroid of the patch on the source model.
+    pub centroid: DVec3,
+    /// Lower corner of the patch's bounding box on the source model.
+    pub min: DVec3,
+    /// Upper corner of the patch's bounding box on the source model.
+    pub max: DVec3,
+}
+
+/// Faces of a pair that turn by more than a threshold, and where they are (for `psi check`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TurnReport {
+    /// The threshold, radians.
+    pub threshold: f64,
+    /// Number of faces of the models.
+    pub face_count: usize,
+    /// Number of faces that turn by more than the threshold.
+    pub count: usize,
+    /// The largest rotation angle of any face, radians (0 without faces).
+    pub max_angle: f64,
+    /// Up to 10 of the faces beyond the threshold, the largest angle first (lowest index on
+    /// ties).
+    pub largest: Vec<u32>,
+    /// Number of connected patches (over shared edges) that the faces beyond the threshold form.
+    pub patch_count: usize,
+    /// Up to 5 patches, the largest first (most faces, then largest angle, then lowest face).
+    pub patches: Vec<TurnPatch>,
+}
+
+impl fmt::Display for TurnReport {
+    /// One line, e.g. `5512 of 55152 faces turn by more than 170° (up to 180.0°) in 3 patches:
+    /// 5100 faces around (0.1, 1.2, 0.0), box (…)–(…), most at face 881 (180.0°); …`.
+    fn fmt(&self, out: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let deg = f64::to_degrees;
+        write!(
+            out,
+            "{} of {} faces turn by more than {:.0}° (up to {:.1}°)",
+            self.count,
+            self.face_count,
+            deg(self.threshold),
+            deg(self.max_angle)
+        )?;
+        if self.patch_count == 0 {
+            return Ok(());
+        }
+        write!(
+            out,
+            " in {} patch{}:",
+            self.patch_count,
+            if self.patch_count == 1 { "" } else { "es" }
+        )?;
+        let v = |p: DVec3| format!("({:.4}, {:.4}, {:.4})", p.x, p.y, p.z);
+        for (i, p) in self.patches.iter().enumerate() {
+            write!(
+                out,
+                "{} {} face{} around {}, box {}–{}, most at face {} ({:.1}°)",
+                if i == 0 { "" } else { ";" },
+                p.faces,
+                if p.faces == 1 { "" } else { "s" },
+                v(p.centroid),
+                v(p.min),
+                v(p.max),
+                p.largest_face,
+                deg(p.max_angle)
+            )?;
+        }
+        if self.patch_count > self.patches.len() {
+            write!(out, "; and {} more", self.patch_count - self.patches.len())?;
+        }
+        Ok(())
+    }
+}
+
+/// The faces whose rotation from `source` to `target` (the shortest angle of
+/// [`FaceTransforms::between`], in `[0, π]`) exceeds `threshold` radians, counted and located on
+/// `source`. Use [`LARGE_TURN`] for the warning of `psi check`: such faces are where the shortest
+/// choice may tear and where the consistent choice matters.
+///
+/// # Panics
+/// If the models have different face counts.
+pub fn large_turns(source: &TriMesh, target: &TriMesh, threshold: f64) -> TurnReport {
+    let transforms = FaceTransforms::between(source, target);
+    let angle: Vec<f64> = transforms.rotations().iter().map(|w| w.length()).collect();
+    let m = angle.len();
+    let beyond: Vec<bool> = angle.iter().map(|&a| a > threshold).collect();
+    let by_angle = |a: &u32, b: &u32| {
+        angle[*b as usize]
+            .total_cmp(&angle[*a as usize])
+            .then(a.cmp(b))
+    };
+    let mut largest: Vec<u32> = (0..m as u32).filter(|&f| beyond[f as usize]).collect();
+    let count = largest.len();
+    largest.sort_unstable_by(by_angle);
+    largest.truncate(LISTED_FACES);
+
+    let graph = FaceGraph::new(source.faces());
+    let mut seen = vec![false; m];
+    let mut patches = Vec::new();
+    for start in 0..m {
+        if seen[start] || !beyond[start] {
+            continue;
+        }
+        seen[start] = true;
+        let mut stack = vec![start];
+        let mut members = Vec::new();
+        while let Some(f) = stack.pop() {
+            members.push(f as u32);
+            for &g in graph.neighbours(f) {
+                let g = g as usize;
+                if beyond[g] && !seen[g] {
+                    seen[g] = true;
+                    stack.push(g);
+                }
+            }
+        }
+        patches.push(patch(source, &members, &by_angle, &angle));
+    }
+    let patch_count = patches.len();
+    patches.sort_by(|a, b| {
+        b.faces
+            .cmp(&a.faces)
+            .then(b.max_angle.total_cmp(&a.max_angle))
+            .then(a.largest_face.cmp(&b.largest_face))
+    });
+    patches.truncate(LISTED_PATCHES);
+    TurnReport {
+        threshold,
+        face_count: m,
+        count,
+        max_angle: angle.iter().copied().fold(0.0, f64::max),
+        largest,
+        patch_count,
+        patches,
+    }
+}
+
+/// Describes one patch of faces on `mesh`.
+fn patch(
+    mesh: &TriMesh,
+    members: &[u32],
+    by_angle: &impl Fn(&u32, &u32) -> Ordering,
+    angle: &[f64],
+) -> TurnPatch {
+    let largest_face = *members
+        .iter()
+        .min_by(|a, b| by_angle(a, b))
+        .expect("a patch has a face");
+    let mut weighted = DVec3::ZERO;
+    let mut area = 0.0;
+    let mut plain = DVec3::ZERO;
+    let first = mesh.corners(members[0] as usize)[0];
+    let (mut min, mut max) = (first, first);
+    for &f in members {
+        let corners = mesh.corners(f as usize);
+        let c = (corners[0] + corners[1] + corners[2]) / 3.0;
+        let a = 0.5 * mesh.face_cross(f as usize).length();
+        weighted += a * c;
+        area += a;
+        plain += c;
+        for p in corners {
+            min = min.min(p);
+            max = max.max(p);
+        }
+    }
+    let centroid = if area > 0.0 {
+        weighted / area
+    } else {
+        plain / members.len() as f64
+    };
+    TurnPatch {
+        faces: members.len(),
+        largest_face,
+        max_angle: angle[largest_face as usize],
+        centroid,
+        min,
+        max,
+    }
+}
+
+/// The limit of [`TearCheck`] on edge lengths: a frame's edge may be at most this factor longer
+/// or shorter than the linear blend of its source and target lengths.
+pub const EDGE_RATIO_LIMIT: f64 = 1.5;
+
+/// The limit of [`TearCheck`] on dihedral angles: 30° (in radians) from the linear blend of the
+/// source and target dihedral angles.
+pub const DIHEDRAL_LIMIT: f64 = 30.0 * (PI / 180.0);
+
+/// A tear detector for in-between frames of a pair: compares every edge length and every
+/// dihedral angle of a frame with the linear blend, at the frame's transition value `t`, of the
+/// source's and target's values. A frame without a tear stays near the blend; a tear (neighbouring
+/// faces turning opposite ways round) shows as edges stretched far beyond both models' lengths
+/// and hinges folded far from both models' angles.
+///
+/// The dihedral angle of an edge `(lo, hi)` with faces `f < g` is the signed angle from `f`'s
+/// normal to `g`'s about the direction `hi − lo`, in `(−π, π]`; deviations are wrapped into the
+/// same range. Edges with other than two faces, and hinges with a face degenerate in either model,
+/// are left out of the dihedral measure; edges of zero length in both models, out of the lengths.
+#[derive(Debug, Clone)]
+pub struct TearCheck {
+    edges: Vec<[u32; 2]>,
+    lengths: Vec<(f64, f64)>,
+    hinges: Vec<Hinge>,
+    angles: Vec<(f64, f64)>,
+}
+
+/// An interior edge `(lo, hi)` and the third corners of its two faces.
+#[derive(Debug, Clone, Copy)]
+struct Hinge {
+    lo: u32,
+    hi: u32,
+    left: u32,
+    right: u32,
+}
+
+/// What [`TearCheck::measure`] found in one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TearMeasure {
+    /// The largest factor by which an edge is longer or shorter than the blend (≥ 1).
+    pub max_edge_ratio: f64,
+    /// The mean over edges of that factor's logarithm, `|ln(l / l_blend)|`.
+    pub mean_edge_log: f64,
+    /// Edges beyond [`EDGE_RATIO_LIMIT`].
+    pub edges_beyond: usize,
+    /// The largest dihedral deviation from the blend, radians.
+    pub max_dihedral: f64,
+    /// The mean dihedral deviation, radians.
+    pub mean_dihedral: f64,
+    /// Hinges beyond [`DIHEDRAL_LIMIT`].
+    pub hinges_beyond: usize,
+}
+
+impl TearMeasure {
+    /// True when every edge and hinge is within the limits.
+    pub fn is_within_limits(&self) -> bool {
+        self.edges_beyond == 0 && self.hinges_beyond == 0
+    }
+}
+
+/// The signed dihedral angle of a hinge in `positions`, or `None` if a face is degenerate.
+fn dihedral(positions: &[DVec3], h: Hinge) -> Option<f64> {
+    let p = |v: u32| positions[v as usize];
+    let (a, b) = (p(h.lo), p(h.hi));
+    let axis = (b - a).normalize_or_zero();
+    let n0 = (b - a).cross(p(h.left) - a).normalize_or_zero();
+    let n1 = (p(h.right) - a).cross(b - a).normalize_or_zero();
+    if n0 == DVec3::ZERO || n1 == DVec3::ZERO {
+        return None;
+    }
+    Some(n0.cross(n1).dot(axis).atan2(n0.dot(n1)))
+}
+
+/// `x` wrapped into `(−π, π]`.
+fn wrap(x: f64) -> f64 {
+    let y = x.rem_euclid(TAU);
+    if y > PI { y - TAU } else { y }
+}
+
+impl TearCheck {
+    /// Prepares the check of frames between `source` and `target`, which share their faces.
+    ///
+    /// # Panics
+    /// If the models have different vertex or face counts.
+    pub fn new(source: &TriMesh, target: &TriMesh) -> Self {
+        assert_eq!(
+            source.faces().len(),
+            target.faces().len(),
+            "models must share their faces"
+        );
+        assert_eq!(
+            source.vertex_count(),
+            target.vertex_count(),
+            "models must share their vertices"
+        );
+        let (ps, pt) = (source.positions(), target.positions());
+        let topology = EdgeTopology::new(source.faces());
+        let mut edges = Vec::new();
+        let mut lengths = Vec::new();
+        let mut hinges = Vec::new();
+        let mut angles = Vec::new();
+        let third = |f: u32, e: [u32; 2]| {
+            let tri = source.faces()[f as usize];
+            *tri.iter()
+                .find(|v| !e.contains(v))
+                .expect("a face has a third corner")
+        };
+        for e in topology.edges() {
+            let [lo, hi] = e.vertices;
+            let len = |p: &[DVec3]| (p[hi as usize] - p[lo as usize]).length();
+            let (ls, lt) = (len(ps), len(pt));
+            if ls > 0.0 || lt > 0.0 {
+                edges.push(e.vertices);
+                lengths.push((ls, lt));
+            }
+            if let [f, g] = e.faces[..] {
+                let h = Hinge {
+                    lo,
+                    hi,
+                    left: third(f, e.vertices),
+                    right: third(g, e.vertices),
+                };
+                if let (Some(a), Some(b)) = (dihedral(ps, h), dihedral(pt, h)) {
+                    hinges.push(h);
+                    angles.push((a, b));
+                }
+            }
+        }
+        Self {
+            edges,
+            lengths,
+            hinges,
+            angles,
+        }
+    }
+
+    /// Measures a frame at transition value `t` (positions in the models' vertex order).
+    ///
+    /// # Panics
+    /// If `positions` has too few vertices.
+    pub fn measure(&self, positions: &[DVec3], t: f64) -> TearMeasure {
+        let mut out = TearMeasure {
+            max_edge_ratio: 1.0,
+            mean_edge_log: 0.0,
+            edges_beyond: 0,
+            max_dihedral: 0.0,
+            mean_dihedral: 0.0,
+            hinges_beyond: 0,
+        };
+        for (&[lo, hi], &(ls, lt)) in self.edges.iter().zip(&self.lengths) {
+            let blend = (1.0 - t) * ls + t * lt;
+            let l = (positions[hi as usize] - positions[lo as usize]).length();
+            let ratio = if l > 0.0 && blend > 0.0 {
+                (l / blend).max(blend / l)
+            } else {
+                f64::INFINITY
+            };
+            out.max_edge_ratio = out.max_edge_ratio.max(ratio);
+            out.mean_edge_log += ratio.ln();
+            out.edges_beyond += usize::from(ratio > EDGE_RATIO_LIMIT);
+        }
+        for (&h, &(a, b)) in self.hinges.iter().zip(&self.angles) {
+            // A hinge degenerate in the frame has no angle: count it as folded flat back.
+            let deviation =
+                dihedral(positions, h).map_or(PI, |d| wrap(d - ((1.0 - t) * a + t * b)).abs());
+            out.max_dihedral = out.max_dihedral.max(deviation);
+            out.mean_dihedral += deviation;
+            out.hinges_beyond += usize::from(deviation > DIHEDRAL_LIMIT);
+        }
+        out.mean_edge_log /= self.edges.len().max(1) as f64;
+        out.mean_dihedral /= self.hinges.len().max(1) as f64;
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rotation::exp_rotation;
+    use psi_mesh::shapes;
+
+    fn max_abs(m: glam::DMat3) -> f64 {
+        m.to_cols_array()
+            .iter()
+            .map(|v| v.abs())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn every_branch_is_the_same_rotation() {
+        let w = DVec3::new(0.3, -1.2, 2.1);
+        let axis = w.normalize();
+        for k in [-2.0, -1.0, 1.0, 3.0] {
+            let b = w + axis * (TAU * k);
+            assert!(max_abs(exp_rotation(b) - exp_rotation(w)) < 1e-14, "{k}");
+        }
+    }
+
+    #[test]
+    fn nearest_branch_keeps_k_zero_bitwise_and_flips_near_pi() {
+        let w = DVec3::new(-3.1, 0.0, 0.0);
+        assert_eq!(
+            nearest_branch(w, DVec3::new(-2.0, 0.1, 0.0), (-9.0, 9.0)),
+            w
+        );
+        let other = nearest_branch(w, DVec3::new(3.1, 0.0, 0.0), (-9.0, 9.0));
+        assert!((other - DVec3::new(TAU - 3.1, 0.0, 0.0)).length() < 1e-15);
+        let far = nearest_branch(w, DVec3::new(-9.0, 0.0, 0.0), (-9.0, 9.0));
+        assert!((far - DVec3::new(-3.1 - TAU, 0.0, 0.0)).length() < 1e-14);
+        assert_eq!(
+            nearest_branch(DVec3::ZERO, DVec3::X, (-9.0, 9.0)),
+            DVec3::ZERO
+        );
+    }
+
+    #[test]
+    fn graph_of_a_grid_is_symmetric_and_sorted() {
+        let g = FaceGraph::new(shapes::grid(3, 2).faces());
+        assert_eq!(g.face_count(), 12);
+        for f in 0..g.face_count() {
+            let n = g.neighbours(f);
+            assert!(n.windows(2).all(|w| w[0] < w[1]));
+            for &h in n {
+                assert!(g.neighbours(h as usize).contains(&(f as u32)));
+            }
+        }
+        let repeated = FaceGraph::from_adjacency(3, [(0, 1), (1, 0), (2, 2)]);
+        assert_eq!(repeated.neighbours(0), &[1]);
+        assert!(repeated.neighbours(2).is_empty());
+    }
+
+    #[test]
+    fn tear_check_of_the_models_themselves_is_clean() {
+        let a = shapes::bar(8, 6, 0.5, 3.0, true);
+        let b = shapes::bend_bar(&a, 3.0, 1.0);
+        let check = TearCheck::new(&a, &b);
+        for (t, p) in [(0.0, a.positions()), (1.0, b.positions())] {
+            let m = check.measure(p, t);
+            assert!(
+                m.max_edge_ratio - 1.0 < 1e-12 && m.max_dihedral < 1e-12,
+                "{m:?}"
+            );
+            assert!(m.is_within_limits());
+        }
+        // The source measured as if it were halfway: the bend's hinges are off by half of it.
+        let m = check.measure(a.positions(), 0.5);
+        assert!(
+            m.max_dihedral > 0.0 && m.max_dihedral < DIHEDRAL_LIMIT,
+            "{m:?}"
+        );
+        assert!((wrap(3.0 * PI) - PI).abs() < 1e-12 && (wrap(-PI / 2.0) + PI / 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn turns_add_full_turns_along_the_axis() {
+        let mut w = vec![DVec3::new(0.0, 0.0, 1.0), DVec3::ZERO, DVec3::X];
+        add_turns(&mut w, &[0, 1], 1);
+        assert!((w[0] - DVec3::new(0.0, 0.0, 1.0 + TAU)).length() < 1e-15);
+        assert_eq!(w[1], DVec3::ZERO);
+        assert_eq!(w[2], DVec3::X);
+        add_turns(&mut w, &[0], -2);
+        assert!((w[0] - DVec3::new(0.0, 0.0, 1.0 - TAU)).length() < 1e-14);
+    }
+}
