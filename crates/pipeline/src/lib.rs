@@ -29,7 +29,7 @@ pub mod schedule;
 
 pub use error::PipelineError;
 pub use manifest::FileEntry;
-pub use runtime::{Prepared, RunReport, Selection, frame_stem, prepare};
+pub use runtime::{Prepared, RunReport, Selection, Update, frame_stem, prepare};
 
 /// Where the pipeline reports progress and warnings (a progress bar, plain lines, or nothing).
 pub trait Reporter: Sync {

@@ -14,8 +14,8 @@
 use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 use crossbeam_channel::bounded;
 use psi_config::{Interpolator as Method, Plan, Rest, Rotation, SolverPlan, Translation};
@@ -89,6 +89,11 @@ pub struct Prepared {
     blender: Box<dyn Blender>,
     composer: Option<Box<dyn Composer>>,
     exporters: Vec<Box<dyn Exporter>>,
+    /// The union of the input bounds (what the preview camera frames).
+    bounds: (DVec3, DVec3),
+    /// The files written so far for each frame, kept across runs of this session (watch mode
+    /// regenerates a few frames and still writes the manifest of all of them).
+    written: Mutex<BTreeMap<usize, Vec<FileEntry>>>,
 }
 
 /// Runs the per-model stages of `plan` (load, correspondence check, transform extraction,
@@ -192,7 +197,29 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
         blender,
         composer,
         exporters,
+        bounds,
+        written: Mutex::new(BTreeMap::new()),
     })
+}
+
+/// The outcome of [`Prepared::update`]: the session to use from now on and the frames to
+/// write again.
+pub struct Update {
+    /// The session for the current inputs.
+    pub session: Prepared,
+    /// Frames whose content changed and must be written again (sorted).
+    pub frames: Vec<usize>,
+    /// What changed: `config`, or the names of the models whose files changed.
+    pub changed: Vec<String>,
+}
+
+/// True when the frame of `spec` reads model `k`.
+fn spec_uses(spec: &FrameSpec, k: usize) -> bool {
+    let mixed = match &spec.mix {
+        psi_morph::Mix::Pair { source, target, .. } => *source == k || *target == k,
+        psi_morph::Mix::Blend { weights } => k == 0 || weights.get(k).is_some_and(|w| *w != 0.0),
+    };
+    mixed || spec.edit.is_some_and(|e| e.model == k)
 }
 
 /// What a run did.
@@ -228,6 +255,62 @@ impl Prepared {
         frame_spec(self.blender.as_ref(), self.composer.as_deref(), t)
     }
 
+    /// Re-reads the inputs of `plan` and works out what changed against this session: a new
+    /// config (any difference in the plan) or a new reference or domain model means every frame;
+    /// otherwise only the frames that read a changed model are written again, and the
+    /// exporters' per-frame state (metrics rows, preview tiles) carries over, so that the
+    /// outputs end up as a fresh run on the new inputs would write them. Nothing changed: no
+    /// frames. On error the session comes back unchanged with the error, so the last good
+    /// output stays in place.
+    pub fn update(self, plan: &Plan, threads: usize) -> Result<Update, (Prepared, PipelineError)> {
+        let mut fresh = match prepare(plan, threads) {
+            Ok(p) => p,
+            Err(e) => return Err((self, e)),
+        };
+        let all: Vec<usize> = (0..plan.sequence.frames).collect();
+        if *plan != self.plan {
+            return Ok(Update {
+                session: fresh,
+                frames: all,
+                changed: vec!["config".to_string()],
+            });
+        }
+        let changed: Vec<usize> = (0..fresh.inputs.len())
+            .filter(|&i| fresh.inputs[i].hash != self.inputs[i].hash)
+            .collect();
+        let names = changed
+            .iter()
+            .map(|&i| fresh.inputs[i].name.clone())
+            .collect();
+        if changed.is_empty() {
+            return Ok(Update {
+                session: self,
+                frames: Vec::new(),
+                changed: Vec::new(),
+            });
+        }
+        let everything = changed.contains(&0)
+            || changed.contains(&plan.method.domain)
+            || (plan.output.preview.is_some() && fresh.bounds != self.bounds);
+        let frames = if everything {
+            all
+        } else {
+            fresh.exporters = self.exporters;
+            fresh.written = self.written;
+            all.into_iter()
+                .filter(|&f| {
+                    let spec = fresh.spec(f);
+                    changed.iter().any(|&k| spec_uses(&spec, k))
+                })
+                .collect()
+        };
+        Ok(Update {
+            session: fresh,
+            frames,
+            changed: names,
+        })
+    }
+
     /// The interpolator (per-model work done).
     pub fn interpolator(&self) -> &Interpolator {
         &self.interpolator
@@ -242,8 +325,28 @@ impl Prepared {
         config_text: &str,
         reporter: &dyn Reporter,
     ) -> Result<RunReport, PipelineError> {
+        let range = selection.resolve(self.plan.sequence.frames)?;
+        self.run_frames(&range.collect::<Vec<_>>(), threads, config_text, reporter)
+    }
+
+    /// Computes and writes the given frames (sorted, distinct), then the sequence-level files
+    /// and the manifest. Once this session has written every frame of the sequence (in one run
+    /// or several), the manifest is `manifest.json` and lists every frame's files, with the
+    /// contact sheet, animation and metrics of the whole sequence; before that, a partial run
+    /// of frames `A..B` writes `manifest.frames-A-B.json` and `metrics.frames-A-B.csv`.
+    pub fn run_frames(
+        &self,
+        frames: &[usize],
+        threads: usize,
+        config_text: &str,
+        reporter: &dyn Reporter,
+    ) -> Result<RunReport, PipelineError> {
         let total = self.plan.sequence.frames;
-        let range = selection.resolve(total)?;
+        if frames.windows(2).any(|w| w[0] >= w[1]) || frames.last().is_some_and(|&f| f >= total) {
+            return Err(PipelineError::Internal(
+                "frames to run must be sorted, distinct and in range".into(),
+            ));
+        }
         let out = &self.plan.output.dir;
         for sub in ["frames", "preview"] {
             if sub == "frames" || self.plan.output.preview.is_some() {
@@ -253,13 +356,17 @@ impl Prepared {
                 })?;
             }
         }
-        let groups = groups(&range, self.cg());
+        let groups = groups(frames, self.cg());
+        let keep: Vec<bool> = {
+            let mut keep = vec![false; total];
+            frames.iter().for_each(|&f| keep[f] = true);
+            keep
+        };
         let cancel = AtomicBool::new(false);
         let threads = threads.max(1);
-        let (job_tx, job_rx) = bounded::<Range<usize>>(threads);
+        let (job_tx, job_rx) = bounded::<Vec<usize>>(threads);
         let (done_tx, done_rx) = bounded::<Result<Done, PipelineError>>(2 * threads * GROUP);
-        reporter.begin(range.end - range.start);
-        let mut written: Vec<FileEntry> = Vec::new();
+        reporter.begin(frames.len());
         let result = std::thread::scope(|s| {
             s.spawn(|| {
                 for g in groups {
@@ -271,13 +378,13 @@ impl Prepared {
             });
             for _ in 0..threads {
                 let (job_rx, done_tx) = (job_rx.clone(), done_tx.clone());
-                let (cancel, range) = (&cancel, &range);
+                let (cancel, keep) = (&cancel, &keep);
                 s.spawn(move || {
                     for group in job_rx.iter() {
                         if cancel.load(Ordering::Relaxed) {
                             break;
                         }
-                        for done in self.compute(group, range) {
+                        for done in self.compute(&group, keep) {
                             let failed = done.is_err();
                             if done_tx.send(done).is_err() || failed {
                                 cancel.store(true, Ordering::Relaxed);
@@ -288,7 +395,7 @@ impl Prepared {
                 });
             }
             drop((job_rx, done_tx));
-            let result = self.write_in_order(&done_rx, &range, reporter, &mut written);
+            let result = self.write_in_order(&done_rx, frames, reporter);
             if result.is_err() {
                 cancel.store(true, Ordering::Relaxed);
             }
@@ -296,29 +403,47 @@ impl Prepared {
             result
         });
         result?;
-        let complete = range == (0..total);
+        let written = self
+            .written
+            .lock()
+            .map_err(|_| PipelineError::Internal("a writer panicked".into()))?;
+        let complete = (0..total).all(|f| written.contains_key(&f));
+        let range = match (frames.first(), frames.last()) {
+            (Some(&a), Some(&b)) => a..b + 1,
+            _ => 0..0,
+        };
+        let mut files: Vec<FileEntry> = if complete {
+            written.values().flatten().cloned().collect()
+        } else {
+            frames
+                .iter()
+                .flat_map(|f| written[f].iter().cloned())
+                .collect()
+        };
         let mut summaries = Vec::new();
         for exporter in &self.exporters {
             for artifact in exporter.finish(&range, complete)? {
-                written.push(write_artifact(out, &artifact)?);
+                files.push(write_artifact(out, &artifact)?);
             }
             summaries.extend(exporter.summary());
         }
-        let manifest_name = if complete {
-            PathBuf::from("manifest.json")
+        let (manifest_name, covered) = if complete {
+            (PathBuf::from("manifest.json"), 0..total)
         } else {
-            PathBuf::from(format!(
-                "manifest.frames-{}-{}.json",
-                range.start, range.end
-            ))
+            (
+                PathBuf::from(format!(
+                    "manifest.frames-{}-{}.json",
+                    range.start, range.end
+                )),
+                range.clone(),
+            )
         };
-        let manifest = Manifest::new(&self.plan, config_text, &self.inputs, &range, &written);
-        let bytes = manifest.to_json();
-        psi_io::write_atomic_bytes(out.join(&manifest_name), &bytes)?;
+        let manifest = Manifest::new(&self.plan, config_text, &self.inputs, &covered, &files);
+        psi_io::write_atomic_bytes(out.join(&manifest_name), &manifest.to_json())?;
         reporter.end();
         Ok(RunReport {
             frames: range,
-            files: written.into_iter().map(|f| f.path).collect(),
+            files: files.into_iter().map(|f| f.path).collect(),
             manifest: manifest_name,
             summaries,
         })
@@ -331,13 +456,9 @@ impl Prepared {
 
     /// Blends, composes, solves and exports one group of frames; frames outside `keep` were
     /// only computed to warm-start the others.
-    fn compute(
-        &self,
-        group: Range<usize>,
-        keep: &Range<usize>,
-    ) -> Vec<Result<Done, PipelineError>> {
+    fn compute(&self, group: &[usize], keep: &[bool]) -> Vec<Result<Done, PipelineError>> {
         let total = self.plan.sequence.frames;
-        let specs: Vec<FrameSpec> = group.clone().map(|i| self.spec(i)).collect();
+        let specs: Vec<FrameSpec> = group.iter().map(|&i| self.spec(i)).collect();
         let computed = if self.plan.output.metrics {
             self.interpolator.frames_with_fields(&specs)
         } else {
@@ -348,8 +469,10 @@ impl Prepared {
             Err(e) => return vec![Err(e.into())],
         };
         group
+            .iter()
+            .copied()
             .zip(frames)
-            .filter(|(i, _)| keep.contains(i))
+            .filter(|(i, _)| keep[*i])
             .map(|(index, frame)| {
                 let stem = frame_stem(index, total);
                 let solved = SolvedFrame {
@@ -374,14 +497,13 @@ impl Prepared {
     fn write_in_order(
         &self,
         done: &crossbeam_channel::Receiver<Result<Done, PipelineError>>,
-        range: &Range<usize>,
+        frames: &[usize],
         reporter: &dyn Reporter,
-        written: &mut Vec<FileEntry>,
     ) -> Result<(), PipelineError> {
         let out = &self.plan.output.dir;
         let mut pending: BTreeMap<usize, Done> = BTreeMap::new();
-        let mut next = range.start;
-        while next < range.end {
+        let mut next = frames.iter().copied().peekable();
+        while next.peek().is_some() {
             let Ok(item) = done.recv() else {
                 return Err(PipelineError::Internal(
                     "a worker stopped without a result".into(),
@@ -389,18 +511,22 @@ impl Prepared {
             };
             let item = item?;
             pending.insert(item.index, item);
-            while let Some(frame) = pending.remove(&next) {
+            while let Some(frame) = next.peek().and_then(|i| pending.remove(i)) {
                 let mut paths = Vec::with_capacity(frame.files.len());
+                let mut entries = Vec::with_capacity(frame.files.len());
                 for artifact in &frame.files {
                     let entry = write_artifact(out, artifact)?;
                     paths.push(out.join(&entry.path));
-                    written.push(entry);
+                    entries.push(entry);
+                }
+                if let Ok(mut written) = self.written.lock() {
+                    written.insert(frame.index, entries);
                 }
                 for exporter in &self.exporters {
-                    exporter.after_write(next, &paths)?;
+                    exporter.after_write(frame.index, &paths)?;
                 }
-                reporter.frame(next);
-                next += 1;
+                reporter.frame(frame.index);
+                next.next();
             }
         }
         Ok(())
@@ -413,19 +539,24 @@ fn write_artifact(out: &Path, artifact: &Artifact) -> Result<FileEntry, Pipeline
     Ok(FileEntry::new(&artifact.path, &artifact.bytes))
 }
 
-/// The groups of frames solved together: aligned to multiples of [`GROUP`] in the whole
-/// sequence, so a frame is solved with the same neighbours whatever the selection. With
-/// conjugate gradient (where each frame starts from the one before), a group that the
-/// selection cuts is computed whole from its aligned start; with Cholesky only selected frames
-/// are computed (its results do not depend on the grouping).
-fn groups(range: &Range<usize>, whole: bool) -> Vec<Range<usize>> {
-    let mut out = Vec::new();
-    let mut start = range.start;
-    while start < range.end {
-        let aligned = start - start % GROUP;
-        let end = (aligned + GROUP).min(range.end);
-        out.push(if whole { aligned..end } else { start..end });
-        start = end;
+/// The groups of frames solved together: frames with the same index divided by [`GROUP`],
+/// so a frame is solved with the same neighbours whatever the selection. With conjugate
+/// gradient (where each frame starts from the one before), a group is computed from its
+/// aligned start up to its last selected frame; with Cholesky only selected frames are
+/// computed (its results do not depend on the grouping).
+fn groups(frames: &[usize], whole: bool) -> Vec<Vec<usize>> {
+    let mut out: Vec<Vec<usize>> = Vec::new();
+    for &f in frames {
+        match out.last_mut() {
+            Some(g) if g[0] / GROUP == f / GROUP => g.push(f),
+            _ => out.push(vec![f]),
+        }
+    }
+    if whole {
+        for g in &mut out {
+            let (start, end) = (g[0] - g[0] % GROUP, g[g.len() - 1] + 1);
+            *g = (start..end).collect();
+        }
     }
     out
 }
@@ -466,8 +597,16 @@ mod tests {
 
     #[test]
     fn groups_are_aligned() {
-        assert_eq!(groups(&(2..11), false), vec![2..4, 4..8, 8..11]);
-        assert_eq!(groups(&(2..11), true), vec![0..4, 4..8, 8..11]);
+        let frames: Vec<usize> = (2..11).collect();
+        assert_eq!(
+            groups(&frames, false),
+            vec![vec![2, 3], vec![4, 5, 6, 7], vec![8, 9, 10]]
+        );
+        assert_eq!(
+            groups(&frames, true),
+            vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7], vec![8, 9, 10]]
+        );
+        assert_eq!(groups(&[1, 6], true), vec![vec![0, 1], vec![4, 5, 6]]);
     }
 
     #[test]
