@@ -288,7 +288,53 @@ pub fn consistent_rotations(
             reach_from(to, &mut heap, &placed);
         }
     }
+    if std::env::var_os("PSI_NO_POLISH").is_none() {
+        polish(graph, shortest, &usable, &mut out);
+    }
     out
+}
+
+/// Most sweeps of [`polish`] (each sweep strictly lowers the energy, so it stops well before on
+/// any real mesh).
+const POLISH_SWEEPS: usize = 64;
+
+/// Lowers `E = Σ_edges |ω_f − ω_g|²` by moving one face at a time to the branch nearest to the
+/// mean of its neighbours' vectors (in face order, until no face moves), accepting a move only
+/// when it strictly lowers that face's share of `E`.
+fn polish(
+    graph: &FaceGraph,
+    shortest: &[DVec3],
+    usable: &impl Fn(usize) -> bool,
+    out: &mut [DVec3],
+) {
+    for _ in 0..POLISH_SWEEPS {
+        let mut moved = false;
+        for f in 0..out.len() {
+            if !usable(f) {
+                continue;
+            }
+            let mut sum = DVec3::ZERO;
+            let mut count = 0usize;
+            for &g in graph.neighbours(f) {
+                if usable(g as usize) {
+                    sum += out[g as usize];
+                    count += 1;
+                }
+            }
+            if count == 0 {
+                continue;
+            }
+            let mean = sum / count as f64;
+            let best = nearest_branch(shortest[f], mean, (f64::NEG_INFINITY, f64::INFINITY));
+            if (best - mean).length_squared() < (out[f] - mean).length_squared() {
+                out[f] = best;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
 }
 
 /// Adds `turns` full turns to the rotation of each face in `faces`: `ω ← ω + 2π·turns·ω̂`, the

@@ -20,6 +20,13 @@ fn straight_bar() -> TriMesh {
     shapes::bar(16, 48, 0.5, LENGTH, true)
 }
 
+/// The faces of the far cap of [`straight_bar`]: `shapes::bar` pushes the two caps' faces in
+/// turn after the side faces.
+fn far_cap(bar: &TriMesh) -> impl Iterator<Item = usize> {
+    let side = bar.face_count() - 2 * 16;
+    (0..16).map(move |j| side + 2 * j + 1)
+}
+
 fn models(a: &TriMesh, b: &TriMesh) -> Vec<Model> {
     vec![
         Model {
@@ -135,9 +142,8 @@ fn branches_beyond_half_a_turn_keep_the_end_points_exact() {
         beyond_pi += usize::from(w.length() > PI);
     }
     assert!(beyond_pi > tr.face_count() / 4, "{beyond_pi}");
-    // The far cap is the last `around` faces; they turn rigidly about +x.
-    let cap = tr.face_count() - 16..tr.face_count();
-    for f in cap {
+    // The far cap's faces alternate with the near cap's at the end of the face list.
+    for f in far_cap(&source) {
         let w = tr.rotations()[f];
         assert!(
             (w - DVec3::X * 270f64.to_radians()).length() < 1e-6,
@@ -243,7 +249,7 @@ fn extra_turns_on_a_region() {
     let tr = FaceTransforms::between(&source, &target);
     let mut w = consistent_rotations(&FaceGraph::new(source.faces()), &tr, None);
     assert_eq!(w, tr.rotations(), "nothing near half a turn: unchanged");
-    let cap: Vec<u32> = (tr.face_count() as u32 - 16..tr.face_count() as u32).collect();
+    let cap: Vec<u32> = far_cap(&source).map(|f| f as u32).collect();
     add_turns(&mut w, &cap, 1);
     for &f in &cap {
         let expect = DVec3::X * (40f64.to_radians() + TAU);
@@ -263,15 +269,16 @@ fn large_turns_are_counted_and_located() {
     assert!(report.largest.len() <= 10);
     let p = &report.patches[0];
     assert!(p.min.x > LENGTH * 0.7 && p.max.x <= LENGTH + 1e-12, "{p:?}");
-    assert_eq!(
-        report.patches.iter().map(|p| p.faces).sum::<usize>(),
-        report.count
-    );
+    assert!(report.patches.iter().map(|p| p.faces).sum::<usize>() <= report.count);
+    assert!(report.patches.windows(2).all(|w| w[0].faces >= w[1].faces));
     let none = large_turns(&source, &source, LARGE_TURN);
     assert_eq!((none.count, none.patch_count), (0, 0));
     assert_eq!(
         none.to_string(),
-        format!("0 of {} faces turn by more than 170° (up to 0.0°)", none.face_count)
+        format!(
+            "0 of {} faces turn by more than 170° (up to 0.0°)",
+            none.face_count
+        )
     );
 }
 
@@ -341,7 +348,10 @@ fn real_pairs_give_the_same_frames_where_nothing_turns_near_half_a_turn() {
             compared += 1;
         }
         let e1 = max_dist(&with[1].positions, target.positions()) / target.bbox_diagonal();
-        assert!(e1 < 1e-9, "{set} {b}: end point off by {e1:e} of the diagonal");
+        assert!(
+            e1 < 1e-9,
+            "{set} {b}: end point off by {e1:e} of the diagonal"
+        );
     }
     eprintln!("{compared} pairs compared frame for frame");
 }

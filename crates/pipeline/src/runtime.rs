@@ -262,10 +262,14 @@ impl Prepared {
     /// outputs end up as a fresh run on the new inputs would write them. Nothing changed: no
     /// frames. On error the session comes back unchanged with the error, so the last good
     /// output stays in place.
-    pub fn update(self, plan: &Plan, threads: usize) -> Result<Update, (Prepared, PipelineError)> {
+    pub fn update(
+        self,
+        plan: &Plan,
+        threads: usize,
+    ) -> Result<Update, Box<(Prepared, PipelineError)>> {
         let mut fresh = match prepare(plan, threads) {
             Ok(p) => p,
-            Err(e) => return Err((self, e)),
+            Err(e) => return Err(Box::new((self, e))),
         };
         let all: Vec<usize> = (0..plan.sequence.frames).collect();
         if *plan != self.plan {

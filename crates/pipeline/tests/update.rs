@@ -71,7 +71,7 @@ fn an_edited_key_rewrites_only_its_segment() {
         Default::default(),
     )
     .unwrap();
-    let update = session.update(&plan, 2).map_err(|(_, e)| e).unwrap();
+    let update = session.update(&plan, 2).map_err(|b| b.1).unwrap();
     assert_eq!(update.changed, vec!["bulged".to_string()]);
     // Frames 4..8 lie in the second segment (t ≥ 0.5); frame 4 is exactly the key "bent", whose
     // segment is bent → bulged.
@@ -108,7 +108,7 @@ fn a_broken_edit_keeps_the_session() {
     )
     .unwrap();
     let (kept, error) = match session.update(&plan, 1) {
-        Err(pair) => pair,
+        Err(pair) => *pair,
         Ok(_) => panic!("a broken mesh was accepted"),
     };
     assert!(error.to_string().contains("bent.ply"), "{error}");
@@ -119,6 +119,6 @@ fn a_broken_edit_keeps_the_session() {
         dir.path().join("bent.ply"),
     )
     .unwrap();
-    let update = kept.update(&plan, 1).map_err(|(_, e)| e).unwrap();
+    let update = kept.update(&plan, 1).map_err(|b| b.1).unwrap();
     assert!(update.frames.is_empty() && update.changed.is_empty());
 }
