@@ -61,8 +61,33 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             "all {} inputs correspond (same vertex count and faces)",
             inputs.len()
         );
+        println!("models as frames: {}", model_summary(&inputs));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The metrics summary of the inputs themselves, each model a frame measured on the first:
+/// how far apart in volume and shape the models already are.
+fn model_summary(inputs: &[Input]) -> String {
+    let domain = &inputs[0].loaded.mesh;
+    let geometry = psi_ops::FaceGeometry::new(domain);
+    let metrics = psi_metrics::Metrics::new(&geometry, domain.faces());
+    let rows: Vec<_> = inputs
+        .iter()
+        .enumerate()
+        .map(|(k, input)| {
+            let p = input.loaded.mesh.positions();
+            metrics.frame(&psi_metrics::Sample {
+                frame: k,
+                t: k as f64,
+                positions: p,
+                linear: p,
+                expected_normals: geometry.normals(),
+                residual: 0.0,
+            })
+        })
+        .collect();
+    psi_metrics::summary(&rows)
 }
 
 fn print_report(input: &Input) {
