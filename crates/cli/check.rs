@@ -18,15 +18,7 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
     let files: Vec<(String, std::path::PathBuf)> = if is_config {
         let plan = psi_config::load(&args.inputs[0])?;
         println!("{}: configuration is valid", plan.config_path.display());
-        let mut files: Vec<_> = plan
-            .models
-            .iter()
-            .map(|m| (m.name.clone(), m.path.clone()))
-            .collect();
-        if let Some(d) = &plan.deformation {
-            files.push(("edited".to_string(), d.edited.clone()));
-        }
-        files
+        plan.input_files()
     } else {
         args.inputs
             .iter()

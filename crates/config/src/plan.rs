@@ -24,6 +24,22 @@ pub struct Plan {
     pub deformation: Option<Deformation>,
 }
 
+impl Plan {
+    /// Every mesh file the plan reads, as `(name, path)`: the models in order, then the edited
+    /// mesh of `[deformation]` (named `edited`) when there is one.
+    pub fn input_files(&self) -> Vec<(String, PathBuf)> {
+        let mut files: Vec<(String, PathBuf)> = self
+            .models
+            .iter()
+            .map(|m| (m.name.clone(), m.path.clone()))
+            .collect();
+        if let Some(d) = &self.deformation {
+            files.push(("edited".to_string(), d.edited.clone()));
+        }
+        files
+    }
+}
+
 /// One input model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelEntry {

@@ -43,7 +43,7 @@
 //! uchar int vertex_indices`, which MeshLab requires), [`write_obj`] (the reference's UVs and
 //! groups, `v/vt/vn` corners), [`write_off`] and [`write_mesh`] (by extension). Carried values
 //! go out unchanged; normals are recomputed from the new positions (written when the reference
-//! had normals): per vertex with [`TriMesh::vertex_normals`] for PLY, per `vn` entry of the
+//! had normals): per vertex with [`psi_mesh::vertex_normals`] for PLY, per `vn` entry of the
 //! reference's layout for OBJ ([`NormalCorners`], so hard edges stay hard). A binary PLY that is
 //! read and written again is identical bit for bit; an ascii one reads back to the same values
 //! (numbers are written with the shortest digits that read back exactly).
@@ -401,9 +401,7 @@ fn prepare(
     if !want_normals {
         return Ok(None);
     }
-    let mesh = TriMesh::try_new(positions.to_vec(), faces.to_vec())
-        .map_err(|e| IoError::new(path, ErrorKind::Mismatch, format!("invalid mesh: {e}")))?;
-    Ok(Some(mesh.vertex_normals()))
+    Ok(Some(psi_mesh::vertex_normals(positions, faces)))
 }
 
 /// Writes a PLY file: `positions` (a new shape), the reference's `faces` and `attributes`.

@@ -531,7 +531,7 @@ pub(crate) fn encode(
 }
 
 /// One unit normal per `vn` entry of the layout: the normalised sum of `(b − a) × (c − a)` of
-/// the triangles whose corners use it (the weighting of `TriMesh::vertex_normals`); the zero
+/// the triangles whose corners use it (the weighting of [`psi_mesh::vertex_normals`]); the zero
 /// vector for an entry no triangle uses. Inputs were checked by the caller.
 fn layout_normals(positions: &[DVec3], faces: &[[u32; 3]], layout: &NormalCorners) -> Vec<DVec3> {
     let mut sums = vec![DVec3::ZERO; layout.count];

@@ -99,14 +99,7 @@ impl TriMesh {
         if u32::try_from(positions.len()).is_err() {
             return Err(MeshError::TooManyVertices(positions.len()));
         }
-        if let Some((vertex, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
-            return Err(MeshError::NonFinite {
-                vertex,
-                x: p.x,
-                y: p.y,
-                z: p.z,
-            });
-        }
+        check_finite(&positions)?;
         let n = positions.len();
         for (face, tri) in faces.iter().enumerate() {
             if let Some(&index) = tri.iter().find(|&&i| i as usize >= n) {
@@ -175,14 +168,7 @@ impl TriMesh {
                 found: positions.len(),
             });
         }
-        if let Some((vertex, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
-            return Err(MeshError::NonFinite {
-                vertex,
-                x: p.x,
-                y: p.y,
-                z: p.z,
-            });
-        }
+        check_finite(&positions)?;
         Ok(Self {
             positions,
             faces: self.faces.clone(),
@@ -194,24 +180,12 @@ impl TriMesh {
     /// # Panics
     /// If `f` is not a face index.
     pub fn face_cross(&self, f: usize) -> DVec3 {
-        let [a, b, c] = self.corners(f);
-        (b - a).cross(c - a)
+        face_cross(&self.positions, self.faces[f])
     }
 
-    /// Smooth unit vertex normals: the area-weighted sum of the normals of the faces around each
-    /// vertex, normalised. A vertex without faces (or whose faces cancel) gets the zero vector.
+    /// Smooth unit vertex normals, see [`vertex_normals`].
     pub fn vertex_normals(&self) -> Vec<DVec3> {
-        let mut normals = vec![DVec3::ZERO; self.positions.len()];
-        for (f, tri) in self.faces.iter().enumerate() {
-            let n = self.face_cross(f);
-            for &v in tri {
-                normals[v as usize] += n;
-            }
-        }
-        for n in &mut normals {
-            *n = n.normalize_or_zero();
-        }
-        normals
+        vertex_normals(&self.positions, &self.faces)
     }
 
     /// The axis-aligned bounds `(min, max)` of the positions; `None` for a mesh without vertices.
@@ -223,6 +197,49 @@ impl TriMesh {
     /// of this length.
     pub fn bbox_diagonal(&self) -> f64 {
         self.bounds().map_or(0.0, |(lo, hi)| (hi - lo).length())
+    }
+}
+
+/// `(p1 − p0) × (p2 − p0)` of the triangle `face` of `positions`: its normal scaled by twice its
+/// area. For positions that are not a [`TriMesh`] (frames, blends).
+///
+/// # Panics
+/// If an index of `face` is out of range.
+pub fn face_cross(positions: &[DVec3], face: [u32; 3]) -> DVec3 {
+    let [a, b, c] = face.map(|v| positions[v as usize]);
+    (b - a).cross(c - a)
+}
+
+/// Smooth unit vertex normals of `positions` with `faces`: the area-weighted sum of the normals
+/// of the faces around each vertex ([`face_cross`]), normalised. A vertex without faces (or
+/// whose faces cancel) gets the zero vector.
+///
+/// # Panics
+/// If a face index is out of range.
+pub fn vertex_normals(positions: &[DVec3], faces: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut normals = vec![DVec3::ZERO; positions.len()];
+    for &tri in faces {
+        let n = face_cross(positions, tri);
+        for v in tri {
+            normals[v as usize] += n;
+        }
+    }
+    for n in &mut normals {
+        *n = n.normalize_or_zero();
+    }
+    normals
+}
+
+/// The first vertex with a non-finite coordinate, as an error.
+fn check_finite(positions: &[DVec3]) -> Result<(), MeshError> {
+    match positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+        Some((vertex, p)) => Err(MeshError::NonFinite {
+            vertex,
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        }),
+        None => Ok(()),
     }
 }
 

@@ -24,13 +24,6 @@ fn corners(positions: &[DVec3], [a, b, c]: [u32; 3]) -> [DVec3; 3] {
     ]
 }
 
-/// `(x1 − x0) × (x2 − x0)`: the face's normal scaled by twice its area, for positions that are
-/// not a [`psi_mesh::TriMesh`] (frames, linear blends); the same product as
-/// [`psi_mesh::TriMesh::face_cross`].
-fn cross([x0, x1, x2]: [DVec3; 3]) -> DVec3 {
-    (x1 - x0).cross(x2 - x0)
-}
-
 /// Six times the signed volume of the tetrahedron from `apex` to the face.
 fn six_cone([x0, x1, x2]: [DVec3; 3], apex: DVec3) -> f64 {
     (x0 - apex).dot((x1 - apex).cross(x2 - apex))
@@ -64,7 +57,7 @@ pub fn signed_volume(positions: &[DVec3], faces: &[[u32; 3]]) -> f64 {
 pub fn surface_area(positions: &[DVec3], faces: &[[u32; 3]]) -> f64 {
     let twice: f64 = faces
         .iter()
-        .map(|&tri| cross(corners(positions, tri)).length())
+        .map(|&tri| psi_mesh::face_cross(positions, tri).length())
         .sum();
     0.5 * twice
 }
@@ -235,7 +228,7 @@ pub fn flipped_faces(positions: &[DVec3], faces: &[[u32; 3]], expected: &[DVec3]
     assert_eq!(expected.len(), faces.len(), "one expected normal per face");
     let mut flips = Flips::default();
     for (f, (&tri, n)) in faces.iter().zip(expected).enumerate() {
-        flips.record(f, cross(corners(positions, tri)), *n);
+        flips.record(f, psi_mesh::face_cross(positions, tri), *n);
     }
     flips
 }

@@ -492,29 +492,20 @@ fn split(
     let (mut ff_ptr, mut ff_idx, mut ff_val) = (vec![0usize], Vec::new(), Vec::new());
     let (mut fa_ptr, mut fa_idx, mut fa_val) = (vec![0usize], Vec::new(), Vec::new());
     for (j, col_role) in role.iter().enumerate() {
+        let (ptr, idx, val) = match col_role {
+            Role::Free(_) => (&mut ff_ptr, &mut ff_idx, &mut ff_val),
+            Role::Fixed(_) => (&mut fa_ptr, &mut fa_idx, &mut fa_val),
+            Role::Unused => continue,
+        };
+        // Keep the rows of free unknowns, renumbered.
         let col = l.col(j);
-        let rows = col.row_indices().iter().zip(col.values());
-        match col_role {
-            Role::Free(_) => {
-                for (&i, &w) in rows {
-                    if let Role::Free(fi) = role[i] {
-                        ff_idx.push(fi as usize);
-                        ff_val.push(w);
-                    }
-                }
-                ff_ptr.push(ff_idx.len());
+        for (&i, &w) in col.row_indices().iter().zip(col.values()) {
+            if let Role::Free(fi) = role[i] {
+                idx.push(fi as usize);
+                val.push(w);
             }
-            Role::Fixed(_) => {
-                for (&i, &w) in rows {
-                    if let Role::Free(fi) = role[i] {
-                        fa_idx.push(fi as usize);
-                        fa_val.push(w);
-                    }
-                }
-                fa_ptr.push(fa_idx.len());
-            }
-            Role::Unused => {}
         }
+        ptr.push(idx.len());
     }
     // Free and fixed indices grow with the vertex index, so rows stay sorted within a column.
     let ff = CscMatrix::try_from_csc_data(nf, nf, ff_ptr, ff_idx, ff_val)

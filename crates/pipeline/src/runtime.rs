@@ -99,15 +99,7 @@ pub struct Prepared {
 /// Runs the per-model stages of `plan` (load, correspondence check, transform extraction,
 /// factorization) with up to `threads` threads for reading.
 pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
-    let mut files: Vec<(String, PathBuf)> = plan
-        .models
-        .iter()
-        .map(|m| (m.name.clone(), m.path.clone()))
-        .collect();
-    if let Some(d) = &plan.deformation {
-        files.push(("edited".to_string(), d.edited.clone()));
-    }
-    let inputs = load_inputs(&files, threads)?;
+    let inputs = load_inputs(&plan.input_files(), threads)?;
     let notes: Vec<String> = inputs
         .iter()
         .flat_map(|i| {
