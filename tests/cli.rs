@@ -254,6 +254,7 @@ fn check_reports_each_mesh() {
       unreferenced vertices: 0
       note: positions stored as float
     all 2 inputs correspond (same vertex count and faces)
+    models against the first: volume 1.000–1.000 of it, largest face distortion 0.089 (bent)
     ");
 }
 
@@ -266,4 +267,52 @@ fn bad_frame_selections_are_user_errors() {
     psi failed
     Cause: --frames 5..50 does not fit the sequence's 9 frames (0..9)
     ");
+}
+
+/// The bar config with a `command` line added to `[output]`.
+fn bar_with_command(dir: &Path, command: &str) -> std::path::PathBuf {
+    let config = config_copy("bar.toml", dir, 4);
+    let text = std::fs::read_to_string(&config).unwrap().replace(
+        "mesh = [\"ply\"]",
+        &format!("mesh = [\"ply\"]\ncommand = {command}"),
+    );
+    std::fs::write(&config, text).unwrap();
+    config
+}
+
+#[test]
+fn the_command_exporter_runs_per_frame_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = bar_with_command(
+        dir.path(),
+        r#"["sh", "-c", "echo \"$0\" >> log.txt", "{path}"]"#,
+    );
+    let out = psi(
+        dir.path(),
+        &["run", config.to_str().unwrap(), "-q", "--threads", "2"],
+    );
+    assert!(out.status.success(), "{}", stderr(&out, dir.path()));
+    let log = std::fs::read_to_string(dir.path().join("log.txt")).unwrap();
+    let expect: Vec<String> = (0..4)
+        .map(|i| {
+            dir.path()
+                .join(format!("out/frames/{i:04}.ply"))
+                .display()
+                .to_string()
+        })
+        .collect();
+    assert_eq!(log.lines().collect::<Vec<_>>(), expect);
+}
+
+#[test]
+fn a_failing_command_stops_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = bar_with_command(dir.path(), r#"["sh", "-c", "exit 3"]"#);
+    let out = psi(dir.path(), &["run", config.to_str().unwrap(), "-q"]);
+    assert_eq!(out.status.code(), Some(1));
+    insta::assert_snapshot!(stderr(&out, dir.path()), @r"
+    psi failed
+    Cause: the command for frame 0 (sh) exited with status 3
+    ");
+    assert!(!dir.path().join("out/manifest.json").exists());
 }

@@ -53,41 +53,44 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             "all {} inputs correspond (same vertex count and faces)",
             inputs.len()
         );
-        println!("models as frames: {}", model_summary(&inputs));
+        println!("{}", model_summary(&inputs));
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// The metrics summary of the inputs themselves, each model a frame measured on the first:
-/// how far apart in volume and shape the models already are.
+/// How far the models already are from the first: the range of their volumes relative to it
+/// and the largest distortion of a face against it (both as `psi run` measures frames).
 fn model_summary(inputs: &[Input]) -> String {
     let domain = &inputs[0].loaded.mesh;
     let geometry = psi_ops::FaceGeometry::new(domain);
-    let metrics = psi_metrics::Metrics::new(&geometry, domain.faces());
-    let rows: Vec<_> = inputs
-        .iter()
-        .enumerate()
-        .map(|(k, input)| {
-            let p = input.loaded.mesh.positions();
-            metrics.frame(&psi_metrics::Sample {
-                frame: k,
-                t: k as f64,
-                positions: p,
-                linear: p,
-                expected_normals: geometry.normals(),
-                residual: 0.0,
-            })
-        })
-        .collect();
-    psi_metrics::summary(&rows)
+    let v0 = psi_metrics::signed_volume(domain.positions(), domain.faces());
+    let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut worst = (0.0, "");
+    for input in inputs {
+        let p = input.loaded.mesh.positions();
+        let ratio = psi_metrics::signed_volume(p, domain.faces()) / v0;
+        range = (range.0.min(ratio), range.1.max(ratio));
+        let d = psi_metrics::distortion(&geometry, domain.faces(), p).max;
+        if d > worst.0 {
+            worst = (d, input.name.as_str());
+        }
+    }
+    format!(
+        "models against the first: volume {:.3}–{:.3} of it, largest face distortion {:.3}{}",
+        range.0,
+        range.1,
+        worst.0,
+        if worst.1.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", worst.1)
+        }
+    )
 }
 
 fn print_report(input: &Input) {
     println!("{} ({}):", input.path.display(), input.name);
-    for line in ValidationReport::new(&input.loaded.mesh)
-        .to_string()
-        .lines()
-    {
+    for line in ValidationReport::new(&input.loaded.mesh).to_string().lines() {
         println!("  {line}");
     }
     for note in &input.loaded.notes {
