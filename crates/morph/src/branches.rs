@@ -19,17 +19,21 @@
 //! 3. From the seed, faces are placed in the order of a maximum spanning tree of the graph with
 //!    edges weighted by rotation similarity (Prim's algorithm; the distance of an edge is the
 //!    chord `min(|q_f − q_g|, |q_f + q_g|)` between the faces' unit quaternions, which does not
-//!    depend on the branch). Each face placed takes the branch nearest to the vector of the face
-//!    it was reached from: for `ω = θ ω̂` and the neighbour's vector `p`, `k = round((ω̂·p − θ) /
-//!    2π)`. Faces that agree best are thus joined first, and a face whose rotation is far from
-//!    all its neighbours' (a flipped or sliver face) is placed last, from its most similar
-//!    neighbour, and cannot steer the branch of the rest.
+//!    depend on the branch; ties go to the lower face index). Faces that agree best are thus
+//!    joined first, and a face whose rotation is far from all its neighbours' (a flipped or
+//!    sliver face) is placed last, from its most similar neighbour, and cannot steer the branch
+//!    of the rest.
+//! 4. A face placed from a neighbour with vector `p` takes the branch nearest to `p`: for
+//!    `ω = θ ω̂`, `k = round((ω̂·p − θ) / 2π)`, but only if the face itself or that neighbour
+//!    turns by more than [`LARGE_TURN`] (`θ > 170°` or `|p| > 170°`); otherwise it keeps its
+//!    shortest vector. The branch is ambiguous only near half a turn: a rotation field that
+//!    really goes past π passes through faces beyond 170° (given neighbouring faces within 20° of
+//!    each other), and from there on carries its branch along; shortest vectors that jump by more
+//!    than π between two faces that both turn by less than 170° are a discontinuity of the
+//!    field (crumpled or folded faces of captured data), which no branch repairs.
 //!
-//! The result is exactly the input, bit for bit, on every face whose chosen `k` is 0: a face keeps
-//! its shortest vector whenever `|ω̂·(p − ω)| ≤ π`, in particular whenever its shortest vector
-//! differs from its tree neighbour's by at most π. So on a pair where neighbouring shortest
-//! vectors never differ by that much (no part turns by anything near half a turn) the
-//! consistent choice changes nothing at all.
+//! So the result is exactly the input, bit for bit, on every pair where no face turns by more
+//! than [`LARGE_TURN`], and on every face whose chosen `k` is 0.
 //!
 //! *Time.* In a key sequence A → B → C the transforms of B → C are taken relative to B, so
 //! spatial consistency already carries each pair; what is left free is the overall "which way
@@ -60,8 +64,9 @@ use psi_mesh::{EdgeTopology, TriMesh};
 use crate::FaceTransforms;
 
 /// 170° in radians: a face turning by more than this is near the ambiguity of the shortest
-/// representation at 180° (the threshold of [`large_turns`] in `psi check`, and the angle beyond
-/// which a seed face is taken as ambiguous in time by [`consistent_rotations`]).
+/// representation at 180°. It is the threshold of [`large_turns`] in `psi check`, and, in
+/// [`consistent_rotations`], the angle beyond which a face (or the neighbour it is reached from)
+/// may take another branch, and beyond which a seed face is ambiguous in time.
 pub const LARGE_TURN: f64 = 170.0 * (PI / 180.0);
 
 /// How many face indices a [`TurnReport`] lists.
@@ -78,7 +83,8 @@ pub enum RotationBranch {
     #[default]
     Shortest,
     /// Branches continuous across neighbouring faces ([`consistent_rotations`] without a time
-    /// reference); identical to [`RotationBranch::Shortest`] where no part turns near half a turn.
+    /// reference); identical to [`RotationBranch::Shortest`], bit for bit, on a pair where no
+    /// face turns by more than [`LARGE_TURN`].
     Consistent,
 }
 
@@ -211,7 +217,8 @@ fn nearest_branch(omega: DVec3, target: DVec3, ks: (f64, f64)) -> DVec3 {
 /// [`LARGE_TURN`]; without it such a seed keeps its shortest vector.
 ///
 /// Deterministic: the same input gives the same bits. `exp` of every output vector is the input
-/// rotation, so the end points of an interpolation stay exact.
+/// rotation, so the end points of an interpolation stay exact. Where no face turns by more than
+/// [`LARGE_TURN`] the output is the input, bit for bit.
 ///
 /// # Panics
 /// If `graph` or `previous` has another face count than `transforms`.
@@ -231,26 +238,29 @@ pub fn consistent_rotations(
         .iter()
         .map(|&w| DQuat::from_scaled_axis(w))
         .collect();
-    let usable = |f: usize| !transforms.is_singular(f);
+    // The faces adjacent to `f` that have a transform.
+    let links = move |f: usize| {
+        graph
+            .neighbours(f)
+            .iter()
+            .map(|&g| g as usize)
+            .filter(|&g| !transforms.is_singular(g))
+    };
+    let quats = &quats;
+    let reach = move |f: usize| {
+        links(f).map(move |g| Reach {
+            distance: chord(quats[f], quats[g]),
+            from: f as u32,
+            to: g as u32,
+        })
+    };
     let mut out = shortest.to_vec();
     let mut seen = vec![false; m];
     let mut placed = vec![false; m];
     let mut stack = Vec::new();
     let mut heap = BinaryHeap::new();
-    let reach_from = |f: usize, heap: &mut BinaryHeap<Reach>, placed: &[bool]| {
-        for &g in graph.neighbours(f) {
-            let gu = g as usize;
-            if usable(gu) && !placed[gu] {
-                heap.push(Reach {
-                    distance: chord(quats[f], quats[gu]),
-                    from: f as u32,
-                    to: g,
-                });
-            }
-        }
-    };
     for start in 0..m {
-        if seen[start] || !usable(start) {
+        if seen[start] || transforms.is_singular(start) {
             continue;
         }
         // The component of `start`, and its least-turning face.
@@ -261,9 +271,8 @@ pub fn consistent_rotations(
             if angle[f] < angle[seed] || (angle[f] == angle[seed] && f < seed) {
                 seed = f;
             }
-            for &g in graph.neighbours(f) {
-                let g = g as usize;
-                if usable(g) && !seen[g] {
+            for g in links(f) {
+                if !seen[g] {
                     seen[g] = true;
                     stack.push(g);
                 }
@@ -272,69 +281,25 @@ pub fn consistent_rotations(
         if let Some(reference) = previous.filter(|_| angle[seed] > LARGE_TURN) {
             out[seed] = nearest_branch(shortest[seed], reference[seed], (-1.0, 0.0));
         }
+        // Prim's algorithm from the seed, the most similar neighbour first.
         placed[seed] = true;
-        reach_from(seed, &mut heap, &placed);
+        heap.extend(reach(seed));
         while let Some(Reach { from, to, .. }) = heap.pop() {
             let to = to as usize;
             if placed[to] {
                 continue;
             }
             placed[to] = true;
-            out[to] = nearest_branch(
-                shortest[to],
-                out[from as usize],
-                (f64::NEG_INFINITY, f64::INFINITY),
-            );
-            reach_from(to, &mut heap, &placed);
+            // Only a rotation near or beyond half a turn, of this face or of the one it is
+            // reached from, can call for another branch.
+            let target = out[from as usize];
+            if angle[to] > LARGE_TURN || target.length() > LARGE_TURN {
+                out[to] = nearest_branch(shortest[to], target, (f64::NEG_INFINITY, f64::INFINITY));
+            }
+            heap.extend(reach(to).filter(|r| !placed[r.to as usize]));
         }
-    }
-    if std::env::var_os("PSI_NO_POLISH").is_none() {
-        polish(graph, shortest, &usable, &mut out);
     }
     out
-}
-
-/// Most sweeps of [`polish`] (each sweep strictly lowers the energy, so it stops well before on
-/// any real mesh).
-const POLISH_SWEEPS: usize = 64;
-
-/// Lowers `E = Σ_edges |ω_f − ω_g|²` by moving one face at a time to the branch nearest to the
-/// mean of its neighbours' vectors (in face order, until no face moves), accepting a move only
-/// when it strictly lowers that face's share of `E`.
-fn polish(
-    graph: &FaceGraph,
-    shortest: &[DVec3],
-    usable: &impl Fn(usize) -> bool,
-    out: &mut [DVec3],
-) {
-    for _ in 0..POLISH_SWEEPS {
-        let mut moved = false;
-        for f in 0..out.len() {
-            if !usable(f) {
-                continue;
-            }
-            let mut sum = DVec3::ZERO;
-            let mut count = 0usize;
-            for &g in graph.neighbours(f) {
-                if usable(g as usize) {
-                    sum += out[g as usize];
-                    count += 1;
-                }
-            }
-            if count == 0 {
-                continue;
-            }
-            let mean = sum / count as f64;
-            let best = nearest_branch(shortest[f], mean, (f64::NEG_INFINITY, f64::INFINITY));
-            if (best - mean).length_squared() < (out[f] - mean).length_squared() {
-                out[f] = best;
-                moved = true;
-            }
-        }
-        if !moved {
-            break;
-        }
-    }
 }
 
 /// Adds `turns` full turns to the rotation of each face in `faces`: `ω ← ω + 2π·turns·ω̂`, the

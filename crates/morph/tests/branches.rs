@@ -309,6 +309,19 @@ fn real_pairs_give_the_same_frames_where_nothing_turns_near_half_a_turn() {
         ("vlasic-samba", "mesh_0000.obj", "mesh_0130.obj"),
         ("vlasic-samba", "mesh_0000.obj", "mesh_0174.obj"),
         ("cfg-avatars", "avatar_001.ply", "avatar_008.ply"),
+        // Pairs where neighbouring shortest vectors jump by more than π although no face turns
+        // beyond 170° (folded faces): a traversal without the 170° rule moved 1 to 4 branches.
+        (
+            "dt-head-poses",
+            "head-reference.obj",
+            "head-09-surprise.obj",
+        ),
+        ("vlasic-crane", "mesh_0000.obj", "mesh_0174.obj"),
+        (
+            "ict-facekit/derived-head-tri",
+            "generic_neutral_mesh.obj",
+            "mouthSmile_L.obj",
+        ),
     ];
     let mut compared = 0;
     for (set, a, b) in pairs {
