@@ -23,6 +23,8 @@ pub enum Command {
     Check(CheckArgs),
     /// Morph between meshes without a config: `psi morph a.ply b.ply --frames 30 --out out`.
     Morph(MorphArgs),
+    /// Run a config, then regenerate the frames that depend on every saved change until Ctrl-C.
+    Watch(WatchArgs),
 }
 
 /// Options every frame-writing command shares.
@@ -50,6 +52,20 @@ pub struct RunArgs {
     /// Write to this folder instead of the config's `[output] dir`.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Thread and output options.
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// `psi watch`.
+#[derive(Debug, clap::Args)]
+pub struct WatchArgs {
+    /// The config file.
+    pub config: PathBuf,
+    /// Scan the folders every 500 ms instead of waiting for the system's events (network
+    /// drives, or when the inotify watch limit is reached).
+    #[arg(long)]
+    pub poll: bool,
     /// Thread and output options.
     #[command(flatten)]
     pub common: Common,

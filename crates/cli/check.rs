@@ -54,6 +54,19 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             inputs.len()
         );
         println!("{}", model_summary(&inputs));
+        for other in &inputs[1..] {
+            let turns = psi_morph::branches::large_turns(
+                &inputs[0].loaded.mesh,
+                &other.loaded.mesh,
+                psi_morph::branches::LARGE_TURN,
+            );
+            if turns.count > 0 {
+                println!(
+                    "warning: {} → {}: {turns}; such parts may tear with rotation = \"shortest\", try rotation = \"consistent\"",
+                    inputs[0].name, other.name
+                );
+            }
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -90,7 +103,10 @@ fn model_summary(inputs: &[Input]) -> String {
 
 fn print_report(input: &Input) {
     println!("{} ({}):", input.path.display(), input.name);
-    for line in ValidationReport::new(&input.loaded.mesh).to_string().lines() {
+    for line in ValidationReport::new(&input.loaded.mesh)
+        .to_string()
+        .lines()
+    {
         println!("  {line}");
     }
     for note in &input.loaded.notes {

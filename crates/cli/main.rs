@@ -10,6 +10,7 @@ mod check;
 mod morph;
 mod report;
 mod run;
+mod watch;
 
 use std::process::ExitCode;
 
@@ -38,6 +39,7 @@ fn main() -> ExitCode {
         args::Command::Run(a) => run::run(&a),
         args::Command::Check(a) => check::check(&a),
         args::Command::Morph(a) => morph::morph(&a),
+        args::Command::Watch(a) => watch::watch(&a),
     };
     match outcome {
         Ok(code) => code,

@@ -82,21 +82,28 @@ pub enum RotationBranch {
     /// part turns by about half a turn or more.
     #[default]
     Shortest,
-    /// Branches continuous across neighbouring faces ([`consistent_rotations`] without a time
-    /// reference); identical to [`RotationBranch::Shortest`], bit for bit, on a pair where no
+    /// Branches continuous across neighbouring faces and, in a key sequence, from one pair to
+    /// the next ([`consistent_rotations`]); identical to [`RotationBranch::Shortest`], bit for bit, on a pair where no
     /// face turns by more than [`LARGE_TURN`].
     Consistent,
 }
 
 impl RotationBranch {
     /// Applies the choice to transforms with shortest rotation vectors (as made by
-    /// [`FaceTransforms::between`]) on the faces `faces` of the models.
+    /// [`FaceTransforms::between`]) on the faces `faces` of the models; `before` is the
+    /// rotation field of the previous pair of a key sequence, the time reference of
+    /// [`consistent_rotations`].
     ///
     /// # Panics
     /// If the face count differs from the transforms'.
-    pub fn choose(self, faces: &[[u32; 3]], mut transforms: FaceTransforms) -> FaceTransforms {
+    pub fn choose(
+        self,
+        faces: &[[u32; 3]],
+        mut transforms: FaceTransforms,
+        before: Option<&[DVec3]>,
+    ) -> FaceTransforms {
         if self == RotationBranch::Consistent {
-            let rotations = consistent_rotations(&FaceGraph::new(faces), &transforms, None);
+            let rotations = consistent_rotations(&FaceGraph::new(faces), &transforms, before);
             transforms.set_rotations(rotations);
         }
         transforms

@@ -48,6 +48,10 @@ pub struct MorphOptions {
     /// Which branch of each face's rotation the pairs follow: the paper's shortest one (default)
     /// or one continuous across neighbouring faces ([`crate::branches`]).
     pub rotation: RotationBranch,
+    /// Deliberate extra full turns: each entry's faces turn `turns` more times round in every
+    /// pair (`ω + 2π·turns·ω̂`, [`crate::branches::add_turns`]), for rotations beyond a full
+    /// turn.
+    pub turns: Vec<(Vec<u32>, i32)>,
 }
 
 impl Default for MorphOptions {
@@ -58,6 +62,7 @@ impl Default for MorphOptions {
             translation: Translation::Barycenter,
             solver: SolverKind::Cholesky,
             rotation: RotationBranch::Shortest,
+            turns: Vec::new(),
         }
     }
 }
@@ -243,6 +248,7 @@ pub struct Interpolator {
     corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     transforms: Vec<OnceLock<FaceTransforms>>,
     rotation: RotationBranch,
+    turns: Vec<(Vec<u32>, i32)>,
     warnings: Vec<String>,
 }
 
@@ -309,6 +315,7 @@ impl Interpolator {
             corners: (0..k).map(|_| OnceLock::new()).collect(),
             transforms: (0..k * k).map(|_| OnceLock::new()).collect(),
             rotation: options.rotation,
+            turns: options.turns.clone(),
             models,
             geometry,
             solver,
@@ -354,10 +361,17 @@ impl Interpolator {
         for k in 0..self.models.len() {
             self.corner_field(k);
         }
+        let mut previous: Option<(usize, &FaceTransforms)> = None;
         for &(s, t) in pairs {
             self.check_model("source", s)?;
             self.check_model("target", t)?;
-            let tr = self.pair(s, t);
+            // A pair that continues the one before (a key sequence a → b → c) takes its
+            // branches in time from it.
+            let before = previous
+                .filter(|(end, _)| *end == s)
+                .map(|(_, p)| p.rotations());
+            let tr = self.pair_after(s, t, before);
+            previous = Some((t, tr));
             if !tr.singular_faces().is_empty() {
                 warnings.push(format!(
                     "{} faces are degenerate in '{}' and are blended linearly towards '{}': {}",
@@ -377,14 +391,29 @@ impl Interpolator {
     /// # Panics
     /// If `s` or `t` is not a model index.
     pub fn pair(&self, s: usize, t: usize) -> &FaceTransforms {
+        self.pair_after(s, t, None)
+    }
+
+    /// [`Interpolator::pair`], with the rotation field of the pair before it in a key sequence
+    /// (used only when this pair is computed now, with consistent branches).
+    fn pair_after(&self, s: usize, t: usize, before: Option<&[DVec3]>) -> &FaceTransforms {
         let k = self.models.len();
         self.transforms[s * k + t].get_or_init(|| {
             if s == t {
-                FaceTransforms::identity(self.models[s].mesh.face_count())
-            } else {
-                let shortest = FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh);
-                self.rotation.choose(self.models[s].mesh.faces(), shortest)
+                return FaceTransforms::identity(self.models[s].mesh.face_count());
             }
+            let shortest = FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh);
+            let mut pair = self
+                .rotation
+                .choose(self.models[s].mesh.faces(), shortest, before);
+            if !self.turns.is_empty() {
+                let mut rotations = pair.rotations().to_vec();
+                for (set, turns) in &self.turns {
+                    crate::branches::add_turns(&mut rotations, set, *turns);
+                }
+                pair.set_rotations(rotations);
+            }
+            pair
         })
     }
 

@@ -128,7 +128,28 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
         }
         None => psi_morph::Translation::Barycenter,
     };
+    // A region's extra turns apply to the faces mostly inside it.
+    let faces = reference.loaded.mesh.faces();
+    let turns = plan
+        .regions
+        .iter()
+        .zip(&member)
+        .filter(|(region, _)| region.turns != 0)
+        .map(|(region, m)| {
+            let inside = (0..faces.len() as u32)
+                .filter(|&f| {
+                    faces[f as usize]
+                        .iter()
+                        .map(|&v| m[v as usize])
+                        .sum::<f64>()
+                        >= 1.5
+                })
+                .collect();
+            (inside, region.turns)
+        })
+        .collect();
     let options = MorphOptions {
+        turns,
         rotation: match plan.method.rotation {
             Rotation::Shortest => RotationBranch::Shortest,
             Rotation::Consistent => RotationBranch::Consistent,
