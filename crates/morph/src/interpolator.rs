@@ -1,6 +1,6 @@
 //! The interpolator: models in, in-between shapes out.
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use glam::{DMat3, DVec3};
 use psi_mesh::{Mismatch, TriMesh, check_correspondence};
@@ -242,13 +242,12 @@ const LISTED: usize = 10;
 #[derive(Debug)]
 pub struct Interpolator {
     models: Vec<Model>,
-    geometry: FaceGeometry,
-    solver: Option<PoissonSolver>,
+    options: MorphOptions,
+    geometry: Arc<FaceGeometry>,
+    solver: Option<Arc<PoissonSolver>>,
     jacobians: Vec<OnceLock<Vec<DMat3>>>,
     corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     transforms: Vec<OnceLock<FaceTransforms>>,
-    rotation: RotationBranch,
-    turns: Vec<(Vec<u32>, i32)>,
     warnings: Vec<String>,
 }
 
@@ -256,6 +255,24 @@ impl Interpolator {
     /// Builds the interpolator: checks correspondence, computes the domain geometry and (for
     /// the Poisson method) factors the Laplacian.
     pub fn new(models: Vec<Model>, options: &MorphOptions) -> Result<Self, MorphError> {
+        Self::build(models, options, None)
+    }
+
+    /// An interpolator for new `models` and `options` that reuses from `self` what did not
+    /// change: the domain's geometry and factorization when the domain model's positions and
+    /// the options are the same, and the divergence terms and per-face transforms of models
+    /// and pairs whose positions are the same (pairs only with shortest branches, since
+    /// consistent branches also depend on the neighbouring pairs of a sequence). Watch mode
+    /// uses it so that an edit of one key redoes only that key's work.
+    pub fn rebuild(&self, models: Vec<Model>, options: &MorphOptions) -> Result<Self, MorphError> {
+        Self::build(models, options, Some(self))
+    }
+
+    fn build(
+        models: Vec<Model>,
+        options: &MorphOptions,
+        old: Option<&Interpolator>,
+    ) -> Result<Self, MorphError> {
         let first = models.first().ok_or(MorphError::NoModels)?;
         for m in &models[1..] {
             check_correspondence(&first.mesh, &m.mesh).map_err(|mismatch| {
@@ -271,7 +288,37 @@ impl Interpolator {
             index: options.domain,
             count: models.len(),
         })?;
-        let geometry = FaceGeometry::new(&domain.mesh);
+        // Model k of the new set is unchanged when the old set had the same positions there.
+        let same = |k: usize| {
+            old.is_some_and(|o| {
+                o.models.len() == models.len()
+                    && o.models[k].mesh.faces() == models[k].mesh.faces()
+                    && o.models[k].mesh.positions() == models[k].mesh.positions()
+            })
+        };
+        let reuse_domain = old.filter(|o| o.options == *options && same(options.domain));
+        let (geometry, solver) = match reuse_domain {
+            Some(o) => (o.geometry.clone(), o.solver.clone()),
+            None => {
+                let geometry = Arc::new(FaceGeometry::new(&domain.mesh));
+                let solver = match options.method {
+                    Method::Linear => None,
+                    Method::Poisson => {
+                        let anchors: &[u32] = match &options.translation {
+                            Translation::Barycenter => &[],
+                            Translation::Anchor(a) => a,
+                        };
+                        Some(Arc::new(PoissonSolver::new(
+                            &domain.mesh,
+                            &geometry,
+                            anchors,
+                            options.solver,
+                        )?))
+                    }
+                };
+                (geometry, solver)
+            }
+        };
         let mut warnings = Vec::new();
         if !geometry.inactive_faces().is_empty() {
             warnings.push(format!(
@@ -281,21 +328,6 @@ impl Interpolator {
                 list(geometry.inactive_faces())
             ));
         }
-        let solver = match options.method {
-            Method::Linear => None,
-            Method::Poisson => {
-                let anchors: &[u32] = match &options.translation {
-                    Translation::Barycenter => &[],
-                    Translation::Anchor(a) => a,
-                };
-                Some(PoissonSolver::new(
-                    &domain.mesh,
-                    &geometry,
-                    anchors,
-                    options.solver,
-                )?)
-            }
-        };
         if let Some(s) = &solver {
             let unused: Vec<u32> = (0..domain.mesh.vertex_count())
                 .filter(|&v| !s.is_used(v))
@@ -310,12 +342,41 @@ impl Interpolator {
             }
         }
         let k = models.len();
+        // Divergence terms depend on the domain's metric: they carry over with it.
+        let corners: Vec<OnceLock<Vec<[DVec3; 3]>>> = (0..k)
+            .map(|m| match reuse_domain {
+                Some(o) if same(m) => o.corners[m]
+                    .get()
+                    .cloned()
+                    .map_or_else(OnceLock::new, OnceLock::from),
+                _ => OnceLock::new(),
+            })
+            .collect();
+        // Transforms depend on their two models only (and on the branch options).
+        let transforms: Vec<OnceLock<FaceTransforms>> = (0..k * k)
+            .map(|i| {
+                let (a, b) = (i / k, i % k);
+                match old {
+                    Some(o)
+                        if o.options == *options
+                            && options.rotation == RotationBranch::Shortest
+                            && same(a)
+                            && same(b) =>
+                    {
+                        o.transforms[i]
+                            .get()
+                            .cloned()
+                            .map_or_else(OnceLock::new, OnceLock::from)
+                    }
+                    _ => OnceLock::new(),
+                }
+            })
+            .collect();
         Ok(Self {
             jacobians: (0..k).map(|_| OnceLock::new()).collect(),
-            corners: (0..k).map(|_| OnceLock::new()).collect(),
-            transforms: (0..k * k).map(|_| OnceLock::new()).collect(),
-            rotation: options.rotation,
-            turns: options.turns.clone(),
+            corners,
+            transforms,
+            options: options.clone(),
             models,
             geometry,
             solver,
@@ -339,7 +400,7 @@ impl Interpolator {
 
     /// The factored solver (`None` for the linear method).
     pub fn solver(&self) -> Option<&PoissonSolver> {
-        self.solver.as_ref()
+        self.solver.as_deref()
     }
 
     /// The domain's per-face geometry.
@@ -403,12 +464,13 @@ impl Interpolator {
                 return FaceTransforms::identity(self.models[s].mesh.face_count());
             }
             let shortest = FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh);
-            let mut pair = self
-                .rotation
-                .choose(self.models[s].mesh.faces(), shortest, before);
-            if !self.turns.is_empty() {
+            let mut pair =
+                self.options
+                    .rotation
+                    .choose(self.models[s].mesh.faces(), shortest, before);
+            if !self.options.turns.is_empty() {
                 let mut rotations = pair.rotations().to_vec();
-                for (set, turns) in &self.turns {
+                for (set, turns) in &self.options.turns {
                     crate::branches::add_turns(&mut rotations, set, *turns);
                 }
                 pair.set_rotations(rotations);
@@ -763,5 +825,56 @@ fn list(items: &[u32]) -> String {
     match items.len().saturating_sub(LISTED) {
         0 => shown.join(", "),
         more => format!("{} and {more} more", shown.join(", ")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use psi_mesh::shapes;
+
+    fn model(name: &str, mesh: TriMesh) -> Model {
+        Model {
+            name: name.into(),
+            mesh,
+        }
+    }
+
+    #[test]
+    fn rebuild_reuses_what_did_not_change_and_matches_a_fresh_build() {
+        let bar = shapes::bar(10, 20, 0.3, 3.0, true);
+        let bent = shapes::bend_bar(&bar, 3.0, 2.0);
+        let twisted = shapes::twist_bar(&bar, 3.0, 1.5);
+        let options = MorphOptions::default();
+        let old = Interpolator::new(
+            vec![model("a", bar.clone()), model("b", bent.clone())],
+            &options,
+        )
+        .unwrap();
+        old.prepare(&[(0, 1)]).unwrap();
+        let models = vec![model("a", bar.clone()), model("b", twisted.clone())];
+        let rebuilt = old.rebuild(models.clone(), &options).unwrap();
+        let fresh = Interpolator::new(models, &options).unwrap();
+        // The domain (model 0) did not change: same factorization, same terms of model 0.
+        assert!(Arc::ptr_eq(
+            old.solver.as_ref().unwrap(),
+            rebuilt.solver.as_ref().unwrap()
+        ));
+        assert!(rebuilt.corners[0].get().is_some() && rebuilt.corners[1].get().is_none());
+        assert!(rebuilt.transforms[1].get().is_none());
+        let spec = [FrameSpec::pair(0, 1, 0.4)];
+        let (a, b) = (rebuilt.frames(&spec).unwrap(), fresh.frames(&spec).unwrap());
+        assert_eq!(a[0].positions, b[0].positions);
+        // A new domain is factored anew.
+        let moved = old
+            .rebuild(
+                vec![model("a", twisted), model("b", bent)],
+                &MorphOptions::default(),
+            )
+            .unwrap();
+        assert!(!Arc::ptr_eq(
+            old.solver.as_ref().unwrap(),
+            moved.solver.as_ref().unwrap()
+        ));
     }
 }

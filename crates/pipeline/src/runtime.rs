@@ -99,6 +99,16 @@ pub struct Prepared {
 /// Runs the per-model stages of `plan` (load, correspondence check, transform extraction,
 /// factorization) with up to `threads` threads for reading.
 pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
+    prepare_reusing(plan, threads, None)
+}
+
+/// [`prepare`], reusing the per-model work of `previous` that the new inputs leave unchanged
+/// (see [`Interpolator::rebuild`]).
+fn prepare_reusing(
+    plan: &Plan,
+    threads: usize,
+    previous: Option<&Prepared>,
+) -> Result<Prepared, PipelineError> {
     let inputs = load_inputs(&plan.input_files(), threads)?;
     let notes: Vec<String> = inputs
         .iter()
@@ -178,7 +188,10 @@ pub fn prepare(plan: &Plan, threads: usize) -> Result<Prepared, PipelineError> {
             mesh: i.loaded.mesh.clone(),
         })
         .collect();
-    let interpolator = Interpolator::new(models, &options)?;
+    let interpolator = match previous {
+        Some(p) => p.interpolator.rebuild(models, &options)?,
+        None => Interpolator::new(models, &options)?,
+    };
     warnings.extend(interpolator.warnings().iter().cloned());
     let blender = blender(plan, member);
     let composer = composer(plan, plan.deformation.as_ref().map(|_| inputs.len() - 1));
@@ -280,7 +293,8 @@ impl Prepared {
         plan: &Plan,
         threads: usize,
     ) -> Result<Update, Box<(Prepared, PipelineError)>> {
-        let mut fresh = match prepare(plan, threads) {
+        let reuse = (*plan == self.plan).then_some(&self);
+        let mut fresh = match prepare_reusing(plan, threads, reuse) {
             Ok(p) => p,
             Err(e) => return Err(Box::new((self, e))),
         };
