@@ -26,8 +26,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&dir)?;
     let options = PlyOptions::default();
     let none = Attributes::default();
-    write_ply(dir.join("straight.ply"), bar.positions(), bar.faces(), &none, options)?;
-    write_ply(dir.join("bent.ply"), bent.positions(), bar.faces(), &none, options)?;
+    write_ply(
+        dir.join("straight.ply"),
+        bar.positions(),
+        bar.faces(),
+        &none,
+        options,
+    )?;
+    write_ply(
+        dir.join("bent.ply"),
+        bent.positions(),
+        bar.faces(),
+        &none,
+        options,
+    )?;
     write_ply(dir.join("bulged.ply"), &bulged, bar.faces(), &none, options)?;
     println!("wrote {}", dir.display());
     Ok(())
