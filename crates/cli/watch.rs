@@ -6,7 +6,6 @@
 //! either as it was or new, never half-written; at most the hidden `.NAME.XXXXXX.tmp` of the
 //! file being written stays behind.
 
-use std::error::Error;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -17,7 +16,7 @@ use psi_watch::{Event, Options, Stop, WatchError};
 
 use crate::Failure;
 use crate::args::WatchArgs;
-use crate::report::{Console, failure_text};
+use crate::report::Console;
 use crate::run::pipeline_failure;
 
 /// Runs the config, then watches until the process is stopped.
@@ -37,7 +36,7 @@ pub fn watch(args: &WatchArgs) -> Result<ExitCode, Failure> {
             progress.watching.store(true, Ordering::Relaxed);
         }
         match event {
-            Event::Failed { error, .. } => eprintln!("error: {}", one_line(&error)),
+            Event::Failed { error, .. } => eprintln!("error: {}", psi_watch::one_line(&error)),
             Event::Warning { message } => console.warn(&message),
             other => {
                 for line in lines(&other) {
@@ -128,7 +127,12 @@ fn lines(event: &Event) -> Vec<String> {
             names(changed),
             elapsed.as_secs_f64()
         )],
-        Event::Unchanged { files } => vec![format!("{} saved without changes", names(files))],
+        Event::Unchanged { files } => {
+            vec![format!(
+                "{} saved with no change to regenerate",
+                names(files)
+            )]
+        }
         Event::Failed { .. } | Event::Warning { .. } => Vec::new(),
     }
 }
@@ -169,24 +173,6 @@ fn ranges(frames: &[usize]) -> String {
     runs.join(", ")
 }
 
-/// [`failure_text`] on one line: its `Cause:` links joined by `: ` (a link whose text the line
-/// already holds is left out), the lines of a link by a space.
-fn one_line(error: &dyn Error) -> String {
-    let mut line = String::new();
-    for part in failure_text(error).lines().skip(1) {
-        let (separator, text) = match part.strip_prefix("Cause: ") {
-            Some(cause) if line.contains(cause) => continue,
-            Some(cause) => (": ", cause),
-            None => (" ", part.trim()),
-        };
-        if !line.is_empty() {
-            line.push_str(separator);
-        }
-        line.push_str(text);
-    }
-    line
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,32 +199,9 @@ mod tests {
         let event = Event::Unchanged {
             files: vec![PathBuf::from("/p/a.ply"), PathBuf::from("/p/b.ply")],
         };
-        assert_eq!(lines(&event), ["a.ply, b.ply saved without changes"]);
-    }
-
-    #[test]
-    fn errors_fit_on_one_line() {
-        let errors = psi_config::parse("[models]\na = 1\n", std::path::Path::new("/p/run.toml"))
-            .unwrap_err();
-        let text = one_line(&errors);
-        assert!(!text.contains('\n'), "{text}");
-        assert!(text.starts_with("1 problem"), "{text}");
-        // The I/O error's text is in its message already: not twice.
-        let io = std::io::Error::other("disk full");
-        let error = psi_pipeline::PipelineError::Io(psi_io::IoError::from_io(
-            "/p/a.ply",
-            "cannot read",
-            io,
-        ));
-        assert_eq!(one_line(&error), "/p/a.ply: cannot read: disk full");
-        let error = WatchError::Limit {
-            folder: PathBuf::from("/p"),
-        };
-        let text = one_line(&error);
-        assert!(
-            text.starts_with("cannot watch /p: the system's limit"),
-            "{text}"
+        assert_eq!(
+            lines(&event),
+            ["a.ply, b.ply saved with no change to regenerate"]
         );
-        assert!(text.contains("fs.inotify.max_user_watches") && text.contains("--poll"));
     }
 }

@@ -82,8 +82,6 @@ pub struct IoError {
     location: Option<Location>,
     kind: ErrorKind,
     message: String,
-    #[source]
-    source: Option<std::io::Error>,
 }
 
 impl IoError {
@@ -94,19 +92,18 @@ impl IoError {
             location: None,
             kind,
             message: message.into(),
-            source: None,
         }
     }
 
     /// An operating-system error about `path`; `doing` says what was attempted
-    /// ("cannot read", "cannot write").
+    /// ("cannot read", "cannot write"). The system's reason is part of the message (and not a
+    /// separate link of the error chain, which would print it twice).
     pub fn from_io(path: impl Into<PathBuf>, doing: &str, source: std::io::Error) -> Self {
         Self {
             path: path.into(),
             location: None,
             kind: ErrorKind::Io,
             message: format!("{doing}: {source}"),
-            source: Some(source),
         }
     }
 
@@ -189,7 +186,6 @@ impl ParseError {
             location: self.location,
             kind: self.kind,
             message: self.message,
-            source: None,
         }
     }
 }

@@ -152,7 +152,8 @@ pub enum Event {
         /// The frames written again, sorted; empty when only the manifest was rewritten (the
         /// config's text changed but not its meaning).
         frames: Vec<usize>,
-        /// From the end of the batch to the last file written.
+        /// From the start of the generation (after the batch and the stability wait) to the
+        /// last file written.
         elapsed: Duration,
     },
     /// Files were saved with the content they had: nothing to do.
@@ -223,18 +224,32 @@ impl WatchError {
             },
         }
     }
+}
 
-    /// The error and its causes on one line.
-    pub fn one_line(&self) -> String {
-        let mut text = self.to_string();
-        let mut link = std::error::Error::source(self);
-        while let Some(e) = link {
-            text.push_str(": ");
-            text.push_str(&e.to_string());
-            link = e.source();
+/// An error and its causes on one line (a line per generation): the links of the chain joined
+/// by `: `, leaving out a link whose text the line holds already (an I/O error quoted by the
+/// error that wraps it); the lines of a link of several (a list of config problems) follow its
+/// first after a space, separated by `; `.
+pub fn one_line(error: &dyn std::error::Error) -> String {
+    let mut line = String::new();
+    let mut link = Some(error);
+    while let Some(e) = link {
+        let text = e.to_string();
+        if !line.contains(&text) {
+            for (i, part) in text.lines().map(str::trim).enumerate() {
+                let separator = match i {
+                    0 if line.is_empty() => "",
+                    0 => ": ",
+                    1 => " ",
+                    _ => "; ",
+                };
+                line.push_str(separator);
+                line.push_str(part);
+            }
         }
-        text
+        link = e.source();
     }
+    line
 }
 
 /// Runs the config at `config` once, then regenerates whatever depends on each saved change
@@ -295,7 +310,7 @@ pub fn watch(
             let synced = watches.sync(&state.filter.folders());
             for error in synced.failures {
                 on_event(Event::Warning {
-                    message: error.one_line(),
+                    message: one_line(&error),
                 });
             }
         }
@@ -365,7 +380,7 @@ fn next_batch(
             Ok(Err(errors)) => {
                 for error in errors {
                     let message = match error.paths.first().cloned() {
-                        Some(folder) => WatchError::watching(&folder, error).one_line(),
+                        Some(folder) => one_line(&WatchError::watching(&folder, error)),
                         None => format!("file watching: {error}"),
                     };
                     on_event(Event::Warning { message });
@@ -387,7 +402,7 @@ fn next_batch(
             }
             for error in synced.failures {
                 on_event(Event::Warning {
-                    message: error.one_line(),
+                    message: one_line(&error),
                 });
             }
         }
@@ -401,5 +416,41 @@ fn next_batch(
                 return Ok(Some(changed));
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_watch_limit_says_how_to_raise_it() {
+        let folder = Path::new("/p");
+        let limit =
+            WatchError::watching(folder, notify::Error::new(notify::ErrorKind::MaxFilesWatch));
+        let text = one_line(&limit);
+        assert!(matches!(limit, WatchError::Limit { .. }), "{text}");
+        assert!(
+            text.starts_with("cannot watch /p: the system's limit"),
+            "{text}"
+        );
+        assert!(text.contains("fs.inotify.max_user_watches"), "{text}");
+        assert!(text.contains("--poll"), "{text}");
+        let missing = WatchError::watching(folder, notify::Error::path_not_found());
+        assert_eq!(one_line(&missing), "cannot watch /p: No path was found.");
+    }
+
+    #[test]
+    fn errors_fit_on_one_line() {
+        let errors = psi_config::parse("[models]\na = 1\n", Path::new("/p/run.toml")).unwrap_err();
+        assert_eq!(
+            one_line(&PipelineError::Config(errors)),
+            "2 problems in the configuration: /p/run.toml:2: models.a: expected a string, found \
+             an integer; /p/run.toml:1: sequence: missing [sequence] (at least `frames`)"
+        );
+        // The I/O error's text is in its wrapper's message already: not twice.
+        let io = std::io::Error::other("disk full");
+        let error = PipelineError::Io(psi_io::IoError::from_io("/p/a.ply", "cannot read", io));
+        assert_eq!(one_line(&error), "/p/a.ply: cannot read: disk full");
     }
 }

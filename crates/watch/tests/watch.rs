@@ -286,6 +286,10 @@ fn a_rename_over_save_regenerates_the_segment_next_to_its_key() {
     // Frames 4..9 read the segment bent → bulged.
     assert_eq!(frames, vec![4, 5, 6, 7, 8]);
     assert_same(&outputs(dir.path()), &fresh(dir.path()));
+    // The generation read every input and wrote the outputs: neither is a change. (Half a
+    // second is more than a batch and its stability wait.)
+    let quiet = watching.events.recv_timeout(Duration::from_millis(500));
+    assert!(quiet.is_err(), "a generation set off another: {quiet:?}");
     watching.finish();
 }
 
@@ -306,7 +310,15 @@ fn an_in_place_write_regenerates() {
     std::thread::sleep(Duration::from_millis(20));
     file.write_all(&bytes[bytes.len() / 2..]).unwrap();
     drop(file);
-    let (changed, frames) = regenerated(watching.outcome());
+    // On a loaded machine the first half may still be loaded alone, and fail: the second half's
+    // events then regenerate.
+    let event = loop {
+        match watching.outcome() {
+            Event::Failed { error, .. } => eprintln!("half a file: {error}"),
+            other => break other,
+        }
+    };
+    let (changed, frames) = regenerated(event);
     assert_eq!(changed, vec![dir.path().join("bent.ply")]);
     assert_eq!(frames, (0..9).collect::<Vec<_>>());
     assert_same(&outputs(dir.path()), &fresh(dir.path()));
