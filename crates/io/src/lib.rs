@@ -417,11 +417,14 @@ pub fn write_ply(
     attributes: &Attributes,
     options: PlyOptions,
 ) -> Result<(), IoError> {
-    let path = path.as_ref();
-    let normals = prepare(path, positions, faces, attributes, attributes.has_normals)?;
-    write_atomic(path, |w| {
-        ply::encode(w, positions, faces, normals.as_deref(), attributes, options)
-    })
+    write_kind(
+        path.as_ref(),
+        FileKind::Ply,
+        positions,
+        faces,
+        attributes,
+        options,
+    )
 }
 
 /// Writes an OBJ file: `positions`, the reference's `faces` and `attributes`.
@@ -439,12 +442,15 @@ pub fn write_obj(
     faces: &[[u32; 3]],
     attributes: &Attributes,
 ) -> Result<(), IoError> {
-    let path = path.as_ref();
-    let per_vertex = attributes.has_normals && attributes.normal_corners.is_none();
-    let normals = prepare(path, positions, faces, attributes, per_vertex)?;
-    write_atomic(path, |w| {
-        obj::encode(w, positions, faces, normals.as_deref(), attributes)
-    })
+    let options = PlyOptions::default();
+    write_kind(
+        path.as_ref(),
+        FileKind::Obj,
+        positions,
+        faces,
+        attributes,
+        options,
+    )
 }
 
 /// Writes an OFF file (positions and triangles only). Written atomically.
@@ -453,9 +459,15 @@ pub fn write_off(
     positions: &[DVec3],
     faces: &[[u32; 3]],
 ) -> Result<(), IoError> {
-    let path = path.as_ref();
-    prepare(path, positions, faces, &Attributes::default(), false)?;
-    write_atomic(path, |w| off::encode(w, positions, faces))
+    let (none, options) = (Attributes::default(), PlyOptions::default());
+    write_kind(
+        path.as_ref(),
+        FileKind::Off,
+        positions,
+        faces,
+        &none,
+        options,
+    )
 }
 
 /// Writes a mesh in the format its extension names (`.ply`, `.obj`, `.off`); `options` apply
@@ -468,20 +480,18 @@ pub fn write_mesh(
     options: PlyOptions,
 ) -> Result<(), IoError> {
     let path = path.as_ref();
-    match FileKind::from_path(path) {
-        Some(FileKind::Ply) => write_ply(path, positions, faces, attributes, options),
-        Some(FileKind::Obj) => write_obj(path, positions, faces, attributes),
-        Some(FileKind::Off) => write_off(path, positions, faces),
-        None => Err(IoError::new(
+    let kind = FileKind::from_path(path).ok_or_else(|| {
+        IoError::new(
             path,
             ErrorKind::UnknownFormat,
             "cannot tell the mesh format from the extension (use .ply, .obj or .off)",
-        )),
-    }
+        )
+    })?;
+    write_kind(path, kind, positions, faces, attributes, options)
 }
 
-/// Encodes a mesh into any writer instead of a file (tests, fuzzing, benchmarks); `name` is
-/// used in errors.
+/// Encodes a mesh into any writer instead of a file (tests, fuzzing, benchmarks, outputs
+/// written later in order); errors are named `<memory>`.
 pub fn encode_mesh(
     w: &mut dyn Write,
     kind: FileKind,
@@ -491,16 +501,77 @@ pub fn encode_mesh(
     options: PlyOptions,
 ) -> Result<(), IoError> {
     let name = Path::new("<memory>");
-    let want = match kind {
+    let normals = prepare(
+        name,
+        positions,
+        faces,
+        attributes,
+        wants_normals(kind, attributes),
+    )?;
+    encode(
+        w,
+        kind,
+        positions,
+        faces,
+        normals.as_deref(),
+        attributes,
+        options,
+    )
+    .map_err(|e| IoError::from_io(name, "cannot write", e))
+}
+
+/// Checks the arguments and writes `path` atomically in format `kind`.
+fn write_kind(
+    path: &Path,
+    kind: FileKind,
+    positions: &[DVec3],
+    faces: &[[u32; 3]],
+    attributes: &Attributes,
+    options: PlyOptions,
+) -> Result<(), IoError> {
+    let normals = prepare(
+        path,
+        positions,
+        faces,
+        attributes,
+        wants_normals(kind, attributes),
+    )?;
+    write_atomic(path, |w| {
+        encode(
+            w,
+            kind,
+            positions,
+            faces,
+            normals.as_deref(),
+            attributes,
+            options,
+        )
+    })
+}
+
+/// Whether a writer of `kind` recomputes per-vertex normals: PLY when the reference had
+/// normals, OBJ when it had them without its own `vn` layout (which OBJ recomputes itself).
+fn wants_normals(kind: FileKind, attributes: &Attributes) -> bool {
+    match kind {
         FileKind::Ply => attributes.has_normals,
         FileKind::Obj => attributes.has_normals && attributes.normal_corners.is_none(),
         FileKind::Off => false,
-    };
-    let normals = prepare(name, positions, faces, attributes, want)?;
+    }
+}
+
+/// The encoder of one format.
+fn encode(
+    w: &mut dyn Write,
+    kind: FileKind,
+    positions: &[DVec3],
+    faces: &[[u32; 3]],
+    normals: Option<&[DVec3]>,
+    attributes: &Attributes,
+    options: PlyOptions,
+) -> std::io::Result<()> {
     match kind {
-        FileKind::Ply => ply::encode(w, positions, faces, normals.as_deref(), attributes, options),
-        FileKind::Obj => obj::encode(w, positions, faces, normals.as_deref(), attributes),
+        FileKind::Ply => ply::encode(w, positions, faces, normals, attributes, options),
+        FileKind::Obj => obj::encode(w, positions, faces, normals, attributes),
         FileKind::Off => off::encode(w, positions, faces),
     }
-    .map_err(|e| IoError::from_io(name, "cannot write", e))
 }
