@@ -3,7 +3,6 @@
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky,
@@ -95,11 +94,38 @@ enum Role {
 
 #[derive(Debug)]
 enum Backend {
-    Cholesky(Box<Factor>),
+    Cholesky {
+        factor: Box<Factor>,
+        /// The rows of `L` of the free vertices, for the residual.
+        rows: FreeRows,
+    },
     Cg {
+        /// The free-free block of `L` (symmetric, so column `i` is also row `i`).
+        l_ff: CscMatrix<f64>,
         tolerance: f64,
         max_iterations: usize,
     },
+}
+
+/// The rows of `L` that belong to free vertices, each over the used vertices (free and fixed)
+/// in increasing vertex order: `b_v − Σ_u L_vu x_u` is then the residual of free vertex `v`
+/// straight from a frame's vertex arrays, without first gathering the right-hand side into the
+/// system's order.
+#[derive(Debug)]
+struct FreeRows {
+    offsets: Vec<usize>,
+    vertices: Vec<u32>,
+    values: Vec<f64>,
+    /// `1 / L_vv` of every row, to scale the residual.
+    inv_diag: Vec<f64>,
+}
+
+impl FreeRows {
+    /// Row `i` (the `i`-th free vertex): the neighbours and the weights.
+    fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let range = self.offsets[i]..self.offsets[i + 1];
+        (&self.vertices[range.clone()], &self.values[range])
+    }
 }
 
 /// The Poisson solver of a domain mesh, in the precompute/solve shape of libigl's
@@ -129,7 +155,6 @@ pub struct PoissonSolver {
     components: Components,
     /// Whether each component holds an anchor.
     anchored: Vec<bool>,
-    l_ff: CscMatrix<f64>,
     l_fa: CscMatrix<f64>,
     diag_ff: Vec<f64>,
     backend: Backend,
@@ -191,16 +216,23 @@ impl PoissonSolver {
         }
         let l = cotan_laplacian(geometry, domain.faces(), n);
         let (l_ff, l_fa) = split(&l, &role, free.len(), fixed.len());
-        drop(l);
         let diag_ff: Vec<f64> = (0..free.len())
             .map(|c| l_ff.get_entry(c, c).map_or(0.0, |e| e.into_value()))
             .collect();
         let backend = match kind {
-            SolverKind::Cholesky => Backend::Cholesky(Box::new(Factor::new(&l_ff)?)),
+            SolverKind::Cholesky => {
+                let rows = free_rows(&l, &role, &free, &diag_ff);
+                drop(l);
+                Backend::Cholesky {
+                    factor: Box::new(Factor::new(&l_ff, &free)?),
+                    rows,
+                }
+            }
             SolverKind::ConjugateGradient {
                 tolerance,
                 max_iterations,
             } => Backend::Cg {
+                l_ff,
                 tolerance,
                 max_iterations,
             },
@@ -214,7 +246,6 @@ impl PoissonSolver {
             pins,
             components,
             anchored,
-            l_ff,
             l_fa,
             diag_ff,
             backend,
@@ -261,7 +292,7 @@ impl PoissonSolver {
     /// Stored entries of the Cholesky factor (0 for conjugate gradient).
     pub fn factor_nonzeros(&self) -> usize {
         match &self.backend {
-            Backend::Cholesky(factor) => factor.values.len(),
+            Backend::Cholesky { factor, .. } => factor.values.len(),
             Backend::Cg { .. } => 0,
         }
     }
@@ -293,20 +324,34 @@ impl PoissonSolver {
         }
         let mut stats = Vec::with_capacity(b.len());
         match &self.backend {
-            Backend::Cholesky(factor) => {
-                for (bs, xs) in b
-                    .chunks(FRAMES_PER_PANEL)
-                    .zip(x.chunks_mut(FRAMES_PER_PANEL))
-                {
-                    stats.extend(match bs.len() {
-                        1 => self.solve_panel::<3>(factor, bs, xs),
-                        2 => self.solve_panel::<6>(factor, bs, xs),
-                        3 => self.solve_panel::<9>(factor, bs, xs),
-                        _ => self.solve_panel::<{ 3 * FRAMES_PER_PANEL }>(factor, bs, xs),
-                    });
+            Backend::Cholesky { factor, rows } => {
+                let full = b.len() - b.len() % FRAMES_PER_PANEL;
+                let (b_full, b_rest) = b.split_at(full);
+                let (x_full, x_rest) = x.split_at_mut(full);
+                let panels = Panels {
+                    solver: self,
+                    factor,
+                    rows,
+                };
+                panels.solve::<FRAMES_PER_PANEL, { panel_width(FRAMES_PER_PANEL) }>(
+                    b_full, x_full, &mut stats,
+                );
+                // The last, partial panel: narrower rows, the same arithmetic per column.
+                macro_rules! rest {
+                    ($($frames:literal)*) => {
+                        match b_rest.len() {
+                            0 => {}
+                            $($frames => panels.solve::<$frames, { panel_width($frames) }>(
+                                b_rest, x_rest, &mut stats,
+                            ),)*
+                            _ => unreachable!("fewer frames than a panel"),
+                        }
+                    };
                 }
+                rest!(1 2 3);
             }
             Backend::Cg {
+                l_ff,
                 tolerance,
                 max_iterations,
             } => {
@@ -325,7 +370,7 @@ impl PoissonSolver {
                         let mut sol: Vec<f64> =
                             self.free.iter().map(|&v| xf[v as usize][c]).collect();
                         let (iterations, residual) =
-                            self.conjugate_gradient(&rhs, &mut sol, wanted, *max_iterations);
+                            self.conjugate_gradient(l_ff, &rhs, &mut sol, wanted, *max_iterations);
                         if residual > wanted {
                             return Err(SolveError::NotConverged {
                                 iterations,
@@ -346,94 +391,22 @@ impl PoissonSolver {
         Ok(stats)
     }
 
-    /// Solves up to [`FRAMES_PER_PANEL`] frames as one row-major panel of `W = 3 · frames`
-    /// columns in the factor's order.
-    fn solve_panel<const W: usize>(
-        &self,
-        factor: &Factor,
-        b: &[Vec<DVec3>],
-        x: &mut [Vec<DVec3>],
-    ) -> Vec<SolveStats> {
-        let nf = self.free.len();
-        let mut panel = vec![[0.0; W]; nf];
-        for (i, &v) in self.free.iter().enumerate() {
-            let row = &mut panel[factor.position[i]];
-            for (f, bf) in b.iter().enumerate() {
-                row[3 * f..3 * f + 3].copy_from_slice(&bf[v as usize].to_array());
-            }
-        }
-        for (a, &v) in self.fixed.iter().enumerate() {
-            let lc = self.l_fa.col(a);
-            for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
-                let row = &mut panel[factor.position[i]];
-                for (f, xf) in x.iter().enumerate() {
-                    let value = xf[v as usize].to_array();
-                    for c in 0..3 {
-                        row[3 * f + c] -= w * value[c];
-                    }
-                }
-            }
-        }
-        let rhs = panel.clone();
-        factor.solve_in_place(&mut panel);
-        let residual = self.scaled_residual(&rhs, &panel, &factor.position);
-        for (i, &v) in self.free.iter().enumerate() {
-            let row = &panel[factor.position[i]];
-            for (f, xf) in x.iter_mut().enumerate() {
-                xf[v as usize] = DVec3::new(row[3 * f], row[3 * f + 1], row[3 * f + 2]);
-            }
-        }
-        (0..b.len())
-            .map(|f| SolveStats {
-                residual: residual[3 * f..3 * f + 3]
-                    .iter()
-                    .copied()
-                    .fold(0.0, f64::max),
-                iterations: 0,
-            })
-            .collect()
-    }
-
     /// `y = L_ff x`.
-    fn apply(&self, x: &[f64], y: &mut [f64]) {
+    fn apply(l_ff: &CscMatrix<f64>, x: &[f64], y: &mut [f64]) {
         y.fill(0.0);
         for (c, &xc) in x.iter().enumerate() {
-            let col = self.l_ff.col(c);
+            let col = l_ff.col(c);
             for (&r, &w) in col.row_indices().iter().zip(col.values()) {
                 y[r] += w * xc;
             }
         }
     }
 
-    /// Per column, the largest `|rhs − L_ff x|_i / L_ii`, for rows stored at `position[i]`
-    /// (the factor's order).
-    fn scaled_residual<const W: usize>(
-        &self,
-        rhs: &[[f64; W]],
-        x: &[[f64; W]],
-        position: &[usize],
-    ) -> [f64; W] {
-        let mut r = rhs.to_vec();
-        for j in 0..self.free.len() {
-            let xj = &x[position[j]];
-            let col = self.l_ff.col(j);
-            for (&i, &w) in col.row_indices().iter().zip(col.values()) {
-                axpy(&mut r[position[i]], w, xj);
-            }
-        }
-        let mut worst = [0.0f64; W];
-        for (i, d) in self.diag_ff.iter().enumerate() {
-            for (m, v) in worst.iter_mut().zip(&r[position[i]]) {
-                *m = m.max((v / d).abs());
-            }
-        }
-        worst
-    }
-
     /// Jacobi-preconditioned CG on `L_ff x = rhs`, from the given `x`. Returns the iterations and
     /// the final Jacobi-scaled residual.
     fn conjugate_gradient(
         &self,
+        l_ff: &CscMatrix<f64>,
         rhs: &[f64],
         x: &mut [f64],
         wanted: f64,
@@ -441,7 +414,7 @@ impl PoissonSolver {
     ) -> (usize, f64) {
         let nf = x.len();
         let mut r = vec![0.0; nf];
-        self.apply(x, &mut r);
+        Self::apply(l_ff, x, &mut r);
         for (ri, bi) in r.iter_mut().zip(rhs) {
             *ri = bi - *ri;
         }
@@ -458,7 +431,7 @@ impl PoissonSolver {
         let mut residual = scaled_max(&r);
         let mut it = 0;
         while residual > wanted && it < max_iterations {
-            self.apply(&p, &mut q);
+            Self::apply(l_ff, &p, &mut q);
             let pq: f64 = p.iter().zip(&q).map(|(a, b)| a * b).sum();
             if pq <= 0.0 {
                 break;
@@ -515,26 +488,205 @@ fn split(
     (ff, fa)
 }
 
+/// The rows of `L` of the free vertices, over the used vertices, from the full Laplacian.
+fn free_rows(l: &CscMatrix<f64>, role: &[Role], free: &[u32], diag: &[f64]) -> FreeRows {
+    let mut offsets = Vec::with_capacity(free.len() + 1);
+    offsets.push(0);
+    let (mut vertices, mut values) = (Vec::new(), Vec::new());
+    // `L` is symmetric: column `v` is row `v`.
+    for &v in free {
+        let col = l.col(v as usize);
+        for (&u, &w) in col.row_indices().iter().zip(col.values()) {
+            if role[u] != Role::Unused {
+                vertices.push(u as u32);
+                values.push(w);
+            }
+        }
+        offsets.push(vertices.len());
+    }
+    FreeRows {
+        offsets,
+        vertices,
+        values,
+        inv_diag: diag.iter().map(|d| 1.0 / d).collect(),
+    }
+}
+
+/// Frames solved together in one pass over the factor (3 columns each), and the grouping the
+/// pipeline uses for batches. Four frames make panels of 12 columns, three AVX2 registers per
+/// row. Two and eight frames per panel (8 and 24 columns) were slower per frame (at 25k vertices
+/// 1.6 and 1.5 ms against 1.0–1.25 for four): the sweeps read and write rows all over the panel,
+/// and a 12-column panel of 25k rows (2.4 MB) about fits the L2 cache.
+pub const FRAMES_PER_PANEL: usize = 4;
+
+// `PoissonSolver::solve` lists the partial panels, 1 to `FRAMES_PER_PANEL − 1` frames.
+const _: () = assert!(
+    FRAMES_PER_PANEL == 4,
+    "update the partial panels of PoissonSolver::solve"
+);
+
+/// Columns of a panel of `frames` frames: `3 · frames` rounded up to whole AVX2 registers (4
+/// doubles), so that every row is a whole number of aligned registers; the padding columns
+/// are zero and stay zero.
+const fn panel_width(frames: usize) -> usize {
+    (3 * frames).div_ceil(4) * 4
+}
+
+/// One row of a panel: the values of one unknown in every column, aligned so that no row
+/// straddles a cache line more than it must and every register load is aligned.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct Row<const W: usize>([f64; W]);
+
+/// What a Cholesky solve of one call needs, to solve its frames panel by panel.
+struct Panels<'a> {
+    solver: &'a PoissonSolver,
+    factor: &'a Factor,
+    rows: &'a FreeRows,
+}
+
+impl Panels<'_> {
+    /// Solves the frames `b`, `x` (a multiple of `F` of them) `F` at a time, as row-major
+    /// panels of `W = panel_width(F)` columns in the factor's order, and appends each frame's
+    /// statistics. One panel buffer serves every group.
+    fn solve<const F: usize, const W: usize>(
+        &self,
+        b: &[Vec<DVec3>],
+        x: &mut [Vec<DVec3>],
+        stats: &mut Vec<SolveStats>,
+    ) {
+        debug_assert!(W == panel_width(F) && b.len() / F * F == b.len());
+        let Self {
+            solver,
+            factor,
+            rows,
+        } = self;
+        let mut panel: Vec<Row<W>> = Vec::with_capacity(factor.vertex.len());
+        for (b, x) in b.chunks_exact(F).zip(x.chunks_exact_mut(F)) {
+            // Gather the right-hand sides in the factor's order (sequential writes).
+            panel.clear();
+            panel.extend(factor.vertex.iter().map(|&v| {
+                let mut row = [0.0; W];
+                for (f, bf) in b.iter().enumerate() {
+                    row[3 * f..3 * f + 3].copy_from_slice(&bf[v as usize].to_array());
+                }
+                Row(row)
+            }));
+            // Move the fixed vertices' terms to the right-hand side.
+            for (a, &v) in solver.fixed.iter().enumerate() {
+                let lc = solver.l_fa.col(a);
+                for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
+                    let row = &mut panel[factor.position[i]].0;
+                    for (f, xf) in x.iter().enumerate() {
+                        let value = xf[v as usize].to_array();
+                        for c in 0..3 {
+                            row[3 * f + c] -= w * value[c];
+                        }
+                    }
+                }
+            }
+            factor.solve_in_place(&mut panel);
+            // Scatter in vertex order: random reads of the panel, nearly sequential writes.
+            for (&v, &r) in solver.free.iter().zip(&factor.position) {
+                let row = &panel[r].0;
+                for (f, xf) in x.iter_mut().enumerate() {
+                    xf[v as usize] = DVec3::from_slice(&row[3 * f..3 * f + 3]);
+                }
+            }
+            let residual = solver.scaled_residuals::<F>(rows, b, x);
+            stats.extend(residual.map(|residual| SolveStats {
+                residual,
+                iterations: 0,
+            }));
+        }
+    }
+}
+
+impl PoissonSolver {
+    /// Per frame, the largest Jacobi-scaled residual `|b_v − Σ_u L_vu x_u| / L_vv` over the free
+    /// vertices `v` and the three coordinates, computed from the frames' vertex arrays in vertex
+    /// order (cache-friendly on a mesh, and without a copy of the right-hand side). Each frame's
+    /// value depends on that frame only.
+    fn scaled_residuals<const F: usize>(
+        &self,
+        rows: &FreeRows,
+        b: &[Vec<DVec3>],
+        x: &[Vec<DVec3>],
+    ) -> [f64; F] {
+        let mut worst = [0.0f64; F];
+        for (i, (&v, &inv)) in self.free.iter().zip(&rows.inv_diag).enumerate() {
+            let (neighbours, weights) = rows.row(i);
+            let mut r: [[f64; 3]; F] = std::array::from_fn(|f| b[f][v as usize].to_array());
+            for (&u, &w) in neighbours.iter().zip(weights) {
+                for f in 0..F {
+                    let xu = x[f][u as usize].to_array();
+                    for c in 0..3 {
+                        r[f][c] -= w * xu[c];
+                    }
+                }
+            }
+            // Like `f64::max`, a NaN is passed over (the caller checks the positions).
+            for f in 0..F {
+                for c in 0..3 {
+                    let scaled = (r[f][c] * inv).abs();
+                    if scaled > worst[f] {
+                        worst[f] = scaled;
+                    }
+                }
+            }
+        }
+        worst
+    }
+}
+
+/// One supernode of the factor: unknowns `start..end` (in the factor's order) share the row
+/// pattern `row_idx[pattern]` below them, and their columns are stored column-major in
+/// `values[values]` with leading dimension `(end − start) + pattern.len()`.
+#[derive(Debug, Clone)]
+struct Supernode {
+    start: usize,
+    end: usize,
+    pattern: std::ops::Range<usize>,
+    values: std::ops::Range<usize>,
+}
+
 /// A supernodal Cholesky factor `P L_ff Pᵀ = L Lᵀ` (faer's, with AMD ordering), and triangular
 /// sweeps for many right-hand sides at once.
 ///
 /// faer factors; the two triangular sweeps are our own. They keep the right-hand sides
-/// row-major (the columns of one unknown side by side, in fixed-size arrays), so every entry of
-/// `L` is read once per sweep and applied to all columns with contiguous arithmetic the compiler
-/// vectorises. Measured on a 25k-vertex Laplacian (1.65M factor entries, best of 20): faer's own
-/// solve took 3.8 ms for 3 columns and 30 ms for 48; these sweeps 3.2 ms and 29 ms, without the
-/// layout conversions faer's column-major interface would add on top.
+/// row-major (the columns of one unknown side by side, in aligned rows of whole SIMD vectors), so
+/// every entry of `L` is read once per sweep and applied to all columns at once, and both sweeps
+/// are tiled so that values are reused from registers (see [`Factor::forward`] and
+/// [`Factor::backward`]), in explicit SIMD compiled for the CPU ([`Sweeps`]).
+///
+/// Measured on the 25k-vertex torus of the `interpolate` bench (1.62M factor entries, best of
+/// 20 on a shared 2-core machine), [`PoissonSolver::solve`] with its gather, residual and
+/// scatter: 6.2 → 2.0 ms for one frame, 2.5 → 0.96 ms per frame of a batch of 16, against the
+/// previous untiled sweeps (compiled for baseline x86-64 through a closure, see [`Sweeps`]);
+/// 27.5 → 16.9 and 12.4 → 6.9 ms at 100k vertices.
+///
+/// **Bits.** Every column of a panel is computed with the same operations in the same order,
+/// whatever the panel's width and the column's place in it: each sum runs in a fixed order of
+/// the factor's entries (ascending for the forward sweep, descending for the backward one), with
+/// one fused multiply-add per entry, and the tile sizes only decide which sums run side by side.
+/// A frame therefore gets the same bits alone and in any batch.
 #[derive(Debug)]
 struct Factor {
     symbolic: SymbolicCholesky<usize>,
     values: Vec<f64>,
-    /// `position[i]`: the row of unknown `i` in the permuted system.
+    supernodes: Vec<Supernode>,
+    /// `1 / L_rr` for every row `r` of the factor.
+    inv_diag: Vec<f64>,
+    /// `position[i]`: the row of unknown `i` (the `i`-th free vertex) in the permuted system.
     position: Vec<usize>,
+    /// `vertex[r]`: the vertex whose unknown is row `r` of the permuted system.
+    vertex: Vec<u32>,
 }
 
 impl Factor {
-    /// Symbolic (AMD) and numeric factorization of the free-free block, always supernodal.
-    fn new(l_ff: &CscMatrix<f64>) -> Result<Self, SolveError> {
+    /// Symbolic (AMD) and numeric factorization of the free-free block, always supernodal;
+    /// `free[i]` is the vertex of unknown `i`.
+    fn new(l_ff: &CscMatrix<f64>, free: &[u32]) -> Result<Self, SolveError> {
         let nf = l_ff.nrows();
         let structure = SymbolicSparseColMatRef::new_checked(
             nf,
@@ -578,16 +730,44 @@ impl Factor {
             Some(perm) => perm.arrays().1.to_vec(),
             None => (0..nf).collect(),
         };
+        let mut vertex = vec![0; nf];
+        for (i, &r) in position.iter().enumerate() {
+            vertex[r] = free[i];
+        }
+        let supernodes: Vec<Supernode> = match symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sn) => (0..sn.n_supernodes())
+                .map(|s| Supernode {
+                    start: sn.supernode_begin()[s],
+                    end: sn.supernode_end()[s],
+                    pattern: sn.col_ptr_for_row_idx()[s]..sn.col_ptr_for_row_idx()[s + 1],
+                    values: sn.col_ptr_for_val()[s]..sn.col_ptr_for_val()[s + 1],
+                })
+                .collect(),
+            SymbolicCholeskyRaw::Simplicial(_) => {
+                unreachable!("the factorization is forced to be supernodal")
+            }
+        };
+        let mut inv_diag = vec![0.0; nf];
+        for sn in &supernodes {
+            let ld = (sn.end - sn.start) + sn.pattern.len();
+            for j in 0..sn.end - sn.start {
+                inv_diag[sn.start + j] = 1.0 / values[sn.values.start + j * ld + j];
+            }
+        }
         Ok(Self {
             symbolic,
             values,
+            supernodes,
+            inv_diag,
             position,
+            vertex,
         })
     }
 
-    fn supernodal(&self) -> &SymbolicSupernodalCholesky<usize> {
+    /// The row pattern of all supernodes (indices into the factor's order).
+    fn row_idx(&self) -> &[usize] {
         match self.symbolic.raw() {
-            SymbolicCholeskyRaw::Supernodal(s) => s,
+            SymbolicCholeskyRaw::Supernodal(s) => s.row_idx(),
             SymbolicCholeskyRaw::Simplicial(_) => {
                 unreachable!("the factorization is forced to be supernodal")
             }
@@ -597,86 +777,294 @@ impl Factor {
     /// Solves `L Lᵀ z = z` in place for the `W` columns of a row-major panel (row `r` is the
     /// unknown at position `r` of the factor's order), with the widest SIMD the CPU has. The
     /// arithmetic of a column does not depend on the other columns of the panel.
-    fn solve_in_place<const W: usize>(&self, z: &mut [[f64; W]]) {
-        pulp::Arch::new().dispatch(|| {
-            self.forward(z);
-            self.backward(z);
-        });
+    fn solve_in_place<const W: usize>(&self, z: &mut [Row<W>]) {
+        // Rows (forward) or columns (backward) per tile: `T × W` accumulators in about 8 AVX2
+        // registers. The tile sizes do not change any column's arithmetic (see the type's doc);
+        // within 2–4 they did not change the time either (W = 12, 25k vertices).
+        let arch = pulp::Arch::new();
+        match W {
+            4 => arch.dispatch(Sweeps::<W, 8> { factor: self, z }),
+            8 => arch.dispatch(Sweeps::<W, 4> { factor: self, z }),
+            12 => arch.dispatch(Sweeps::<W, 3> { factor: self, z }),
+            _ => arch.dispatch(Sweeps::<W, 2> { factor: self, z }),
+        }
     }
 
-    /// `L y = z`, column by column (each column of a supernode is applied to the rows below it).
+    /// `L y = z`, supernode by supernode, in `T`-row tiles.
+    ///
+    /// Row `i` gets `y_i = (z_i − Σ_{j<i} L_ij y_j) / L_ii`, the sum accumulated from zero in
+    /// ascending `j` (one fused multiply-add per entry). A tile of `T` rows runs these sums side
+    /// by side: for each column `j` of the supernode it reads the `T` contiguous entries
+    /// `L_{i..i+T, j}` of the column-major block and one row `y_j`, which is loaded once for `T`
+    /// rows, while the `T × W` accumulators stay in registers; each row below is written once.
+    /// (The untiled loop read `L` with stride `ld` per row.)
     #[inline(always)]
-    fn forward<const W: usize>(&self, z: &mut [[f64; W]]) {
-        let sn = self.supernodal();
-        for s in 0..sn.n_supernodes() {
-            let (start, end) = (sn.supernode_begin()[s], sn.supernode_end()[s]);
+    fn forward<S: pulp::Simd, const W: usize, const T: usize>(&self, simd: S, z: &mut [Row<W>]) {
+        let row_idx = self.row_idx();
+        for sn in &self.supernodes {
+            let (start, end) = (sn.start, sn.end);
             let w = end - start;
-            let pattern =
-                &sn.row_idx()[sn.col_ptr_for_row_idx()[s]..sn.col_ptr_for_row_idx()[s + 1]];
+            let pattern = &row_idx[sn.pattern.clone()];
             let ld = w + pattern.len();
-            let block = &self.values[sn.col_ptr_for_val()[s]..sn.col_ptr_for_val()[s + 1]];
-            // Dense triangle of the supernode, then its rows below as one block product.
-            for j in 0..w {
-                let col = &block[j * ld..][..ld];
-                let d = col[j];
-                let xj = z[start + j].map(|v| v / d);
-                z[start + j] = xj;
-                for i in j + 1..w {
-                    axpy(&mut z[start + i], col[i], &xj);
+            let block = &self.values[sn.values.clone()];
+            let inv_diag = &self.inv_diag[start..end];
+            let (head, tail) = z.split_at_mut(end);
+            let x = &mut head[start..];
+            // The dense triangle: tiles of `T` rows gather what the solved rows above them
+            // give, then finish their own small triangle in order.
+            let mut i0 = 0;
+            while i0 < w {
+                if w - i0 >= T {
+                    forward_triangle_tile::<S, W, T>(simd, block, ld, i0, inv_diag, x);
+                    i0 += T;
+                } else {
+                    forward_triangle_tile::<S, W, 1>(simd, block, ld, i0, inv_diag, x);
+                    i0 += 1;
                 }
             }
-            for (r, &row) in pattern.iter().enumerate() {
-                let mut acc = [0.0; W];
-                for j in 0..w {
-                    let l = block[j * ld + w + r];
-                    let x = &z[start + j];
-                    for c in 0..W {
-                        acc[c] += l * x[c];
-                    }
+            // The rows below: one block product, `T` rows at a time.
+            let x = &*x;
+            let mut tiles = pattern.chunks_exact(T);
+            let mut r0 = w;
+            for rows in &mut tiles {
+                let acc = gather_rows::<S, W, T>(simd, block, ld, r0, x);
+                for (&row, acc) in rows.iter().zip(&acc) {
+                    subtract(simd, &mut tail[row - end], acc);
                 }
-                let y = &mut z[row];
-                for c in 0..W {
-                    y[c] -= acc[c];
-                }
+                r0 += T;
+            }
+            for &row in tiles.remainder() {
+                let [acc] = gather_rows::<S, W, 1>(simd, block, ld, r0, x);
+                subtract(simd, &mut tail[row - end], &acc);
+                r0 += 1;
             }
         }
     }
 
-    /// `Lᵀ x = y`, column by column in reverse (each unknown gathers from the rows below it).
+    /// `Lᵀ x = y`, supernode by supernode in reverse, in `T`-column tiles.
+    ///
+    /// Unknown `j` gets `x_j = (y_j − Σ_{i>j} L_ij x_i) / L_jj`, the sum accumulated from zero
+    /// in *descending* `i` (the pattern rows below the supernode first, then the supernode's own
+    /// rows), one fused multiply-add per entry. A tile of `T` columns runs these sums side by
+    /// side: each gathered row `x_i` is loaded once for `T` columns, which read `T` entries of the
+    /// column-major block, one from each column's contiguous stream; then the tile's own small
+    /// triangle is finished from its last column down. Descending order lets the sums over the
+    /// already solved rows come first, so the order is the same for every tile size.
     #[inline(always)]
-    fn backward<const W: usize>(&self, z: &mut [[f64; W]]) {
-        let sn = self.supernodal();
-        for s in (0..sn.n_supernodes()).rev() {
-            let (start, end) = (sn.supernode_begin()[s], sn.supernode_end()[s]);
+    fn backward<S: pulp::Simd, const W: usize, const T: usize>(&self, simd: S, z: &mut [Row<W>]) {
+        let row_idx = self.row_idx();
+        for sn in self.supernodes.iter().rev() {
+            let (start, end) = (sn.start, sn.end);
             let w = end - start;
-            let pattern =
-                &sn.row_idx()[sn.col_ptr_for_row_idx()[s]..sn.col_ptr_for_row_idx()[s + 1]];
+            let pattern = &row_idx[sn.pattern.clone()];
             let ld = w + pattern.len();
-            let block = &self.values[sn.col_ptr_for_val()[s]..sn.col_ptr_for_val()[s + 1]];
-            for j in (0..w).rev() {
-                let col = &block[j * ld..][..ld];
-                let mut acc = z[start + j];
-                for i in j + 1..w {
-                    axpy(&mut acc, col[i], &z[start + i]);
+            let block = &self.values[sn.values.clone()];
+            let inv_diag = &self.inv_diag[start..end];
+            let (head, tail) = z.split_at_mut(end);
+            let x = &mut head[start..];
+            let tail = &*tail;
+            let mut j1 = w;
+            while j1 > 0 {
+                let tile = Tile {
+                    block,
+                    ld,
+                    pattern,
+                    end,
+                    inv_diag,
+                };
+                if j1 >= T {
+                    backward_tile::<S, W, T>(simd, &tile, j1 - T, x, tail);
+                    j1 -= T;
+                } else {
+                    backward_tile::<S, W, 1>(simd, &tile, j1 - 1, x, tail);
+                    j1 -= 1;
                 }
-                for (&l, &row) in col[w..].iter().zip(pattern) {
-                    axpy(&mut acc, l, &z[row]);
-                }
-                let d = col[j];
-                z[start + j] = acc.map(|v| v / d);
             }
         }
     }
 }
 
-/// Frames solved together in one pass over the factor (3 columns each). Four frames make
-/// panels of 12 columns, three AVX2 registers per row.
-pub const FRAMES_PER_PANEL: usize = 4;
+/// Both sweeps over a panel of `W` columns with tiles of `T`, as a [`pulp::WithSimd`] operation:
+/// pulp calls [`Sweeps::with_simd`] from a function compiled for the CPU's SIMD level (AVX2 and
+/// FMA on x86-64), and since it and every kernel below are `#[inline(always)]` they are compiled
+/// for that level too. (A closure passed to `dispatch` is not: its body stays a function of its
+/// own, compiled for the baseline, where every `mul_add` is a library call. That was the case
+/// before these kernels, and cost about half the sweeps' time.)
+///
+/// The kernels work on whole SIMD vectors of a row (`W / S::F64_LANES` of them); every
+/// operation is the same per lane (fused multiply-add, subtraction, product), so the bits do not
+/// depend on the vector width either. A width that does not divide the row runs on scalars.
+struct Sweeps<'a, const W: usize, const T: usize> {
+    factor: &'a Factor,
+    z: &'a mut [Row<W>],
+}
 
-/// `y -= a x`.
+impl<const W: usize, const T: usize> pulp::WithSimd for Sweeps<'_, W, T> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        // (Not `is_multiple_of`: the workspace keeps Rust 1.85.)
+        if W / S::F64_LANES * S::F64_LANES == W {
+            self.factor.forward::<S, W, T>(simd, self.z);
+            self.factor.backward::<S, W, T>(simd, self.z);
+        } else {
+            self.factor
+                .forward::<pulp::Scalar, W, T>(pulp::Scalar, self.z);
+            self.factor
+                .backward::<pulp::Scalar, W, T>(pulp::Scalar, self.z);
+        }
+    }
+}
+
+/// The accumulators of one row of a tile: `W / S::F64_LANES` vectors are used (an array of `W`
+/// because the count cannot be a const expression here; the unused ones are optimised away).
+type Acc<S, const W: usize> = [<S as pulp::Simd>::f64s; W];
+
+/// The SIMD vectors of a row.
 #[inline(always)]
-fn axpy<const W: usize>(y: &mut [f64; W], a: f64, x: &[f64; W]) {
-    for c in 0..W {
-        y[c] -= a * x[c];
+fn vectors<S: pulp::Simd, const W: usize>(row: &Row<W>) -> &[S::f64s] {
+    S::as_simd_f64s(&row.0).0
+}
+
+/// `y −= acc`, row by row.
+#[inline(always)]
+fn subtract<S: pulp::Simd, const W: usize>(simd: S, y: &mut Row<W>, acc: &Acc<S, W>) {
+    let y = S::as_mut_simd_f64s(&mut y.0).0;
+    for k in 0..W / S::F64_LANES {
+        y[k] = simd.sub_f64s(y[k], acc[k]);
+    }
+}
+
+/// `acc += l x` for one entry `l` of `L` and one row `x`.
+#[inline(always)]
+fn accumulate<S: pulp::Simd, const W: usize>(simd: S, acc: &mut Acc<S, W>, l: f64, x: &Row<W>) {
+    let l = simd.splat_f64s(l);
+    let x = vectors::<S, W>(x);
+    for k in 0..W / S::F64_LANES {
+        acc[k] = simd.mul_add_f64s(l, x[k], acc[k]);
+    }
+}
+
+/// `x = (x − sum) · (1 / d)`: one row of either sweep solved against its diagonal entry, with
+/// the reciprocal `inv = 1 / d` computed once at factorization. (A division per column did not
+/// vectorise, 12 scalar divisions per row of a 12-column panel, and sat on the dependency chain
+/// of the dense triangle.)
+#[inline(always)]
+fn finish<S: pulp::Simd, const W: usize>(simd: S, x: &mut Row<W>, sum: &Acc<S, W>, inv: f64) {
+    let inv = simd.splat_f64s(inv);
+    let x = S::as_mut_simd_f64s(&mut x.0).0;
+    for k in 0..W / S::F64_LANES {
+        x[k] = simd.mul_f64s(simd.sub_f64s(x[k], sum[k]), inv);
+    }
+}
+
+/// For the `T` rows `r0..r0 + T` of a supernode's block (of leading dimension `ld`), the sums
+/// `Σ_j L_rj x_j` over the columns `j < x.len()`, accumulated from zero in ascending `j` with one
+/// fused multiply-add per entry.
+#[inline(always)]
+fn gather_rows<S: pulp::Simd, const W: usize, const T: usize>(
+    simd: S,
+    block: &[f64],
+    ld: usize,
+    r0: usize,
+    x: &[Row<W>],
+) -> [Acc<S, W>; T] {
+    let mut acc = [[simd.splat_f64s(0.0); W]; T];
+    for (j, xj) in x.iter().enumerate() {
+        let l: &[f64; T] = block[j * ld + r0..][..T]
+            .try_into()
+            .expect("a tile of rows inside the block");
+        for t in 0..T {
+            accumulate(simd, &mut acc[t], l[t], xj);
+        }
+    }
+    acc
+}
+
+/// Forward sweep over the `T` triangle rows `i0..i0 + T` of a supernode: the sums over the
+/// solved rows `j < i0` side by side ([`gather_rows`]), then, row by row, the rest of each sum
+/// (`i0 ≤ j < i`, still ascending) and the division by the diagonal.
+#[inline(always)]
+fn forward_triangle_tile<S: pulp::Simd, const W: usize, const T: usize>(
+    simd: S,
+    block: &[f64],
+    ld: usize,
+    i0: usize,
+    inv_diag: &[f64],
+    x: &mut [Row<W>],
+) {
+    let sums = gather_rows::<S, W, T>(simd, block, ld, i0, &x[..i0]);
+    for (t, sum) in sums.iter().enumerate() {
+        let i = i0 + t;
+        let mut acc = *sum;
+        for j in i0..i {
+            accumulate(simd, &mut acc, block[j * ld + i], &x[j]);
+        }
+        finish(simd, &mut x[i], &acc, inv_diag[i]);
+    }
+}
+
+/// `acc[t] += L_{i, j0 + t} x_i` for the `T` columns of a backward tile: one loaded row for all
+/// of them.
+#[inline(always)]
+fn accumulate_columns<S: pulp::Simd, const W: usize, const T: usize>(
+    simd: S,
+    acc: &mut [Acc<S, W>; T],
+    block: &[f64],
+    ld: usize,
+    j0: usize,
+    i: usize,
+    xi: &Row<W>,
+) {
+    for t in 0..T {
+        accumulate(simd, &mut acc[t], block[(j0 + t) * ld + i], xi);
+    }
+}
+
+/// What a backward tile reads of its supernode: the column-major block of leading dimension
+/// `ld`, the rows below (`pattern`, rows of the panel past `end`) and the reciprocal diagonal.
+struct Tile<'a> {
+    block: &'a [f64],
+    ld: usize,
+    pattern: &'a [usize],
+    end: usize,
+    inv_diag: &'a [f64],
+}
+
+/// Backward sweep over the `T` columns `j0..j0 + T` of a supernode whose later columns are
+/// solved: the sums over the pattern rows (rows `tail[pattern[r] − end]`, descending `r`) and
+/// the solved supernode rows `i ≥ j0 + T` (descending) side by side, then, column by column from
+/// the last, the rest of each sum (`j < i < j0 + T`, descending) and the division.
+#[inline(always)]
+fn backward_tile<S: pulp::Simd, const W: usize, const T: usize>(
+    simd: S,
+    tile: &Tile<'_>,
+    j0: usize,
+    x: &mut [Row<W>],
+    tail: &[Row<W>],
+) {
+    let Tile {
+        block,
+        ld,
+        pattern,
+        end,
+        inv_diag,
+    } = *tile;
+    let w = x.len();
+    let mut acc = [[simd.splat_f64s(0.0); W]; T];
+    for (r, &row) in pattern.iter().enumerate().rev() {
+        accumulate_columns(simd, &mut acc, block, ld, j0, w + r, &tail[row - end]);
+    }
+    for i in (j0 + T..w).rev() {
+        accumulate_columns(simd, &mut acc, block, ld, j0, i, &x[i]);
+    }
+    for t in (0..T).rev() {
+        let j = j0 + t;
+        let mut sum = acc[t];
+        for i in (j + 1..j0 + T).rev() {
+            accumulate(simd, &mut sum, block[j * ld + i], &x[i]);
+        }
+        finish(simd, &mut x[j], &sum, inv_diag[j]);
     }
 }
