@@ -179,3 +179,76 @@ fn previews_are_single_part_exr_with_depth() {
     assert_eq!((png.width, png.height), (64, 48));
     assert!(out.join("sheet.png").is_file() && out.join("animation.gif").is_file());
 }
+
+/// Writes `bar.ply` and the bar twisted by `angle` at its far end as `twisted.ply` (the `bent`
+/// model of [`run`] is the bar bent by 150°).
+fn twisted_pair(dir: &Path, angle: f64) -> (TriMesh, TriMesh) {
+    let (bar, _, _) = meshes(dir);
+    let twisted = shapes::twist_bar(&bar, 4.0, angle);
+    let options = psi_io::PlyOptions {
+        ascii: false,
+        double: true,
+    };
+    psi_io::write_ply(
+        dir.join("twisted.ply"),
+        twisted.positions(),
+        twisted.faces(),
+        &Default::default(),
+        options,
+    )
+    .unwrap();
+    (bar, twisted)
+}
+
+#[test]
+fn consistent_rotations_do_not_tear_a_190_degree_twist() {
+    let dir = tempfile::tempdir().unwrap();
+    let (bar, twisted) = twisted_pair(dir.path(), 190f64.to_radians());
+    let check = psi_morph::branches::TearCheck::new(&bar, &twisted);
+    let body =
+        "[sequence]\nframes = 5\nkeys = [\"bar\", \"twisted\"]\n[method]\nrotation = \"ROT\"\n";
+    let tears = |rotation: &str| -> usize {
+        let frames = run(dir.path(), &body.replace("ROT", rotation));
+        (1..4)
+            .map(|i| {
+                check
+                    .measure(frames[i].positions(), i as f64 / 4.0)
+                    .edges_beyond
+            })
+            .sum()
+    };
+    assert_eq!(tears("consistent"), 0);
+    assert!(
+        tears("shortest") > 0,
+        "the paper's shortest rotations tear here"
+    );
+}
+
+#[test]
+fn a_region_with_an_extra_turn_goes_round_once_more() {
+    let dir = tempfile::tempdir().unwrap();
+    // The far end turns by 60°; with `turns = 1` in a region holding the whole bar it turns by
+    // 420°, so half-way the tip has turned by 210° instead of 30°.
+    let (bar, _) = twisted_pair(dir.path(), 60f64.to_radians());
+    let body = "[sequence]\nframes = 3\nkeys = [\"bar\", \"twisted\"]\n[[regions]]\nname = \"all\"\nsphere = { center = [2.0, 0.0, 0.0], radius = 10.0 }\nTURNS";
+    let half = |turns: &str| run(dir.path(), &body.replace("TURNS", turns))[1].clone();
+    // The far ring of the bar: its angle about the x axis, against the straight bar's.
+    let ring: Vec<usize> = (0..bar.vertex_count())
+        .filter(|&v| {
+            (bar.positions()[v].x - 4.0).abs() < 1e-9
+                && bar.positions()[v].y.abs() + bar.positions()[v].z.abs() > 0.1
+        })
+        .collect();
+    let turn = |m: &TriMesh| -> f64 {
+        let v = ring[0];
+        let (p, q) = (bar.positions()[v], m.positions()[v]);
+        let a = q.z.atan2(q.y) - p.z.atan2(p.y);
+        a.rem_euclid(std::f64::consts::TAU).to_degrees()
+    };
+    assert!((turn(&half("")) - 30.0).abs() < 2.0, "{}", turn(&half("")));
+    assert!(
+        (turn(&half("turns = 1\n")) - 210.0).abs() < 2.0,
+        "{}",
+        turn(&half("turns = 1\n"))
+    );
+}
