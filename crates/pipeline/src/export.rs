@@ -259,7 +259,7 @@ impl Exporter for PreviewExporter {
     }
 
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
-        if frame.index % self.plan.every != 0 {
+        if !frame.index.is_multiple_of(self.plan.every) {
             return Ok(Vec::new());
         }
         let image = psi_render::render(frame.positions, &self.faces, &self.camera, &self.style)?;

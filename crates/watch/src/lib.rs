@@ -411,10 +411,10 @@ fn next_batch(
             first.get_or_insert(now);
             last = Some(now);
         }
-        if let (Some(f), Some(l)) = (first, last) {
-            if l.elapsed() >= options.debounce || f.elapsed() >= options.batch_cap {
-                return Ok(Some(changed));
-            }
+        if let (Some(f), Some(l)) = (first, last)
+            && (l.elapsed() >= options.debounce || f.elapsed() >= options.batch_cap)
+        {
+            return Ok(Some(changed));
         }
     }
 }
