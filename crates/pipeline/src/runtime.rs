@@ -67,11 +67,6 @@ impl Selection {
         }
         Ok(range)
     }
-
-    /// True when every frame is selected.
-    pub fn is_complete(&self, total: usize) -> bool {
-        self.resolve(total).is_ok_and(|r| r == (0..total))
-    }
 }
 
 /// The per-model work of a plan, done once: inputs read and checked, transforms extracted,
