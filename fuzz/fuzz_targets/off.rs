@@ -7,5 +7,9 @@ use libfuzzer_sys::fuzz_target;
 mod common;
 
 fuzz_target!(|data: &[u8]| {
-    common::check(data, psi_io::FileKind::Off, "fuzz.off");
+    common::check(
+        data,
+        Some(psi_io::FileKind::Off),
+        std::path::Path::new("fuzz.off"),
+    );
 });

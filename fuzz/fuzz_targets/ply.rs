@@ -7,5 +7,9 @@ use libfuzzer_sys::fuzz_target;
 mod common;
 
 fuzz_target!(|data: &[u8]| {
-    common::check(data, psi_io::FileKind::Ply, "fuzz.ply");
+    common::check(
+        data,
+        Some(psi_io::FileKind::Ply),
+        std::path::Path::new("fuzz.ply"),
+    );
 });
