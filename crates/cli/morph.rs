@@ -38,10 +38,16 @@ pub fn morph(args: &MorphArgs) -> Result<ExitCode, Failure> {
         ));
         names.push(name);
     }
-    let domain = names
-        .get(args.domain)
-        .cloned()
-        .unwrap_or_else(|| format!("#{}", args.domain));
+    let Some(domain) = names.get(args.domain).cloned() else {
+        return Err(Failure::from(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "--domain {}: there are {} meshes, numbered from 0",
+                args.domain,
+                names.len()
+            ),
+        )));
+    };
     let method = match args.method {
         MethodArg::Poisson => "poisson",
         MethodArg::Linear => "linear",
