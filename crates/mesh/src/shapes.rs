@@ -236,6 +236,16 @@ pub fn twist_bar(mesh: &TriMesh, length: f64, angle: f64) -> TriMesh {
         .expect("twisting keeps coordinates finite")
 }
 
+/// The benchmark pair of psi: a torus of about `vertices` vertices (`2s × s/2` segments for
+/// `s ≈ √vertices`) and the same torus twisted about the x axis (by up to ±2.6 rad across it),
+/// a non-rigid deformation with large rotations.
+pub fn twisted_torus(vertices: usize) -> (TriMesh, TriMesh) {
+    let side = (vertices as f64).sqrt().round().max(6.0) as u32;
+    let a = torus(2.0, 0.6, side * 2, side / 2);
+    let b = twist_bar(&a, 2.0, 2.0);
+    (a, b)
+}
+
 /// Signed enclosed volume (divergence theorem), for the tests of the shapes.
 #[cfg(test)]
 fn enclosed_volume(mesh: &TriMesh) -> f64 {

@@ -43,9 +43,7 @@ fn main() {
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
     for k in sizes {
-        let side = ((k * 1000) as f64).sqrt().round() as u32;
-        let a = shapes::torus(2.0, 0.6, side * 2, side / 2);
-        let b = shapes::twist_bar(&a, 2.0, 2.0);
+        let (a, b) = shapes::twisted_torus(k * 1000);
         let interp = Interpolator::new(
             vec![
                 Model {
@@ -62,15 +60,17 @@ fn main() {
         .expect("valid pair");
         interp.prepare(&[(0, 1)]).expect("valid pair");
         let spec = FrameSpec::pair(0, 1, 0.37);
-        let frame = interp.frame(&spec).expect("frame");
-        let linear = interp.linear_positions(&spec);
+        let mut frames = interp
+            .frames_with_fields(std::slice::from_ref(&spec))
+            .expect("frame");
+        let frame = frames.remove(0);
         let geometry = interp.geometry();
         let metrics = Metrics::new(geometry, a.faces());
         let sample = Sample {
             frame: 0,
             t: 0.37,
             positions: &frame.positions,
-            linear: &linear,
+            linear: &frame.linear,
             expected_normals: geometry.normals(),
             residual: frame.stats.residual,
         };
@@ -81,7 +81,7 @@ fn main() {
         let blend = median_ms(runs, || {
             std::hint::black_box(interp.linear_positions(&spec));
         });
-        let field = interp.jacobian_field(1);
+        let field = frame.field.as_deref().expect("a field was asked for");
         let normals = median_ms(runs, || {
             std::hint::black_box(field_normals(geometry, field));
         });

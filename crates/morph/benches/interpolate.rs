@@ -19,17 +19,10 @@
 
 use std::time::Instant;
 
-use psi_mesh::{TriMesh, shapes};
+use psi_mesh::shapes;
 use psi_morph::{FrameSpec, Interpolator, Method, Model, MorphOptions};
 
 const BATCH: usize = 16;
-
-fn twisted_torus(vertices: usize) -> (TriMesh, TriMesh) {
-    let side = (vertices as f64).sqrt().round() as u32;
-    let a = shapes::torus(2.0, 0.6, side * 2, side / 2);
-    let b = shapes::twist_bar(&a, 2.0, 2.0);
-    (a, b)
-}
 
 /// Median and minimum of the timings of `runs` calls, in milliseconds.
 fn time_ms(runs: usize, mut f: impl FnMut()) -> Timing {
@@ -101,7 +94,7 @@ fn main() {
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for k in sizes {
-        let (a, b) = twisted_torus(k * 1000);
+        let (a, b) = shapes::twisted_torus(k * 1000);
         let models = vec![
             Model {
                 name: "torus".into(),
@@ -134,10 +127,12 @@ fn main() {
         let peak = if have_peak { peak_mib() } else { None };
         // The solve alone, on the target's own divergence, from the linear blend.
         let solver = interp.solver().expect("Poisson method");
-        let faces = a.faces();
+        let target = interp
+            .geometry()
+            .jacobians(a.faces(), interp.models()[1].mesh.positions());
         let rhs = interp
             .geometry()
-            .divergence(faces, interp.jacobian_field(1), a.vertex_count());
+            .divergence(a.faces(), &target, a.vertex_count());
         let start = interp.linear_positions(&FrameSpec::pair(0, 1, 0.37));
         // The solve overwrites only the free vertices, so `x` can be reused between runs.
         let mut x = vec![start.clone()];

@@ -245,7 +245,6 @@ pub struct Interpolator {
     options: MorphOptions,
     geometry: Arc<FaceGeometry>,
     solver: Option<Arc<PoissonSolver>>,
-    jacobians: Vec<OnceLock<Vec<DMat3>>>,
     corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     transforms: Vec<OnceLock<FaceTransforms>>,
     warnings: Vec<String>,
@@ -373,7 +372,6 @@ impl Interpolator {
             })
             .collect();
         Ok(Self {
-            jacobians: (0..k).map(|_| OnceLock::new()).collect(),
             corners,
             transforms,
             options: options.clone(),
@@ -403,8 +401,8 @@ impl Interpolator {
         self.solver.as_deref()
     }
 
-    /// The domain's per-face geometry.
-    pub fn geometry(&self) -> &FaceGeometry {
+    /// The domain's per-face geometry (shared: clone the `Arc` to keep it).
+    pub fn geometry(&self) -> &Arc<FaceGeometry> {
         &self.geometry
     }
 
@@ -476,17 +474,6 @@ impl Interpolator {
                 pair.set_rotations(rotations);
             }
             pair
-        })
-    }
-
-    /// The Jacobians of model `k` on the domain (computed on first use).
-    ///
-    /// # Panics
-    /// If `k` is not a model index.
-    pub fn jacobian_field(&self, k: usize) -> &[DMat3] {
-        self.jacobians[k].get_or_init(|| {
-            let m = &self.models[k].mesh;
-            self.geometry.jacobians(m.faces(), m.positions())
         })
     }
 

@@ -206,7 +206,7 @@ fn prepare_reusing(
         attributes: Arc::new(reference.loaded.attributes.clone()),
         bounds,
         frame_count: plan.sequence.frames,
-        geometry: Arc::new(interpolator.geometry().clone()),
+        geometry: interpolator.geometry().clone(),
     };
     let exporters = exporters(&plan.output, &ctx)?;
     Ok(Prepared {
@@ -230,7 +230,9 @@ pub struct Update {
     pub session: Prepared,
     /// Frames whose content changed and must be written again (sorted).
     pub frames: Vec<usize>,
-    /// What changed: `config`, or the names of the models whose files changed.
+    /// True when the plan itself changed (every frame is written again).
+    pub plan_changed: bool,
+    /// The names of the inputs whose files changed (empty when the plan changed).
     pub changed: Vec<String>,
 }
 
@@ -298,7 +300,8 @@ impl Prepared {
             return Ok(Update {
                 session: fresh,
                 frames: all,
-                changed: vec!["config".to_string()],
+                plan_changed: true,
+                changed: Vec::new(),
             });
         }
         let changed: Vec<usize> = (0..fresh.inputs.len())
@@ -312,6 +315,7 @@ impl Prepared {
             return Ok(Update {
                 session: self,
                 frames: Vec::new(),
+                plan_changed: false,
                 changed: Vec::new(),
             });
         }
@@ -333,6 +337,7 @@ impl Prepared {
         Ok(Update {
             session: fresh,
             frames,
+            plan_changed: false,
             changed: names,
         })
     }

@@ -73,6 +73,7 @@ fn an_edited_key_rewrites_only_its_segment() {
     .unwrap();
     let update = session.update(&plan, 2).map_err(|b| b.1).unwrap();
     assert_eq!(update.changed, vec!["bulged".to_string()]);
+    assert!(!update.plan_changed);
     // Frames 4..8 lie in the second segment (t ≥ 0.5); frame 4 is exactly the key "bent", whose
     // segment is bent → bulged.
     assert_eq!(update.frames, vec![4, 5, 6, 7, 8]);
@@ -120,5 +121,5 @@ fn a_broken_edit_keeps_the_session() {
     )
     .unwrap();
     let update = kept.update(&plan, 1).map_err(|b| b.1).unwrap();
-    assert!(update.frames.is_empty() && update.changed.is_empty());
+    assert!(update.frames.is_empty() && update.changed.is_empty() && !update.plan_changed);
 }

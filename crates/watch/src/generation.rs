@@ -108,6 +108,7 @@ impl<'a> State<'a> {
                 Ok(fresh) => Update {
                     session: fresh,
                     frames: (0..plan.sequence.frames).collect(),
+                    plan_changed,
                     changed: Vec::new(),
                 },
                 Err(error) => {
@@ -120,6 +121,7 @@ impl<'a> State<'a> {
             session,
             frames,
             changed: names,
+            ..
         } = update;
         self.config_pending = false;
         let mut changed: Vec<PathBuf> = if plan_changed {
