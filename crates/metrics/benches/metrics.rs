@@ -7,14 +7,14 @@
 //!
 //! Columns: vertices; faces; [`Metrics::frame`] (volume and area of the frame and of the linear
 //! blend, distortion, flips); the linear blend the metrics need
-//! (`Interpolator::linear_positions`); [`field_normals`] of a gradient field (the expected
-//! normals); one Poisson frame alone; per frame in a batch of 16; and the metrics as a share of
-//! the batched frame.
+//! (`Interpolator::linear_positions`); one Poisson frame alone; per frame in a batch of 16,
+//! without and with the expected normals the metrics need (`Interpolator::frames_with_normals`);
+//! and the metrics with those normals as a share of the batched frame.
 
 use std::time::Instant;
 
 use psi_mesh::shapes;
-use psi_metrics::{Metrics, Sample, field_normals};
+use psi_metrics::{Metrics, Sample};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 
 const BATCH: usize = 16;
@@ -39,7 +39,7 @@ fn main() {
         .collect();
     let sizes = if args.is_empty() { vec![25, 100] } else { args };
     println!(
-        "| vertices | faces | metrics ms | linear blend ms | field normals ms | 1 frame ms | per frame in batch of {BATCH} ms | metrics / batched frame |"
+        "| vertices | faces | metrics ms | linear blend ms | 1 frame ms | per frame in batch of {BATCH} ms | the same with expected normals ms | metrics / batched frame |"
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
     for k in sizes {
@@ -61,7 +61,7 @@ fn main() {
         interp.prepare(&[(0, 1)]).expect("valid pair");
         let spec = FrameSpec::pair(0, 1, 0.37);
         let mut frames = interp
-            .frames_with_fields(std::slice::from_ref(&spec))
+            .frames_with_normals(std::slice::from_ref(&spec))
             .expect("frame");
         let frame = frames.remove(0);
         let geometry = interp.geometry();
@@ -71,7 +71,7 @@ fn main() {
             t: 0.37,
             positions: &frame.positions,
             linear: &frame.linear,
-            expected_normals: geometry.normals(),
+            expected_normals: frame.normals.as_deref().expect("normals were asked for"),
             residual: frame.stats.residual,
         };
         let runs = 9;
@@ -80,10 +80,6 @@ fn main() {
         });
         let blend = median_ms(runs, || {
             std::hint::black_box(interp.linear_positions(&spec));
-        });
-        let field = frame.field.as_deref().expect("a field was asked for");
-        let normals = median_ms(runs, || {
-            std::hint::black_box(field_normals(geometry, field));
         });
         let one = median_ms(5, || {
             interp.frame(&spec).expect("frame");
@@ -94,16 +90,19 @@ fn main() {
         let batch = median_ms(3, || {
             interp.frames(&specs).expect("frames");
         }) / BATCH as f64;
+        let with_normals = median_ms(3, || {
+            interp.frames_with_normals(&specs).expect("frames");
+        }) / BATCH as f64;
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} % |",
+            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} % |",
             a.vertex_count(),
             a.face_count(),
             measure,
             blend,
-            normals,
             one,
             batch,
-            100.0 * measure / batch,
+            with_normals,
+            100.0 * (measure + with_normals - batch) / batch,
         );
     }
 }

@@ -4,9 +4,13 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DMat3, DVec3};
 use psi_mesh::{Mismatch, TriMesh, check_correspondence};
-use psi_ops::{FaceGeometry, PoissonSolver, SolveError, SolveStats, SolverKind};
+use psi_ops::{
+    FRAMES_PER_PANEL, FaceGeometry, Lanes, PoissonSolver, ScratchPool, SolveError, SolveStats,
+    SolverKind,
+};
 
 use crate::FaceTransforms;
+use crate::assembly::{PairLane, PairPanel, cofactor_times};
 use crate::branches::RotationBranch;
 
 /// How in-between shapes are made.
@@ -93,7 +97,9 @@ impl Transition {
         }
     }
 
-    fn face(&self, tri: [u32; 3]) -> f64 {
+    /// The value of face `tri`: the mean of its corners' values.
+    #[inline]
+    pub(crate) fn face(&self, tri: [u32; 3]) -> f64 {
         match self {
             Transition::Uniform(h) => *h,
             Transition::PerVertex(h) => tri.iter().map(|&v| h[v as usize]).sum::<f64>() / 3.0,
@@ -166,9 +172,11 @@ pub struct Frame {
     pub linear: Vec<DVec3>,
     /// What the solve achieved (zero for the linear method).
     pub stats: SolveStats,
-    /// The target gradient field `G_T` the frame was solved for, one matrix per face; only
-    /// from [`Interpolator::frames_with_fields`], and never for the linear method.
-    pub field: Option<Vec<DMat3>>,
+    /// The normals the frame's target gradient field asks for, one per face: the direction of
+    /// `G_T t1 × G_T t2` for a tangent basis of the domain face with `t1 × t2 = n_T` (not of
+    /// unit length; zero on inactive domain faces and where `G_T` collapses the face plane).
+    /// Only from [`Interpolator::frames_with_normals`], and never for the linear method.
+    pub normals: Option<Vec<DVec3>>,
 }
 
 /// Why an interpolator could not be built or a frame computed.
@@ -248,6 +256,8 @@ pub struct Interpolator {
     corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     transforms: Vec<OnceLock<FaceTransforms>>,
     warnings: Vec<String>,
+    /// The right-hand-side buffers of earlier calls, for reuse.
+    scratch: ScratchPool,
 }
 
 impl Interpolator {
@@ -379,6 +389,7 @@ impl Interpolator {
             geometry,
             solver,
             warnings,
+            scratch: ScratchPool::default(),
         })
     }
 
@@ -510,13 +521,13 @@ impl Interpolator {
         self.compute(specs, false)
     }
 
-    /// [`Interpolator::frames`], keeping each frame's target gradient field in
-    /// [`Frame::field`] (for metrics that compare the result with what was asked for).
-    pub fn frames_with_fields(&self, specs: &[FrameSpec]) -> Result<Vec<Frame>, MorphError> {
+    /// [`Interpolator::frames`], also giving each frame the normals its target field asks for
+    /// in [`Frame::normals`] (for metrics that compare the result with what was asked for).
+    pub fn frames_with_normals(&self, specs: &[FrameSpec]) -> Result<Vec<Frame>, MorphError> {
         self.compute(specs, true)
     }
 
-    fn compute(&self, specs: &[FrameSpec], keep_fields: bool) -> Result<Vec<Frame>, MorphError> {
+    fn compute(&self, specs: &[FrameSpec], keep_normals: bool) -> Result<Vec<Frame>, MorphError> {
         for spec in specs {
             self.validate(spec)?;
         }
@@ -529,33 +540,42 @@ impl Interpolator {
                         positions: linear.clone(),
                         linear,
                         stats: SolveStats::default(),
-                        field: None,
+                        normals: None,
                     }
                 })
                 .collect());
         };
         let mut frames: Vec<Frame> = Vec::with_capacity(specs.len());
-        for chunk in specs.chunks(psi_ops::FRAMES_PER_PANEL) {
-            let linear: Vec<Vec<DVec3>> = chunk.iter().map(|s| self.linear_positions(s)).collect();
-            let (b, fields): (Vec<Vec<DVec3>>, Vec<Option<Vec<DMat3>>>) =
-                chunk.iter().map(|s| self.assemble(s, keep_fields)).unzip();
-            let mut x = linear.clone();
-            let stats = if self.factor_batches() {
-                solver.solve(&b, &mut x)?
-            } else {
-                let mut stats = Vec::with_capacity(chunk.len());
-                for i in 0..chunk.len() {
-                    let (done, rest) = x.split_at_mut(i);
-                    if let Some(previous) = done.last().or(frames.last().map(|f| &f.positions)) {
-                        warm_start(solver, previous, &mut rest[0]);
-                    }
-                    stats.extend(solver.solve(&b[i..=i], &mut rest[..1])?);
-                }
-                stats
-            };
-            for (((mut positions, linear), stats), field) in
-                x.into_iter().zip(linear).zip(stats).zip(fields)
-            {
+        let mut b: Vec<Lanes> = self.scratch.take();
+        for chunk in specs.chunks(FRAMES_PER_PANEL) {
+            let linear: Vec<Vec<DVec3>> = chunk
+                .iter()
+                .map(|spec| {
+                    let mut linear = self.scratch.take();
+                    self.linear_into(spec, &mut linear);
+                    linear
+                })
+                .collect();
+            b.clear();
+            b.resize(
+                self.models[0].mesh.vertex_count(),
+                [[0.0; FRAMES_PER_PANEL]; 3],
+            );
+            let normals = self.assemble(chunk, &mut b, keep_normals);
+            let mut x: Vec<Vec<DVec3>> = linear
+                .iter()
+                .map(|linear| {
+                    let mut x = self.scratch.take();
+                    x.extend_from_slice(linear);
+                    x
+                })
+                .collect();
+            if let Some(previous) = frames.last().filter(|_| !self.factor_batches()) {
+                solver.warm_start(&previous.positions, &mut x[0]);
+            }
+            let stats = solver.solve_panel(&b, &mut x)?;
+            let mut normals = normals.into_iter();
+            for ((mut positions, linear), stats) in x.into_iter().zip(linear).zip(stats) {
                 translate(solver, &mut positions, &linear);
                 if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
                     return Err(MorphError::NonFiniteResult { vertex });
@@ -564,10 +584,11 @@ impl Interpolator {
                     positions,
                     linear,
                     stats,
-                    field,
+                    normals: normals.next(),
                 });
             }
         }
+        self.scratch.give(b);
         Ok(frames)
     }
 
@@ -647,55 +668,141 @@ impl Interpolator {
     /// The vertex-wise linear blend of a spec: the linear method's result, and the positions the
     /// translation rule and the anchors refer to.
     pub fn linear_positions(&self, spec: &FrameSpec) -> Vec<DVec3> {
+        let mut out = Vec::new();
+        self.linear_into(spec, &mut out);
+        out
+    }
+
+    /// [`Interpolator::linear_positions`] into `out` (replacing what it holds).
+    fn linear_into(&self, spec: &FrameSpec, out: &mut Vec<DVec3>) {
         let pos = |k: usize| self.models[k].mesh.positions();
-        let mut out: Vec<DVec3> = match &spec.mix {
-            Mix::Pair { source, target, h } => pos(*source)
-                .iter()
-                .zip(pos(*target))
-                .enumerate()
-                .map(|(v, (a, b))| a.lerp(*b, h.vertex(v)))
-                .collect(),
+        out.clear();
+        match &spec.mix {
+            Mix::Pair { source, target, h } => out.extend(
+                pos(*source)
+                    .iter()
+                    .zip(pos(*target))
+                    .enumerate()
+                    .map(|(v, (a, b))| a.lerp(*b, h.vertex(v))),
+            ),
             Mix::Blend { weights } => {
-                let mut acc = vec![DVec3::ZERO; pos(0).len()];
+                out.resize(pos(0).len(), DVec3::ZERO);
                 for (k, &w) in weights.iter().enumerate() {
                     if w != 0.0 {
-                        for (a, p) in acc.iter_mut().zip(pos(k)) {
+                        for (a, p) in out.iter_mut().zip(pos(k)) {
                             *a += w * *p;
                         }
                     }
                 }
-                acc
             }
-        };
+        }
         if let Some(edit) = &spec.edit {
             for ((o, e), r) in out.iter_mut().zip(pos(edit.model)).zip(pos(0)) {
                 *o += edit.weight * (*e - *r);
             }
         }
-        out
     }
 
-    /// The right-hand side of a spec (the divergence of its target field) and, when asked,
-    /// the field itself.
-    fn assemble(&self, spec: &FrameSpec, keep_field: bool) -> (Vec<DVec3>, Option<Vec<DMat3>>) {
-        let mesh = &self.models[0].mesh;
-        let faces = mesh.faces();
+    /// Gives a frame's buffers back for reuse by later calls of this interpolator, from any
+    /// thread. Optional: a caller that computes many frames and is done with each (as the
+    /// pipeline is once a frame is exported) saves the page faults of freshly allocated
+    /// buffers, about a tenth of a frame's time at 25k vertices.
+    pub fn recycle(&self, frame: Frame) {
+        self.scratch.give(frame.positions);
+        self.scratch.give(frame.linear);
+        if let Some(normals) = frame.normals {
+            self.scratch.give(normals);
+        }
+    }
+
+    /// Adds the right-hand sides of a panel of specs (the divergences of their target fields)
+    /// to `b`, spec `l` in lane `l`, and returns their expected normals when asked (one vector
+    /// per spec, else none). Two-model morphs go through [`PairPanel`] together, one lane each;
+    /// any other spec is assembled on its own from [`Interpolator::field_terms`].
+    fn assemble(
+        &self,
+        specs: &[FrameSpec],
+        b: &mut [Lanes],
+        keep_normals: bool,
+    ) -> Vec<Vec<DVec3>> {
+        let faces = self.models[0].mesh.faces();
+        let mut normals: Vec<Vec<DVec3>> = Vec::new();
+        if keep_normals {
+            normals.extend(specs.iter().map(|_| {
+                let mut normals = self.scratch.take();
+                normals.resize(faces.len(), DVec3::ZERO);
+                normals
+            }));
+        }
+        let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] =
+            std::array::from_fn(|l| specs.get(l).and_then(|spec| self.pair_lane(spec)));
+        if lanes.iter().any(Option::is_some) {
+            crate::simd4::dispatch(PairPanel {
+                geometry: &self.geometry,
+                faces,
+                lanes,
+                b,
+                normals: keep_normals.then_some(&mut normals[..]),
+            });
+        }
+        for (l, spec) in specs.iter().enumerate() {
+            if lanes[l].is_none() {
+                self.assemble_lane(spec, l, b, normals.get_mut(l));
+            }
+        }
+        normals
+    }
+
+    /// What [`PairPanel`] needs of a spec that is a two-model morph without an edit.
+    fn pair_lane<'a>(&'a self, spec: &'a FrameSpec) -> Option<PairLane<'a>> {
+        let Mix::Pair { source, target, h } = &spec.mix else {
+            return None;
+        };
+        if spec.edit.is_some_and(|e| e.weight != 0.0) {
+            return None;
+        }
+        Some(PairLane {
+            transforms: self.pair(*source, *target),
+            source_terms: self.corner_field(*source),
+            target_terms: self.corner_field(*target),
+            h,
+            source: &self.models[*source].mesh,
+            target: &self.models[*target].mesh,
+        })
+    }
+
+    /// Adds the right-hand side of any spec to lane `l` of `b`, term by term, and writes its
+    /// expected normals when asked.
+    fn assemble_lane(
+        &self,
+        spec: &FrameSpec,
+        l: usize,
+        b: &mut [Lanes],
+        normals: Option<&mut Vec<DVec3>>,
+    ) {
+        let faces = self.models[0].mesh.faces();
         let corners: Vec<&[[DVec3; 3]]> = (0..self.models.len())
             .map(|k| self.corner_field(k))
             .collect();
-        let mut b = vec![DVec3::ZERO; mesh.vertex_count()];
-        let mut field = keep_field.then(|| vec![DMat3::ZERO; faces.len()]);
+        let mut field = normals.is_some().then(|| vec![DMat3::ZERO; faces.len()]);
         self.field_terms(spec, |f, m, k| {
             let tri = faces[f];
             for (c, term) in corners[k][f].iter().enumerate() {
-                b[tri[c] as usize] += m * *term;
+                let value = m * *term;
+                for i in 0..3 {
+                    b[tri[c] as usize][i][l] += value[i];
+                }
             }
             if let Some(field) = &mut field {
                 let model = self.models[k].mesh.positions();
                 field[f] += m * self.geometry.jacobian(f, tri, model);
             }
         });
-        (b, field)
+        if let (Some(normals), Some(field)) = (normals, field) {
+            for ((normal, g), &n) in normals.iter_mut().zip(&field).zip(self.geometry.normals()) {
+                *normal = cofactor_times(*g, n);
+            }
+        }
     }
 
     /// The target field of a spec, face by face, as terms: `sink(f, M, k)` adds `M · J_f(V_k)`
@@ -777,16 +884,6 @@ impl Interpolator {
     }
 }
 
-/// Starts the free vertices of `x` from the previous frame's solution, keeping the fixed and
-/// unused vertices at the values `x` holds (the current frame's blend).
-fn warm_start(solver: &PoissonSolver, previous: &[DVec3], x: &mut [DVec3]) {
-    for (v, (x, p)) in x.iter_mut().zip(previous).enumerate() {
-        if solver.is_free(v) {
-            *x = *p;
-        }
-    }
-}
-
 /// Applies the barycenter rule to every component that holds no anchor.
 fn translate(solver: &PoissonSolver, positions: &mut [DVec3], linear: &[DVec3]) {
     let comps = solver.components();
@@ -799,10 +896,16 @@ fn translate(solver: &PoissonSolver, positions: &mut [DVec3], linear: &[DVec3]) 
             count[c as usize] += 1;
         }
     }
+    // One division per component.
+    for (shift, &count) in shift.iter_mut().zip(&count) {
+        if count > 0 {
+            *shift /= count as f64;
+        }
+    }
     for (v, &c) in comps.labels().iter().enumerate() {
         let c = c as usize;
         if solver.is_used(v) && !solver.is_anchored(c) {
-            positions[v] += shift[c] / count[c] as f64;
+            positions[v] += shift[c];
         }
     }
 }
@@ -824,6 +927,62 @@ mod tests {
         Model {
             name: name.into(),
             mesh,
+        }
+    }
+
+    #[test]
+    fn the_panel_assembly_has_the_same_bits_with_and_without_simd() {
+        let bar = shapes::bar(10, 20, 0.3, 3.0, true);
+        let bent = shapes::bend_bar(&bar, 3.0, 2.0);
+        let twisted = shapes::twist_bar(&bar, 3.0, 1.5);
+        let interp = Interpolator::new(
+            vec![model("a", bar), model("b", bent), model("c", twisted)],
+            &MorphOptions::default(),
+        )
+        .unwrap();
+        let n = interp.models[0].mesh.vertex_count();
+        let m = interp.models[0].mesh.face_count();
+        let ramp = Transition::PerVertex((0..n).map(|v| v as f64 / n as f64).collect());
+        let mixed = [
+            FrameSpec::pair(0, 1, 0.3),
+            FrameSpec::pair(1, 2, 0.7),
+            FrameSpec {
+                mix: Mix::Pair {
+                    source: 0,
+                    target: 2,
+                    h: ramp,
+                },
+                edit: None,
+            },
+        ];
+        let shared: Vec<FrameSpec> = (0..4)
+            .map(|i| FrameSpec::pair(2, 1, 0.25 * i as f64))
+            .collect();
+        for specs in [&mixed[..], &shared[..]] {
+            let run = |simd: bool| {
+                let mut b = vec![[[0.0; FRAMES_PER_PANEL]; 3]; n];
+                let mut normals = vec![vec![DVec3::ZERO; m]; specs.len()];
+                let panel = PairPanel {
+                    geometry: &interp.geometry,
+                    faces: interp.models[0].mesh.faces(),
+                    lanes: std::array::from_fn(|l| specs.get(l).and_then(|s| interp.pair_lane(s))),
+                    b: &mut b,
+                    normals: Some(&mut normals),
+                };
+                if simd {
+                    crate::simd4::dispatch(panel);
+                } else {
+                    crate::simd4::WithSimd4::run(panel, crate::simd4::Portable);
+                }
+                let bits = |v: f64| v.to_bits();
+                let b: Vec<_> = b.iter().map(|l| l.map(|c| c.map(bits))).collect();
+                let normals: Vec<Vec<_>> = normals
+                    .iter()
+                    .map(|n| n.iter().map(|v| v.to_array().map(bits)).collect())
+                    .collect();
+                (b, normals)
+            };
+            assert_eq!(run(true), run(false));
         }
     }
 

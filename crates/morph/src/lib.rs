@@ -21,9 +21,11 @@
 
 #![deny(missing_docs)]
 
+mod assembly;
 pub mod branches;
 mod interpolator;
 pub mod rotation;
+mod simd4;
 mod transforms;
 
 pub use interpolator::{

@@ -152,6 +152,11 @@ impl FaceTransforms {
         rotation * stretch
     }
 
+    /// The unit axis and half the angle `[â, θ/2]` of face `f`'s rotation (all zero for none).
+    pub(crate) fn axis(&self, f: usize) -> [f64; 4] {
+        self.axes[f]
+    }
+
     /// The full transform `H = R S` of face `f`.
     pub fn full(&self, f: usize) -> DMat3 {
         exp_rotation(self.rotations[f]) * self.stretches[f]

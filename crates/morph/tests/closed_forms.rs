@@ -326,6 +326,132 @@ fn batches_equal_single_frames_bit_for_bit() {
     }
 }
 
+/// A bar, the bar bent and the bar twisted, with one face of the bent bar collapsed (a face
+/// without a transform from it).
+fn three_bars() -> Vec<Model> {
+    let (bar, bent) = bent_pair();
+    let twisted = shapes::twist_bar(&bar, 4.0, 120f64.to_radians());
+    let mut collapsed = bent.positions().to_vec();
+    let [i, j, _] = bent.faces()[7];
+    collapsed[j as usize] = collapsed[i as usize];
+    let bent = bent.with_positions(collapsed).unwrap();
+    vec![
+        model("bar", bar),
+        model("bent", bent),
+        model("twisted", twisted),
+    ]
+}
+
+fn bits(p: &[DVec3]) -> Vec<[u64; 3]> {
+    p.iter().map(|p| p.to_array().map(f64::to_bits)).collect()
+}
+
+#[test]
+fn every_kind_of_frame_has_the_same_bits_alone_and_in_any_panel() {
+    let models = three_bars();
+    let n = models[0].mesh.vertex_count();
+    let ramp: Vec<f64> = (0..n).map(|v| v as f64 / n as f64).collect();
+    let interp = interpolator(models, MorphOptions::default());
+    interp.prepare(&[(0, 1), (1, 2), (2, 0)]).unwrap();
+    let specs = [
+        FrameSpec::pair(0, 1, 0.3),
+        FrameSpec::pair(1, 2, 0.6),
+        FrameSpec {
+            mix: Mix::Blend {
+                weights: vec![0.2, 0.5, 0.3],
+            },
+            edit: None,
+        },
+        FrameSpec {
+            mix: Mix::Pair {
+                source: 2,
+                target: 0,
+                h: Transition::PerVertex(ramp),
+            },
+            edit: None,
+        },
+        FrameSpec::pair(0, 1, 0.9),
+        FrameSpec {
+            edit: Some(Edit {
+                model: 2,
+                weight: 0.5,
+            }),
+            ..FrameSpec::pair(0, 1, 0.4)
+        },
+        FrameSpec::pair(1, 2, 0.1),
+    ];
+    let alone: Vec<_> = specs
+        .iter()
+        .map(|s| {
+            interp
+                .frames_with_normals(std::slice::from_ref(s))
+                .unwrap()
+                .remove(0)
+        })
+        .collect();
+    let mut shuffled: Vec<usize> = (0..specs.len()).rev().collect();
+    shuffled.rotate_left(2);
+    for order in [(0..specs.len()).collect::<Vec<_>>(), shuffled] {
+        let batch: Vec<FrameSpec> = order.iter().map(|&i| specs[i].clone()).collect();
+        let frames = interp.frames_with_normals(&batch).unwrap();
+        for (&i, frame) in order.iter().zip(&frames) {
+            assert_eq!(
+                bits(&frame.positions),
+                bits(&alone[i].positions),
+                "spec {i}"
+            );
+            assert_eq!(
+                bits(frame.normals.as_deref().unwrap()),
+                bits(alone[i].normals.as_deref().unwrap()),
+                "normals of spec {i}"
+            );
+        }
+    }
+}
+
+#[test]
+fn expected_normals_point_where_the_target_field_maps_the_face() {
+    let models = three_bars();
+    let interp = interpolator(models, MorphOptions::default());
+    let faces = interp.models()[0].mesh.faces().to_vec();
+    let g = interp.geometry().clone();
+    assert!(!interp.pair(1, 2).singular_faces().is_empty());
+    for (s, t, h) in [(0, 1, 0.35), (1, 2, 0.8), (0, 2, 1.0)] {
+        let frame = interp
+            .frames_with_normals(&[FrameSpec::pair(s, t, h)])
+            .unwrap()
+            .remove(0);
+        let normals = frame.normals.unwrap();
+        let pair = interp.pair(s, t);
+        let source = interp.models()[s].mesh.positions();
+        let target = interp.models()[t].mesh.positions();
+        for (f, &tri) in faces.iter().enumerate() {
+            let field = if pair.is_singular(f) {
+                g.jacobian(f, tri, source) * (1.0 - h) + g.jacobian(f, tri, target) * h
+            } else {
+                pair.at(f, h) * g.jacobian(f, tri, source)
+            };
+            let n = g.normals()[f];
+            let (t1, t2) = (
+                n.any_orthonormal_vector(),
+                n.cross(n.any_orthonormal_vector()),
+            );
+            let expected = (field * t1).cross(field * t2);
+            let got = normals[f];
+            let scale = expected.length().max(got.length());
+            if scale == 0.0 {
+                continue;
+            }
+            let (a, b) = (expected.normalize_or_zero(), got.normalize_or_zero());
+            assert!(
+                (a - b).length() < 1e-9,
+                "face {f} of {s}→{t} at {h}: {got} against {expected}"
+            );
+            assert!(got.dot(expected) > 0.0);
+        }
+    }
+}
+
 #[test]
 fn interpolator_is_send_and_sync() {
     fn check<T: Send + Sync>() {}

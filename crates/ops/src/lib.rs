@@ -25,8 +25,10 @@
 
 mod geometry;
 mod laplacian;
+mod scratch;
 mod solver;
 
 pub use geometry::FaceGeometry;
 pub use laplacian::cotan_laplacian;
-pub use solver::{FRAMES_PER_PANEL, PoissonSolver, SolveError, SolveStats, SolverKind};
+pub use scratch::ScratchPool;
+pub use solver::{FRAMES_PER_PANEL, Lanes, PoissonSolver, SolveError, SolveStats, SolverKind};

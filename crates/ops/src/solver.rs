@@ -13,7 +13,7 @@ use glam::DVec3;
 use nalgebra_sparse::CscMatrix;
 use psi_mesh::{Components, TriMesh};
 
-use crate::{FaceGeometry, cotan_laplacian};
+use crate::{FaceGeometry, ScratchPool, cotan_laplacian};
 
 /// How the linear systems are solved.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -158,6 +158,8 @@ pub struct PoissonSolver {
     l_fa: CscMatrix<f64>,
     diag_ff: Vec<f64>,
     backend: Backend,
+    /// The panels of earlier solves, for reuse.
+    scratch: ScratchPool,
 }
 
 impl PoissonSolver {
@@ -249,6 +251,7 @@ impl PoissonSolver {
             l_fa,
             diag_ff,
             backend,
+            scratch: ScratchPool::default(),
         })
     }
 
@@ -302,13 +305,13 @@ impl PoissonSolver {
     /// `b[f]` is frame `f`'s right-hand side, one 3-vector per vertex: the divergence of its
     /// target gradient field ([`FaceGeometry::divergence`]). On input `x[f]` holds the values of
     /// the fixed vertices (anchors and pins) and, for conjugate gradient, the starting guess of
-    /// the free ones (a warm start, e.g. the previous frame). On return the free vertices hold the
-    /// solution; fixed and unused vertices are left as given. Returns what each frame's solve
-    /// achieved.
+    /// the free ones of the first frame; every later frame starts from the previous frame's
+    /// solution (a warm start, see [`PoissonSolver::solve_panel`]). On return the free vertices
+    /// hold the solution; fixed and unused vertices are left as given. Returns what each frame's
+    /// solve achieved.
     ///
-    /// With Cholesky, frames are solved [`FRAMES_PER_PANEL`] at a time in one pass over the
-    /// factor, and each frame's result is the same bits whether it is solved alone or with
-    /// others.
+    /// The frames go through [`PoissonSolver::solve_panel`] [`FRAMES_PER_PANEL`] at a time; with
+    /// Cholesky each frame's result is the same bits whether it is solved alone or with others.
     ///
     /// # Panics
     /// If `b` and `x` differ in length or a frame does not have one value per vertex.
@@ -318,37 +321,67 @@ impl PoissonSolver {
         x: &mut [Vec<DVec3>],
     ) -> Result<Vec<SolveStats>, SolveError> {
         assert_eq!(b.len(), x.len(), "one solution per right-hand side");
-        for (bf, xf) in b.iter().zip(x.iter()) {
-            assert_eq!(bf.len(), self.n, "b must have one value per vertex");
+        let mut lanes = vec![[[0.0; FRAMES_PER_PANEL]; 3]; self.n];
+        let mut stats = Vec::with_capacity(b.len());
+        for start in (0..b.len()).step_by(FRAMES_PER_PANEL) {
+            let end = b.len().min(start + FRAMES_PER_PANEL);
+            for (f, bf) in b[start..end].iter().enumerate() {
+                assert_eq!(bf.len(), self.n, "b must have one value per vertex");
+                for (lane, value) in lanes.iter_mut().zip(bf) {
+                    for c in 0..3 {
+                        lane[c][f] = value[c];
+                    }
+                }
+            }
+            if start > 0 && matches!(self.backend, Backend::Cg { .. }) {
+                let (done, rest) = x.split_at_mut(start);
+                self.warm_start(&done[start - 1], &mut rest[0]);
+            }
+            stats.extend(self.solve_panel(&lanes, &mut x[start..end])?);
+        }
+        Ok(stats)
+    }
+
+    /// Solves `L X = B` for the frames of one panel (at most [`FRAMES_PER_PANEL`]), whose
+    /// right-hand sides are given side by side: `b[v][c][f]` is coordinate `c` of vertex `v` in
+    /// frame `f` (lanes past `x.len()` are ignored). This is the layout a frame's assembly
+    /// fills without a copy per frame, and the one [`PoissonSolver::solve`] converts to.
+    ///
+    /// `x` is as for [`PoissonSolver::solve`]. With Cholesky the frames go through the factor in
+    /// one pass, and each frame's result is the same bits in any lane and with any number of
+    /// frames. With conjugate gradient the frames are solved one after another, each after the
+    /// first starting from the previous one's solution; to start the first from the frame before
+    /// the panel, call [`PoissonSolver::warm_start`] on it first.
+    ///
+    /// # Panics
+    /// If `b` does not have one entry per vertex, `x` is empty or longer than a panel, or a frame
+    /// of `x` does not have one value per vertex.
+    pub fn solve_panel(
+        &self,
+        b: &[Lanes],
+        x: &mut [Vec<DVec3>],
+    ) -> Result<Vec<SolveStats>, SolveError> {
+        assert_eq!(b.len(), self.n, "b must have one entry per vertex");
+        assert!(
+            (1..=FRAMES_PER_PANEL).contains(&x.len()),
+            "one to FRAMES_PER_PANEL frames per panel"
+        );
+        for xf in x.iter() {
             assert_eq!(xf.len(), self.n, "x must have one value per vertex");
         }
-        let mut stats = Vec::with_capacity(b.len());
         match &self.backend {
             Backend::Cholesky { factor, rows } => {
-                let full = b.len() - b.len() % FRAMES_PER_PANEL;
-                let (b_full, b_rest) = b.split_at(full);
-                let (x_full, x_rest) = x.split_at_mut(full);
-                let panels = Panels {
+                let panel = Panels {
                     solver: self,
                     factor,
                     rows,
                 };
-                panels.solve::<FRAMES_PER_PANEL, { panel_width(FRAMES_PER_PANEL) }>(
-                    b_full, x_full, &mut stats,
-                );
-                // The last, partial panel: narrower rows, the same arithmetic per column.
-                macro_rules! rest {
-                    ($($frames:literal)*) => {
-                        match b_rest.len() {
-                            0 => {}
-                            $($frames => panels.solve::<$frames, { panel_width($frames) }>(
-                                b_rest, x_rest, &mut stats,
-                            ),)*
-                            _ => unreachable!("fewer frames than a panel"),
-                        }
-                    };
-                }
-                rest!(1 2 3);
+                Ok(match x.len() {
+                    1 => panel.solve::<1, { panel_width(1) }>(b, x).to_vec(),
+                    2 => panel.solve::<2, { panel_width(2) }>(b, x).to_vec(),
+                    3 => panel.solve::<3, { panel_width(3) }>(b, x).to_vec(),
+                    _ => panel.solve::<4, { panel_width(4) }>(b, x).to_vec(),
+                })
             }
             Backend::Cg {
                 l_ff,
@@ -356,11 +389,17 @@ impl PoissonSolver {
                 max_iterations,
             } => {
                 let wanted = tolerance * self.diagonal;
-                for (bf, xf) in b.iter().zip(x.iter_mut()) {
+                let mut stats = Vec::with_capacity(x.len());
+                for f in 0..x.len() {
+                    if f > 0 {
+                        let (done, rest) = x.split_at_mut(f);
+                        self.warm_start(&done[f - 1], &mut rest[0]);
+                    }
+                    let xf = &mut x[f];
                     let mut frame = SolveStats::default();
                     for c in 0..3 {
                         let mut rhs: Vec<f64> =
-                            self.free.iter().map(|&v| bf[v as usize][c]).collect();
+                            self.free.iter().map(|&v| b[v as usize][c][f]).collect();
                         for (a, &v) in self.fixed.iter().enumerate() {
                             let lc = self.l_fa.col(a);
                             for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
@@ -386,9 +425,23 @@ impl PoissonSolver {
                     }
                     stats.push(frame);
                 }
+                Ok(stats)
             }
         }
-        Ok(stats)
+    }
+
+    /// Starts the free vertices of `x` from `previous` (the previous frame's solution), keeping
+    /// the fixed and unused vertices at the values `x` holds: the warm start of conjugate
+    /// gradient for consecutive frames.
+    ///
+    /// # Panics
+    /// If `previous` or `x` does not have one value per vertex.
+    pub fn warm_start(&self, previous: &[DVec3], x: &mut [DVec3]) {
+        assert_eq!(previous.len(), self.n, "one value per vertex");
+        assert_eq!(x.len(), self.n, "one value per vertex");
+        for &v in &self.free {
+            x[v as usize] = previous[v as usize];
+        }
     }
 
     /// `y = L_ff x`.
@@ -519,11 +572,16 @@ fn free_rows(l: &CscMatrix<f64>, role: &[Role], free: &[u32], diag: &[f64]) -> F
 /// and a 12-column panel of 25k rows (2.4 MB) about fits the L2 cache.
 pub const FRAMES_PER_PANEL: usize = 4;
 
-// `PoissonSolver::solve` lists the partial panels, 1 to `FRAMES_PER_PANEL − 1` frames.
+// `PoissonSolver::solve_panel` lists the panel sizes, 1 to `FRAMES_PER_PANEL` frames.
 const _: () = assert!(
     FRAMES_PER_PANEL == 4,
-    "update the partial panels of PoissonSolver::solve"
+    "update the panel sizes of PoissonSolver::solve_panel"
 );
+
+/// One vertex's values in the frames of a panel, side by side: `[c][f]` is coordinate `c` in
+/// frame `f`. The right-hand sides of [`PoissonSolver::solve_panel`] come in this layout, which
+/// lets the assembly of several frames fill them with whole SIMD vectors (one lane per frame).
+pub type Lanes = [[f64; FRAMES_PER_PANEL]; 3];
 
 /// Columns of a panel of `frames` frames: `3 · frames` rounded up to whole AVX2 registers (4
 /// doubles), so that every row is a whole number of aligned registers; the padding columns
@@ -546,59 +604,58 @@ struct Panels<'a> {
 }
 
 impl Panels<'_> {
-    /// Solves the frames `b`, `x` (a multiple of `F` of them) `F` at a time, as row-major
-    /// panels of `W = panel_width(F)` columns in the factor's order, and appends each frame's
-    /// statistics. One panel buffer serves every group.
+    /// Solves the `F` frames `b`, `x` as one row-major panel of `W = panel_width(F)` columns
+    /// in the factor's order (column `c F + f` is coordinate `c` of frame `f`, so a full panel's
+    /// row is a vertex's [`Lanes`] as they are) and returns each frame's statistics.
     fn solve<const F: usize, const W: usize>(
         &self,
-        b: &[Vec<DVec3>],
+        b: &[Lanes],
         x: &mut [Vec<DVec3>],
-        stats: &mut Vec<SolveStats>,
-    ) {
-        debug_assert!(W == panel_width(F) && b.len() / F * F == b.len());
+    ) -> [SolveStats; F] {
+        debug_assert!(W == panel_width(F) && x.len() == F);
         let Self {
             solver,
             factor,
             rows,
         } = self;
-        let mut panel: Vec<Row<W>> = Vec::with_capacity(factor.vertex.len());
-        for (b, x) in b.chunks_exact(F).zip(x.chunks_exact_mut(F)) {
-            // Gather the right-hand sides in the factor's order (sequential writes).
-            panel.clear();
-            panel.extend(factor.vertex.iter().map(|&v| {
-                let mut row = [0.0; W];
-                for (f, bf) in b.iter().enumerate() {
-                    row[3 * f..3 * f + 3].copy_from_slice(&bf[v as usize].to_array());
-                }
-                Row(row)
-            }));
-            // Move the fixed vertices' terms to the right-hand side.
-            for (a, &v) in solver.fixed.iter().enumerate() {
-                let lc = solver.l_fa.col(a);
-                for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
-                    let row = &mut panel[factor.position[i]].0;
-                    for (f, xf) in x.iter().enumerate() {
-                        let value = xf[v as usize].to_array();
-                        for c in 0..3 {
-                            row[3 * f + c] -= w * value[c];
-                        }
+        // Gather the right-hand sides in the factor's order (sequential writes).
+        let mut panel: Vec<Row<W>> = solver.scratch.take();
+        panel.extend(factor.vertex.iter().map(|&v| {
+            let lanes = &b[v as usize];
+            let mut row = [0.0; W];
+            for c in 0..3 {
+                row[c * F..(c + 1) * F].copy_from_slice(&lanes[c][..F]);
+            }
+            Row(row)
+        }));
+        // Move the fixed vertices' terms to the right-hand side.
+        for (a, &v) in solver.fixed.iter().enumerate() {
+            let lc = solver.l_fa.col(a);
+            for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
+                let row = &mut panel[factor.position[i]].0;
+                for (f, xf) in x.iter().enumerate() {
+                    let value = xf[v as usize].to_array();
+                    for c in 0..3 {
+                        row[c * F + f] -= w * value[c];
                     }
                 }
             }
-            factor.solve_in_place(&mut panel);
-            // Scatter in vertex order: random reads of the panel, nearly sequential writes.
-            for (&v, &r) in solver.free.iter().zip(&factor.position) {
-                let row = &panel[r].0;
-                for (f, xf) in x.iter_mut().enumerate() {
-                    xf[v as usize] = DVec3::from_slice(&row[3 * f..3 * f + 3]);
-                }
+        }
+        factor.solve_in_place(&mut panel);
+        // Scatter in vertex order: random reads of the panel, nearly sequential writes.
+        for (&v, &r) in solver.free.iter().zip(&factor.position) {
+            let row = &panel[r].0;
+            for (f, xf) in x.iter_mut().enumerate() {
+                xf[v as usize] = DVec3::new(row[f], row[F + f], row[2 * F + f]);
             }
-            let residual = solver.scaled_residuals::<F>(rows, b, x);
-            stats.extend(residual.map(|residual| SolveStats {
+        }
+        solver.scratch.give(panel);
+        solver
+            .scaled_residuals::<F>(rows, b, x)
+            .map(|residual| SolveStats {
                 residual,
                 iterations: 0,
-            }));
-        }
+            })
     }
 }
 
@@ -610,13 +667,15 @@ impl PoissonSolver {
     fn scaled_residuals<const F: usize>(
         &self,
         rows: &FreeRows,
-        b: &[Vec<DVec3>],
+        b: &[Lanes],
         x: &[Vec<DVec3>],
     ) -> [f64; F] {
         let mut worst = [0.0f64; F];
         for (i, (&v, &inv)) in self.free.iter().zip(&rows.inv_diag).enumerate() {
             let (neighbours, weights) = rows.row(i);
-            let mut r: [[f64; 3]; F] = std::array::from_fn(|f| b[f][v as usize].to_array());
+            let lanes = &b[v as usize];
+            let mut r: [[f64; 3]; F] =
+                std::array::from_fn(|f| [lanes[0][f], lanes[1][f], lanes[2][f]]);
             for (&u, &w) in neighbours.iter().zip(weights) {
                 for f in 0..F {
                     let xu = x[f][u as usize].to_array();

@@ -12,7 +12,6 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-use glam::DMat3;
 use psi_config::{MeshFormat, OutputPlan, PreviewPlan};
 use psi_io::{Attributes, FileKind, PlyOptions};
 use psi_mesh::DVec3;
@@ -47,8 +46,9 @@ pub struct SolvedFrame<'a> {
     pub linear: &'a [DVec3],
     /// What the solve achieved.
     pub stats: SolveStats,
-    /// The target gradient field the frame was solved for (`None` for the linear method).
-    pub field: Option<&'a [DMat3]>,
+    /// The normals the frame's target gradient field asks for, one per face, not of unit
+    /// length (`psi_morph::Frame::normals`; `None` for the linear method).
+    pub expected_normals: Option<&'a [DVec3]>,
 }
 
 /// One way of exporting frames.
@@ -371,16 +371,15 @@ impl Exporter for MetricsExporter {
     }
 
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
-        let expected = match frame.field {
-            Some(field) => psi_metrics::field_normals(&self.geometry, field),
-            None => self.geometry.normals().to_vec(),
-        };
+        let expected = frame
+            .expected_normals
+            .unwrap_or_else(|| self.geometry.normals());
         let row = Metrics::new(&self.geometry, &self.faces).frame(&Sample {
             frame: frame.index,
             t: frame.t,
             positions: frame.positions,
             linear: frame.linear,
-            expected_normals: &expected,
+            expected_normals: expected,
             residual: frame.stats.residual,
         });
         if let Ok(mut rows) = self.rows.lock() {

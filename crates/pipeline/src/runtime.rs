@@ -491,7 +491,7 @@ impl Prepared {
         let total = self.plan.sequence.frames;
         let specs: Vec<FrameSpec> = group.iter().map(|&i| self.spec(i)).collect();
         let computed = if self.plan.output.metrics {
-            self.interpolator.frames_with_fields(&specs)
+            self.interpolator.frames_with_normals(&specs)
         } else {
             self.interpolator.frames(&specs)
         };
@@ -513,12 +513,13 @@ impl Prepared {
                     positions: &frame.positions,
                     linear: &frame.linear,
                     stats: frame.stats,
-                    field: frame.field.as_deref(),
+                    expected_normals: frame.normals.as_deref(),
                 };
                 let mut files = Vec::new();
                 for exporter in &self.exporters {
                     files.extend(exporter.frame(&solved)?);
                 }
+                self.interpolator.recycle(frame);
                 Ok(Done { index, files })
             })
             .collect()

@@ -1,0 +1,405 @@
+//! The right-hand sides of a panel of frames, one SIMD lane per frame.
+//!
+//! A frame's right-hand side is the divergence of its target field, `b_v = Σ_{T ∋ v} G_T c_T,v`
+//! with the corner terms `c_T,v = A_T J_T(V_k) ∇φ_v` of the model the field acts on. For a
+//! two-model morph `G_T = R(h ω_T) ((1 − h) I + h S_T) J_T(V_s)`, so each corner adds
+//!
+//! `R(h ω_T) (c + h (S_T c − c))`,
+//!
+//! a rotated vector rather than a product of matrices. [`PairPanel`] computes that for up to
+//! [`FRAMES_PER_PANEL`] frames at once, face by face: every value of a frame lives in one lane
+//! of a [`Simd4`] vector (an AVX2 register where the CPU has one), the lanes go through the same
+//! operations, and the results land in the [`Lanes`] layout the solver reads. The sine and
+//! cosine come from [`sin_cos`], a 4-lane port of musl's kernels. No lane reads another lane's
+//! values, so a frame gets the same bits in any lane and next to any other frames.
+
+use glam::{DMat3, DVec3};
+use psi_mesh::TriMesh;
+use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
+
+use crate::FaceTransforms;
+use crate::interpolator::Transition;
+use crate::simd4::{Simd4, WithSimd4, sin_cos};
+
+/// Lanes per vector: one per frame of a panel.
+const N: usize = FRAMES_PER_PANEL;
+
+/// What [`PairPanel`] needs of one frame that is a two-model morph (without an edit).
+#[derive(Clone, Copy)]
+pub(crate) struct PairLane<'a> {
+    /// The transforms from the source model to the target model.
+    pub transforms: &'a FaceTransforms,
+    /// Corner terms of the source model.
+    pub source_terms: &'a [[DVec3; 3]],
+    /// Corner terms of the target model (for faces without a transform).
+    pub target_terms: &'a [[DVec3; 3]],
+    /// The frame's transition values.
+    pub h: &'a Transition,
+    /// The source model (for the expected normals).
+    pub source: &'a TriMesh,
+    /// The target model (for the expected normals of faces without a transform).
+    pub target: &'a TriMesh,
+}
+
+/// Adds the right-hand sides of the two-model frames of a panel to `b` (lane `l` for frame
+/// `l`; lanes that are `None` are left untouched) and, when asked, writes their expected
+/// normals. Run it with [`crate::simd4::dispatch`].
+pub(crate) struct PairPanel<'a> {
+    /// The domain's per-face geometry.
+    pub geometry: &'a FaceGeometry,
+    /// The faces shared by every model.
+    pub faces: &'a [[u32; 3]],
+    /// One entry per lane.
+    pub lanes: [Option<PairLane<'a>>; N],
+    /// The right-hand sides, one entry per vertex.
+    pub b: &'a mut [Lanes],
+    /// Per lane, when asked: one expected normal per face, to be written for the `Some` lanes.
+    pub normals: Option<&'a mut [Vec<DVec3>]>,
+}
+
+impl WithSimd4 for PairPanel<'_> {
+    #[inline(always)]
+    fn run<S: Simd4>(self, simd: S) {
+        let Self {
+            geometry,
+            faces,
+            lanes,
+            b,
+            mut normals,
+        } = self;
+        let panel = Panel::new(simd, &lanes);
+        for (f, &tri) in faces.iter().enumerate() {
+            let face = Face::new(simd, &panel, f, tri);
+            let live = face.mask;
+            let h = face.h;
+            let (sin, cos) = sin_cos(simd, simd.mul(h, face.half));
+            let rotation = Rotation {
+                q: face.axis.map(|a| simd.mul(a, sin)),
+                w: cos,
+            };
+            let stretch = face.stretch;
+            for (c, &v) in tri.iter().enumerate() {
+                let term = face.term[c];
+                // (1 − h) t + h S t = t + h (S t − t).
+                let value = rotation.apply(
+                    simd,
+                    std::array::from_fn(|row| {
+                        let st = simd.fma(
+                            stretch[row],
+                            term[0],
+                            simd.fma(
+                                stretch[3 + row],
+                                term[1],
+                                simd.mul(stretch[6 + row], term[2]),
+                            ),
+                        );
+                        simd.fma(h, simd.sub(st, term[row]), term[row])
+                    }),
+                );
+                let out = &mut b[v as usize];
+                for k in 0..3 {
+                    let sum = simd.load(out[k]);
+                    out[k] = simd.store(simd.select(live, simd.add(sum, value[k]), sum));
+                }
+            }
+            // Faces without a transform (degenerate in the source) blend their Jacobians.
+            for (l, lane) in lanes.iter().enumerate().filter(|_| panel.singular) {
+                if let Some(lane) = lane.filter(|lane| lane.transforms.is_singular(f)) {
+                    let h = lane.h.face(tri);
+                    for (c, &v) in tri.iter().enumerate() {
+                        let term =
+                            (1.0 - h) * lane.source_terms[f][c] + h * lane.target_terms[f][c];
+                        for k in 0..3 {
+                            b[v as usize][k][l] += term[k];
+                        }
+                    }
+                }
+            }
+            if let Some(normals) = normals.as_deref_mut() {
+                let cut = Cut {
+                    f,
+                    tri,
+                    face: &face,
+                    h,
+                    rotation: &rotation,
+                };
+                expected_normals(simd, geometry, &lanes, &cut, normals);
+            }
+        }
+    }
+}
+
+/// What is the same for every face of a panel.
+struct Panel<'a, S: Simd4> {
+    lanes: &'a [Option<PairLane<'a>>; N],
+    /// The lane every lane's pair equals (the same transforms and source terms), if there is
+    /// one: the face's values are then read once and broadcast.
+    shared: Option<PairLane<'a>>,
+    /// Whether some lane's pair has faces without a transform.
+    singular: bool,
+    /// The transition values, when every lane's is uniform.
+    h: Option<S::V>,
+    /// The lanes that hold a frame.
+    live: [bool; N],
+}
+
+impl<'a, S: Simd4> Panel<'a, S> {
+    fn new(simd: S, lanes: &'a [Option<PairLane<'a>>; N]) -> Self {
+        let mut live = [false; N];
+        let mut h = Some([0.0; N]);
+        for (l, lane) in lanes.iter().enumerate() {
+            if let Some(lane) = lane {
+                live[l] = true;
+                match (lane.h, &mut h) {
+                    (Transition::Uniform(value), Some(h)) => h[l] = *value,
+                    _ => h = None,
+                }
+            }
+        }
+        let shared = lanes.iter().flatten().next().filter(|first| {
+            lanes.iter().flatten().all(|lane| {
+                std::ptr::eq(lane.transforms, first.transforms)
+                    && std::ptr::eq(lane.source_terms, first.source_terms)
+            })
+        });
+        Self {
+            lanes,
+            shared: shared.copied(),
+            singular: lanes
+                .iter()
+                .flatten()
+                .any(|lane| !lane.transforms.singular_faces().is_empty()),
+            h: h.map(|h| simd.load(h)),
+            live,
+        }
+    }
+}
+
+/// The values of one face in every lane; dead lanes (no frame, or no transform on this face)
+/// hold zeros, which give exact zeros throughout.
+struct Face<S: Simd4> {
+    /// The lanes whose result counts.
+    live: [bool; N],
+    /// The same as a mask.
+    mask: S::M,
+    /// The face's transition value.
+    h: S::V,
+    /// Unit rotation axis.
+    axis: [S::V; 3],
+    /// Half the rotation angle.
+    half: S::V,
+    /// The stretch `S`, column-major.
+    stretch: [S::V; 9],
+    /// The corner terms of the source model: `[corner][coordinate]`.
+    term: [[S::V; 3]; 3],
+}
+
+impl<S: Simd4> Face<S> {
+    /// Face `f` (corners `tri`) of `panel` in every lane. Values shared by every lane are read
+    /// once and broadcast, which gives every lane the same values as reading them lane by lane.
+    #[inline(always)]
+    fn new(simd: S, panel: &Panel<'_, S>, f: usize, tri: [u32; 3]) -> Self {
+        let lanes = panel.lanes;
+        let live = if panel.singular {
+            std::array::from_fn(|l| lanes[l].is_some_and(|lane| !lane.transforms.is_singular(f)))
+        } else {
+            panel.live
+        };
+        let mask = simd.eq(
+            simd.load(live.map(|live| if live { 1.0 } else { 0.0 })),
+            simd.splat(1.0),
+        );
+        let h = panel.h.unwrap_or_else(|| {
+            simd.load(std::array::from_fn(|l| match lanes[l] {
+                Some(lane) if live[l] => lane.h.face(tri),
+                _ => 0.0,
+            }))
+        });
+        let zero = simd.splat(0.0);
+        let mut face = Self {
+            live,
+            mask,
+            h,
+            axis: [zero; 3],
+            half: zero,
+            stretch: [zero; 9],
+            term: [[zero; 3]; 3],
+        };
+        match panel.shared {
+            Some(lane) if live.iter().any(|&l| l) => {
+                let [x, y, z, half] = lane.transforms.axis(f);
+                let term = &lane.source_terms[f];
+                face.axis = [x, y, z].map(|a| simd.splat(a));
+                face.half = simd.splat(half);
+                face.stretch = lane.transforms.stretches()[f]
+                    .to_cols_array()
+                    .map(|s| simd.splat(s));
+                face.term =
+                    std::array::from_fn(|c| std::array::from_fn(|k| simd.splat(term[c][k])));
+            }
+            Some(_) => {}
+            None => {
+                let mut axes = [[0.0; N]; 4];
+                let mut stretch = [[0.0; N]; 9];
+                let mut term = [[[0.0; N]; 3]; 3];
+                for (l, lane) in lanes.iter().enumerate() {
+                    let Some(lane) = lane.filter(|_| live[l]) else {
+                        continue;
+                    };
+                    for (k, a) in lane.transforms.axis(f).into_iter().enumerate() {
+                        axes[k][l] = a;
+                    }
+                    let cols = lane.transforms.stretches()[f].to_cols_array();
+                    for (k, s) in cols.into_iter().enumerate() {
+                        stretch[k][l] = s;
+                    }
+                    for (c, t) in lane.source_terms[f].iter().enumerate() {
+                        for k in 0..3 {
+                            term[c][k][l] = t[k];
+                        }
+                    }
+                }
+                face.axis = [axes[0], axes[1], axes[2]].map(|a| simd.load(a));
+                face.half = simd.load(axes[3]);
+                face.stretch = stretch.map(|s| simd.load(s));
+                face.term = term.map(|t| t.map(|t| simd.load(t)));
+            }
+        }
+        face
+    }
+}
+
+/// The rotation of every lane as a unit quaternion `(q, w)`.
+struct Rotation<S: Simd4> {
+    q: [S::V; 3],
+    w: S::V,
+}
+
+impl<S: Simd4> Rotation<S> {
+    /// `R v = v + w t + q × t` with `t = 2 q × v`.
+    #[inline(always)]
+    fn apply(&self, simd: S, v: [S::V; 3]) -> [S::V; 3] {
+        let t = cross(simd, self.q, v).map(|t| simd.add(t, t));
+        let qt = cross(simd, self.q, t);
+        std::array::from_fn(|k| simd.add(simd.fma(self.w, t[k], v[k]), qt[k]))
+    }
+}
+
+/// One face of a panel, as [`expected_normals`] needs it.
+struct Cut<'a, S: Simd4> {
+    f: usize,
+    tri: [u32; 3],
+    face: &'a Face<S>,
+    h: S::V,
+    rotation: &'a Rotation<S>,
+}
+
+/// The expected normals of face `f` for every `Some` lane: the direction `G t1 × G t2` of the
+/// image of the face plane under the target field (not of unit length; zero on an inactive
+/// domain face).
+///
+/// For `G = R M J_s` with `M = (1 − h) I + h S` that is `R cof(M) cof(J_s) n_T`, where
+/// `cof(J_s) n_T` points along the source face's normal `n_s` and, `S` being symmetric,
+/// `cof(M) = (1 − h)² I + (1 − h) h (tr S · I − S) + h² cof(S)`: three vectors per face and a
+/// quadratic in `h` per lane, then the rotation the right-hand side already has. A face without
+/// a transform has `G = (1 − h) J_s + h J_t`, taken directly ([`cofactor_times`]).
+#[inline(always)]
+fn expected_normals<S: Simd4>(
+    simd: S,
+    geometry: &FaceGeometry,
+    lanes: &[Option<PairLane<'_>>; N],
+    cut: &Cut<'_, S>,
+    normals: &mut [Vec<DVec3>],
+) {
+    let Cut {
+        f,
+        tri,
+        face,
+        h,
+        rotation,
+    } = *cut;
+    if !geometry.is_active(f) {
+        for (l, lane) in lanes.iter().enumerate() {
+            if lane.is_some() {
+                normals[l][f] = DVec3::ZERO;
+            }
+        }
+        return;
+    }
+    let mut a = [[0.0; N]; 3];
+    let mut between = [[0.0; N]; 3];
+    let mut c = [[0.0; N]; 3];
+    for (l, lane) in lanes.iter().enumerate() {
+        let Some(lane) = lane.filter(|_| face.live[l]) else {
+            continue;
+        };
+        let n = lane.source.face_cross(f);
+        let s = lane.transforms.stretches()[f];
+        let trace = s.x_axis.x + s.y_axis.y + s.z_axis.z;
+        let terms = [n, trace * n - s * n, cofactor_times(s, n)];
+        for k in 0..3 {
+            (a[k][l], between[k][l], c[k][l]) = (terms[0][k], terms[1][k], terms[2][k]);
+        }
+    }
+    let k = simd.sub(simd.splat(1.0), h);
+    let (kk, kh, hh) = (simd.mul(k, k), simd.mul(k, h), simd.mul(h, h));
+    let m = std::array::from_fn(|i| {
+        let quadratic = simd.mul(hh, simd.load(c[i]));
+        simd.fma(
+            kk,
+            simd.load(a[i]),
+            simd.fma(kh, simd.load(between[i]), quadratic),
+        )
+    });
+    let rotated = rotation.apply(simd, m).map(|v| simd.store(v));
+    for (l, lane) in lanes.iter().enumerate() {
+        let Some(lane) = lane else { continue };
+        normals[l][f] = if face.live[l] {
+            DVec3::new(rotated[0][l], rotated[1][l], rotated[2][l])
+        } else {
+            let h = lane.h.face(tri);
+            let field = geometry.jacobian(f, tri, lane.source.positions()) * (1.0 - h)
+                + geometry.jacobian(f, tri, lane.target.positions()) * h;
+            cofactor_times(field, geometry.normals()[f])
+        };
+    }
+}
+
+/// `cof(G) n`, where `cof(G) (u × v) = (G u) × (G v)`: the image of a face of normal `n` under
+/// `G` is spanned by `G t1, G t2` and oriented along `cof(G) n` (for a tangent basis with
+/// `t1 × t2 = n`). The columns of `cof(G)` are `g2 × g3, g3 × g1, g1 × g2`.
+pub(crate) fn cofactor_times(g: DMat3, n: DVec3) -> DVec3 {
+    n.x * g.y_axis.cross(g.z_axis) + n.y * g.z_axis.cross(g.x_axis) + n.z * g.x_axis.cross(g.y_axis)
+}
+
+#[inline(always)]
+fn cross<S: Simd4>(simd: S, a: [S::V; 3], b: [S::V; 3]) -> [S::V; 3] {
+    let d = |i: usize, j: usize| simd.sub(simd.mul(a[i], b[j]), simd.mul(a[j], b[i]));
+    [d(1, 2), d(2, 0), d(0, 1)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cofactor_maps_crossed_vectors() {
+        let g = DMat3::from_cols_array(&[1.0, 0.3, -2.0, 0.5, 1.7, 0.2, -0.4, 0.9, 1.1]);
+        let (u, v) = (DVec3::new(0.3, -1.0, 2.0), DVec3::new(1.5, 0.2, -0.7));
+        let expected = (g * u).cross(g * v);
+        assert!((cofactor_times(g, u.cross(v)) - expected).length() < 1e-12);
+    }
+
+    #[test]
+    fn cofactor_of_a_stretch_blend_is_quadratic_in_h() {
+        let s = DMat3::from_cols_array(&[1.2, 0.1, -0.3, 0.1, 0.8, 0.2, -0.3, 0.2, 1.5]);
+        let n = DVec3::new(0.2, -0.5, 0.9);
+        let trace = 1.2 + 0.8 + 1.5;
+        for h in [0.0, 0.25, 0.7, 1.0, 1.6] {
+            let m = DMat3::IDENTITY * (1.0 - h) + s * h;
+            let k = 1.0 - h;
+            let quadratic = k * k * n + k * h * (trace * n - s * n) + h * h * cofactor_times(s, n);
+            assert!((cofactor_times(m, n) - quadratic).length() < 1e-13);
+        }
+    }
+}
