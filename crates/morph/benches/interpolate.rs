@@ -7,7 +7,8 @@
 //! axis (a non-rigid deformation with large rotations), at about the requested vertex count.
 //!
 //! Columns: vertices; set-up (per-face transforms, Jacobians and the factorization); factor
-//! non-zeros; one frame alone (blend + right-hand side + solve + translation); per frame in a
+//! non-zeros; one frame alone (blend + right-hand side + solve + translation, the frame's
+//! buffers given back with `Interpolator::recycle` as the pipeline does); per frame in a
 //! batch of 16 frames (the factor is passed once per `FRAMES_PER_PANEL` frames); of these, the
 //! time in [`psi_ops::PoissonSolver::solve`] alone (one frame, and per frame of the batch of
 //! 16), the rest being the frame's blend, right-hand side and translation; the linear baseline
@@ -113,14 +114,17 @@ fn main() {
         let setup = start.elapsed().as_secs_f64();
         let nnz = interp.solver().map_or(0, |s| s.factor_nonzeros());
         let runs = runs.unwrap_or(if k >= 400 { 3 } else { 11 });
+        // Frames are given back when done with, as the pipeline does once it has exported them.
         let one = time_ms(runs, || {
-            interp.frame(&FrameSpec::pair(0, 1, 0.37)).expect("frame");
+            interp.recycle(interp.frame(&FrameSpec::pair(0, 1, 0.37)).expect("frame"));
         });
         let specs: Vec<FrameSpec> = (0..BATCH)
             .map(|i| FrameSpec::pair(0, 1, i as f64 / (BATCH - 1) as f64))
             .collect();
         let batch = time_ms(runs.min(5).max(runs / 4), || {
-            interp.frames(&specs).expect("frames");
+            for frame in interp.frames(&specs).expect("frames") {
+                interp.recycle(frame);
+            }
         })
         .per(BATCH);
         // Before the solve-alone runs and their 2 × 16 vertex arrays.

@@ -1030,10 +1030,9 @@ fn gather_rows<S: pulp::Simd, const W: usize, const T: usize>(
     x: &[Row<W>],
 ) -> [Acc<S, W>; T] {
     let mut acc = [[simd.splat_f64s(0.0); W]; T];
-    for (j, xj) in x.iter().enumerate() {
-        let l: &[f64; T] = block[j * ld + r0..][..T]
-            .try_into()
-            .expect("a tile of rows inside the block");
+    assert!(r0 + T <= ld, "a tile of rows inside the block");
+    for (column, xj) in block.chunks_exact(ld).zip(x) {
+        let l = &column[r0..r0 + T];
         for t in 0..T {
             accumulate(simd, &mut acc[t], l[t], xj);
         }
@@ -1064,20 +1063,18 @@ fn forward_triangle_tile<S: pulp::Simd, const W: usize, const T: usize>(
     }
 }
 
-/// `acc[t] += L_{i, j0 + t} x_i` for the `T` columns of a backward tile: one loaded row for all
-/// of them.
+/// `acc[t] += columns[t][k] x_i` for the `T` columns of a backward tile: one loaded row for
+/// all of them.
 #[inline(always)]
 fn accumulate_columns<S: pulp::Simd, const W: usize, const T: usize>(
     simd: S,
     acc: &mut [Acc<S, W>; T],
-    block: &[f64],
-    ld: usize,
-    j0: usize,
-    i: usize,
+    columns: &[&[f64]; T],
+    k: usize,
     xi: &Row<W>,
 ) {
     for t in 0..T {
-        accumulate(simd, &mut acc[t], block[(j0 + t) * ld + i], xi);
+        accumulate(simd, &mut acc[t], columns[t][k], xi);
     }
 }
 
@@ -1112,11 +1109,18 @@ fn backward_tile<S: pulp::Simd, const W: usize, const T: usize>(
     } = *tile;
     let w = x.len();
     let mut acc = [[simd.splat_f64s(0.0); W]; T];
+    // The tile's columns below the supernode's rows, and within them: slices whose lengths the
+    // loops are checked against once, not per entry.
+    let below: [&[f64]; T] = std::array::from_fn(|t| &block[(j0 + t) * ld + w..(j0 + t + 1) * ld]);
+    let n = pattern.len();
+    assert!(below.iter().all(|c| c.len() == n));
     for (r, &row) in pattern.iter().enumerate().rev() {
-        accumulate_columns(simd, &mut acc, block, ld, j0, w + r, &tail[row - end]);
+        accumulate_columns(simd, &mut acc, &below, r, &tail[row - end]);
     }
+    let within: [&[f64]; T] = std::array::from_fn(|t| &block[(j0 + t) * ld..(j0 + t) * ld + w]);
+    assert!(within.iter().all(|c| c.len() == w));
     for i in (j0 + T..w).rev() {
-        accumulate_columns(simd, &mut acc, block, ld, j0, i, &x[i]);
+        accumulate_columns(simd, &mut acc, &within, i, &x[i]);
     }
     for t in (0..T).rev() {
         let j = j0 + t;
