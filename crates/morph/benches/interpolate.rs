@@ -10,8 +10,8 @@
 //! non-zeros; one frame alone (blend + right-hand side + solve + translation, the frame's
 //! buffers given back with `Interpolator::recycle` as the pipeline does); per frame in a
 //! batch of 16 frames (the factor is passed once per `FRAMES_PER_PANEL` frames); of these, the
-//! time in [`psi_ops::PoissonSolver::solve`] alone (one frame, and per frame of the batch of
-//! 16), the rest being the frame's blend, right-hand side and translation; the linear baseline
+//! time in [`psi_ops::PoissonSolver::solve_panel`] alone (one frame, and per frame of the batch
+//! of 16), the rest being the frame's blend, right-hand side and translation; the linear baseline
 //! per frame; and the peak resident memory of the process during that size's set-up and frames
 //! (VmHWM, reset before each size, read before the solve-alone runs).
 //!
@@ -21,7 +21,8 @@
 use std::time::Instant;
 
 use psi_mesh::shapes;
-use psi_morph::{FrameSpec, Interpolator, Method, Model, MorphOptions};
+use psi_morph::{FRAMES_PER_PANEL, FrameSpec, Interpolator, Method, Model, MorphOptions};
+use psi_ops::Lanes;
 
 const BATCH: usize = 16;
 
@@ -127,7 +128,7 @@ fn main() {
             }
         })
         .per(BATCH);
-        // Before the solve-alone runs and their 2 × 16 vertex arrays.
+        // Before the solve-alone runs and their arrays.
         let peak = if have_peak { peak_mib() } else { None };
         // The solve alone, on the target's own divergence, from the linear blend.
         let solver = interp.solver().expect("Poisson method");
@@ -138,17 +139,21 @@ fn main() {
             .geometry()
             .divergence(a.faces(), &target, a.vertex_count());
         let start = interp.linear_positions(&FrameSpec::pair(0, 1, 0.37));
+        // Side by side in every lane of a panel, as the interpolator hands them to the solver.
+        let lanes: Vec<Lanes> = rhs
+            .iter()
+            .map(|b| b.to_array().map(|c| [c; FRAMES_PER_PANEL]))
+            .collect();
         // The solve overwrites only the free vertices, so `x` can be reused between runs.
         let mut x = vec![start.clone()];
         let solve_one = time_ms(runs, || {
-            solver
-                .solve(std::slice::from_ref(&rhs), &mut x)
-                .expect("solve");
+            solver.solve_panel(&lanes, &mut x).expect("solve");
         });
-        let rhs_batch = vec![rhs.clone(); BATCH];
-        let mut x = vec![start; BATCH];
+        let mut x = vec![start; FRAMES_PER_PANEL];
         let solve_batch = time_ms(runs.min(5).max(runs / 4), || {
-            solver.solve(&rhs_batch, &mut x).expect("solve");
+            for _ in 0..BATCH / FRAMES_PER_PANEL {
+                solver.solve_panel(&lanes, &mut x).expect("solve");
+            }
         })
         .per(BATCH);
         let linear = Interpolator::new(

@@ -737,13 +737,16 @@ impl Interpolator {
         let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] =
             std::array::from_fn(|l| specs.get(l).and_then(|spec| self.pair_lane(spec)));
         if lanes.iter().any(Option::is_some) {
-            crate::simd4::dispatch(PairPanel {
+            // One frame alone: lane 0 only (the other lanes of `b` are left zero).
+            let first_lane_only = specs.len() == 1;
+            let panel = PairPanel {
                 geometry: &self.geometry,
                 faces,
                 lanes,
                 b,
                 normals: keep_normals.then_some(&mut normals[..]),
-            });
+            };
+            crate::simd4::dispatch(panel, first_lane_only);
         }
         for (l, spec) in specs.iter().enumerate() {
             if lanes[l].is_none() {
@@ -970,7 +973,7 @@ mod tests {
                     normals: Some(&mut normals),
                 };
                 if simd {
-                    crate::simd4::dispatch(panel);
+                    crate::simd4::dispatch(panel, false);
                 } else {
                     crate::simd4::WithSimd4::run(panel, crate::simd4::Portable);
                 }

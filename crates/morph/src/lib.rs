@@ -16,8 +16,12 @@
 //!   All modes end in one target gradient per face; translation follows the barycenter rule or
 //!   anchors ([`Translation`]); [`Method::Linear`] is the baseline.
 //!
-//! Frames are cheap and can be computed from many threads at once; several frames in one call
-//! share one pass over the Cholesky factor.
+//! Frames are cheap and can be computed from many threads at once. Several frames in one call
+//! go together, [`FRAMES_PER_PANEL`] at a time: two-model frames are assembled side by side in
+//! the lanes of SIMD registers (the divergence of `R(hω)((1 − h) I + h S) J` as rotated vectors,
+//! with a 4-lane sine and cosine), and the panel shares one pass over the Cholesky factor. A
+//! frame gets the same bits alone and in any panel. [`Interpolator::recycle`] hands a finished
+//! frame's buffers back for the next ones.
 
 #![deny(missing_docs)]
 

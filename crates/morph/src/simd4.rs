@@ -1,10 +1,11 @@
 //! Four lanes of `f64` arithmetic, explicitly vectorised where the CPU can, and a sine and
 //! cosine on them.
 //!
-//! [`Simd4`] is the handful of lane-wise operations the panel assembly needs. It has two
+//! [`Simd4`] is the handful of lane-wise operations the panel assembly needs. It has three
 //! implementations with the same results bit for bit: AVX2 + FMA registers through
-//! [`pulp::x86::V3`] (one instruction per operation), and plain arrays ([`Portable`]) for other
-//! CPUs. Every operation is IEEE-exact per lane (additions, products, fused multiply-adds,
+//! [`pulp::x86::V3`] (one instruction per operation), plain arrays ([`Portable`]) for other
+//! CPUs, and [`FirstLane`], which computes only lane 0 (for a panel of one frame, a quarter of
+//! the work). Every operation is IEEE-exact per lane (additions, products, fused multiply-adds,
 //! rounding to the nearest integer, comparisons, selection), so a lane's value never depends on
 //! the implementation or on the other lanes.
 
@@ -97,6 +98,60 @@ impl Simd4 for Portable {
     }
 }
 
+/// [`Simd4`] on lane 0 alone, as scalars: the other lanes read as zero and are never computed.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FirstLane;
+
+impl Simd4 for FirstLane {
+    type V = f64;
+    type M = bool;
+
+    #[inline(always)]
+    fn splat(self, x: f64) -> Self::V {
+        x
+    }
+    #[inline(always)]
+    fn load(self, a: [f64; 4]) -> Self::V {
+        a[0]
+    }
+    #[inline(always)]
+    fn store(self, v: Self::V) -> [f64; 4] {
+        [v, 0.0, 0.0, 0.0]
+    }
+    #[inline(always)]
+    fn add(self, a: Self::V, b: Self::V) -> Self::V {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V {
+        a * b
+    }
+    #[inline(always)]
+    fn fma(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+        a.mul_add(b, c)
+    }
+    #[inline(always)]
+    fn round(self, a: Self::V) -> Self::V {
+        a.round_ties_even()
+    }
+    #[inline(always)]
+    fn eq(self, a: Self::V, b: Self::V) -> Self::M {
+        a == b
+    }
+    #[inline(always)]
+    fn or(self, a: Self::M, b: Self::M) -> Self::M {
+        a | b
+    }
+    #[inline(always)]
+    fn select(self, m: Self::M, t: Self::V, f: Self::V) -> Self::V {
+        if m { t } else { f }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 impl Simd4 for pulp::x86::V3 {
     type V = pulp::f64x4;
@@ -149,13 +204,22 @@ impl Simd4 for pulp::x86::V3 {
 }
 
 /// Runs `op` with the best [`Simd4`] of this CPU: AVX2 + FMA where there is, compiled for it
-/// (the operation and everything it inlines), else [`Portable`].
-pub(crate) fn dispatch<Op: WithSimd4>(op: Op) {
+/// (the operation and everything it inlines), else [`Portable`]. With `first_lane_only`, only
+/// lane 0 is computed ([`FirstLane`], compiled with FMA where there is).
+pub(crate) fn dispatch<Op: WithSimd4>(op: Op, first_lane_only: bool) {
     #[cfg(target_arch = "x86_64")]
     if let Some(simd) = pulp::x86::V3::try_new() {
-        return pulp::Simd::vectorize(simd, Vectorized(op, simd));
+        return if first_lane_only {
+            pulp::Simd::vectorize(simd, Vectorized(op, FirstLane))
+        } else {
+            pulp::Simd::vectorize(simd, Vectorized(op, simd))
+        };
     }
-    op.run(Portable);
+    if first_lane_only {
+        op.run(FirstLane);
+    } else {
+        op.run(Portable);
+    }
 }
 
 /// An operation written once for any [`Simd4`].
@@ -164,13 +228,13 @@ pub(crate) trait WithSimd4 {
     fn run<S: Simd4>(self, simd: S);
 }
 
-/// An operation and the AVX2 token, as a [`pulp::WithSimd`]: pulp calls it from a function
-/// compiled for AVX2 + FMA, into which the operation is inlined.
+/// An operation and the [`Simd4`] it runs with, as a [`pulp::WithSimd`]: pulp calls it from a
+/// function compiled for AVX2 + FMA, into which the operation is inlined.
 #[cfg(target_arch = "x86_64")]
-struct Vectorized<Op>(Op, pulp::x86::V3);
+struct Vectorized<Op, S>(Op, S);
 
 #[cfg(target_arch = "x86_64")]
-impl<Op: WithSimd4> pulp::WithSimd for Vectorized<Op> {
+impl<Op: WithSimd4, L: Simd4> pulp::WithSimd for Vectorized<Op, L> {
     type Output = ();
 
     #[inline(always)]
@@ -259,6 +323,11 @@ mod tests {
     /// Runs `sin_cos` on `x` with every implementation and checks that they agree bit for bit.
     fn sin_cos_everywhere(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
         let (s, c) = sin_cos(Portable, x);
+        let (s0, c0) = sin_cos(FirstLane, x[0]);
+        assert_eq!(
+            (s0.to_bits(), c0.to_bits()),
+            (s[0].to_bits(), c[0].to_bits())
+        );
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
             let (vs, vc) = sin_cos(simd, simd.load(x));

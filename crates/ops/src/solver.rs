@@ -321,7 +321,8 @@ impl PoissonSolver {
         x: &mut [Vec<DVec3>],
     ) -> Result<Vec<SolveStats>, SolveError> {
         assert_eq!(b.len(), x.len(), "one solution per right-hand side");
-        let mut lanes = vec![[[0.0; FRAMES_PER_PANEL]; 3]; self.n];
+        let mut lanes: Vec<Lanes> = self.scratch.take();
+        lanes.resize(self.n, [[0.0; FRAMES_PER_PANEL]; 3]);
         let mut stats = Vec::with_capacity(b.len());
         for start in (0..b.len()).step_by(FRAMES_PER_PANEL) {
             let end = b.len().min(start + FRAMES_PER_PANEL);
@@ -337,8 +338,16 @@ impl PoissonSolver {
                 let (done, rest) = x.split_at_mut(start);
                 self.warm_start(&done[start - 1], &mut rest[0]);
             }
-            stats.extend(self.solve_panel(&lanes, &mut x[start..end])?);
+            let solved = self.solve_panel(&lanes, &mut x[start..end]);
+            match solved {
+                Ok(solved) => stats.extend(solved),
+                Err(e) => {
+                    self.scratch.give(lanes);
+                    return Err(e);
+                }
+            }
         }
+        self.scratch.give(lanes);
         Ok(stats)
     }
 
