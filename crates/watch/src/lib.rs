@@ -304,7 +304,8 @@ pub fn watch(
         let before = state.filter.clone();
         let (next, event) = state.generation(session, &changed);
         session = next;
-        on_event(event);
+        // Watch the folders of a changed config before saying the generation is done: a save
+        // that follows the report must be seen.
         if state.filter != before {
             warn_ignored(&state.filter, on_event);
             let synced = watches.sync(&state.filter.folders());
@@ -314,6 +315,7 @@ pub fn watch(
                 });
             }
         }
+        on_event(event);
     }
     Ok(())
 }
