@@ -44,7 +44,7 @@ pub(crate) struct PairLane<'a> {
 /// Adds the right-hand sides of the two-model frames of a panel to `b` (lane `l` for frame
 /// `l`; lanes that are `None` are left untouched) and, when asked, writes their expected
 /// normals. Run it with [`crate::simd4::dispatch`].
-pub(crate) struct PairPanel<'a> {
+pub(crate) struct PairPanel<'a, B: Sums + ?Sized> {
     /// The domain's per-face geometry.
     pub geometry: &'a FaceGeometry,
     /// The faces shared by every model.
@@ -52,12 +52,12 @@ pub(crate) struct PairPanel<'a> {
     /// One entry per lane.
     pub lanes: [Option<PairLane<'a>>; N],
     /// The right-hand sides, one entry per vertex.
-    pub b: &'a mut [Lanes],
+    pub b: &'a mut B,
     /// Per lane, when asked: one expected normal per face, to be written for the `Some` lanes.
     pub normals: Option<&'a mut [Vec<DVec3>]>,
 }
 
-impl WithSimd4 for PairPanel<'_> {
+impl<B: Sums + ?Sized> WithSimd4 for PairPanel<'_, B> {
     #[inline(always)]
     fn run<S: Simd4>(self, simd: S) {
         let Self {
@@ -96,11 +96,7 @@ impl WithSimd4 for PairPanel<'_> {
                         simd.fma(h, simd.sub(st, term[row]), term[row])
                     }),
                 );
-                let out = &mut b[v as usize];
-                for k in 0..3 {
-                    let sum = simd.load(out[k]);
-                    out[k] = simd.store(simd.select(live, simd.add(sum, value[k]), sum));
-                }
+                b.add(simd, v as usize, live, value);
             }
             // Faces without a transform (degenerate in the source) blend their Jacobians.
             for (l, lane) in lanes.iter().enumerate().filter(|_| panel.singular) {
@@ -109,9 +105,7 @@ impl WithSimd4 for PairPanel<'_> {
                     for (c, &v) in tri.iter().enumerate() {
                         let term =
                             (1.0 - h) * lane.source_terms[f][c] + h * lane.target_terms[f][c];
-                        for k in 0..3 {
-                            b[v as usize][k][l] += term[k];
-                        }
+                        b.add_lane(v as usize, l, term);
                     }
                 }
             }
@@ -126,6 +120,52 @@ impl WithSimd4 for PairPanel<'_> {
                 expected_normals(simd, geometry, &lanes, &cut, normals);
             }
         }
+    }
+}
+
+/// Where the right-hand sides of a panel are added up.
+pub(crate) trait Sums {
+    /// Adds `value` to vertex `v`'s sums in the lanes `live` holds.
+    fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]);
+    /// Adds `value` to vertex `v`'s sum in lane `l`.
+    fn add_lane(&mut self, v: usize, l: usize, value: DVec3);
+}
+
+/// Every lane, side by side: the layout of [`psi_ops::PoissonSolver::solve_panel`].
+impl Sums for [Lanes] {
+    #[inline(always)]
+    fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
+        let out = &mut self[v];
+        for k in 0..3 {
+            let sum = simd.load(out[k]);
+            out[k] = simd.store(simd.select(live, simd.add(sum, value[k]), sum));
+        }
+    }
+
+    #[inline(always)]
+    fn add_lane(&mut self, v: usize, l: usize, value: DVec3) {
+        for k in 0..3 {
+            self[v][k][l] += value[k];
+        }
+    }
+}
+
+/// Lane 0 alone, one vector per vertex (a panel of one frame): a quarter of the memory of
+/// [`Lanes`], and the same sums.
+impl Sums for [DVec3] {
+    #[inline(always)]
+    fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
+        let out = &mut self[v];
+        for k in 0..3 {
+            let sum = simd.load([out[k], 0.0, 0.0, 0.0]);
+            out[k] = simd.store(simd.select(live, simd.add(sum, value[k]), sum))[0];
+        }
+    }
+
+    #[inline(always)]
+    fn add_lane(&mut self, v: usize, l: usize, value: DVec3) {
+        debug_assert_eq!(l, 0, "one vector per vertex holds lane 0 only");
+        self[v] += value;
     }
 }
 

@@ -10,7 +10,7 @@ use psi_ops::{
 };
 
 use crate::FaceTransforms;
-use crate::assembly::{PairLane, PairPanel, cofactor_times};
+use crate::assembly::{PairLane, PairPanel, Sums, cofactor_times};
 use crate::branches::RotationBranch;
 
 /// How in-between shapes are made.
@@ -546,7 +546,9 @@ impl Interpolator {
                 .collect());
         };
         let mut frames: Vec<Frame> = Vec::with_capacity(specs.len());
-        let mut b: Vec<Lanes> = self.scratch.take();
+        let n = self.models[0].mesh.vertex_count();
+        let mut lanes: Vec<Lanes> = self.scratch.take();
+        let mut single: Vec<DVec3> = self.scratch.take();
         for chunk in specs.chunks(FRAMES_PER_PANEL) {
             let linear: Vec<Vec<DVec3>> = chunk
                 .iter()
@@ -556,12 +558,6 @@ impl Interpolator {
                     linear
                 })
                 .collect();
-            b.clear();
-            b.resize(
-                self.models[0].mesh.vertex_count(),
-                [[0.0; FRAMES_PER_PANEL]; 3],
-            );
-            let normals = self.assemble(chunk, &mut b, keep_normals);
             let mut x: Vec<Vec<DVec3>> = linear
                 .iter()
                 .map(|linear| {
@@ -573,7 +569,20 @@ impl Interpolator {
             if let Some(previous) = frames.last().filter(|_| !self.factor_batches()) {
                 solver.warm_start(&previous.positions, &mut x[0]);
             }
-            let stats = solver.solve_panel(&b, &mut x)?;
+            // A frame alone is assembled and solved in one vector per vertex, a panel side by
+            // side; both give a frame the same bits.
+            let (normals, stats) = if chunk.len() == 1 {
+                single.clear();
+                single.resize(n, DVec3::ZERO);
+                let normals = self.assemble(chunk, &mut single[..], keep_normals);
+                (normals, solver.solve(std::slice::from_ref(&single), &mut x))
+            } else {
+                lanes.clear();
+                lanes.resize(n, [[0.0; FRAMES_PER_PANEL]; 3]);
+                let normals = self.assemble(chunk, &mut lanes[..], keep_normals);
+                (normals, solver.solve_panel(&lanes, &mut x))
+            };
+            let stats = stats?;
             let mut normals = normals.into_iter();
             for ((mut positions, linear), stats) in x.into_iter().zip(linear).zip(stats) {
                 translate(solver, &mut positions, &linear);
@@ -588,7 +597,8 @@ impl Interpolator {
                 });
             }
         }
-        self.scratch.give(b);
+        self.scratch.give(lanes);
+        self.scratch.give(single);
         Ok(frames)
     }
 
@@ -719,10 +729,10 @@ impl Interpolator {
     /// to `b`, spec `l` in lane `l`, and returns their expected normals when asked (one vector
     /// per spec, else none). Two-model morphs go through [`PairPanel`] together, one lane each;
     /// any other spec is assembled on its own from [`Interpolator::field_terms`].
-    fn assemble(
+    fn assemble<B: Sums + ?Sized>(
         &self,
         specs: &[FrameSpec],
-        b: &mut [Lanes],
+        b: &mut B,
         keep_normals: bool,
     ) -> Vec<Vec<DVec3>> {
         let faces = self.models[0].mesh.faces();
@@ -737,7 +747,7 @@ impl Interpolator {
         let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] =
             std::array::from_fn(|l| specs.get(l).and_then(|spec| self.pair_lane(spec)));
         if lanes.iter().any(Option::is_some) {
-            // One frame alone: lane 0 only (the other lanes of `b` are left zero).
+            // One frame alone: lane 0 only.
             let first_lane_only = specs.len() == 1;
             let panel = PairPanel {
                 geometry: &self.geometry,
@@ -776,11 +786,11 @@ impl Interpolator {
 
     /// Adds the right-hand side of any spec to lane `l` of `b`, term by term, and writes its
     /// expected normals when asked.
-    fn assemble_lane(
+    fn assemble_lane<B: Sums + ?Sized>(
         &self,
         spec: &FrameSpec,
         l: usize,
-        b: &mut [Lanes],
+        b: &mut B,
         normals: Option<&mut Vec<DVec3>>,
     ) {
         let faces = self.models[0].mesh.faces();
@@ -791,10 +801,7 @@ impl Interpolator {
         self.field_terms(spec, |f, m, k| {
             let tri = faces[f];
             for (c, term) in corners[k][f].iter().enumerate() {
-                let value = m * *term;
-                for i in 0..3 {
-                    b[tri[c] as usize][i][l] += value[i];
-                }
+                b.add_lane(tri[c] as usize, l, m * *term);
             }
             if let Some(field) = &mut field {
                 let model = self.models[k].mesh.positions();
@@ -969,7 +976,7 @@ mod tests {
                     geometry: &interp.geometry,
                     faces: interp.models[0].mesh.faces(),
                     lanes: std::array::from_fn(|l| specs.get(l).and_then(|s| interp.pair_lane(s))),
-                    b: &mut b,
+                    b: &mut b[..],
                     normals: Some(&mut normals),
                 };
                 if simd {

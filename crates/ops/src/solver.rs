@@ -310,8 +310,9 @@ impl PoissonSolver {
     /// hold the solution; fixed and unused vertices are left as given. Returns what each frame's
     /// solve achieved.
     ///
-    /// The frames go through [`PoissonSolver::solve_panel`] [`FRAMES_PER_PANEL`] at a time; with
-    /// Cholesky each frame's result is the same bits whether it is solved alone or with others.
+    /// The frames go through the factor [`FRAMES_PER_PANEL`] at a time, as the panels of
+    /// [`PoissonSolver::solve_panel`] do (read straight from these arrays); with Cholesky each
+    /// frame's result is the same bits whether it is solved alone, with others, or side by side.
     ///
     /// # Panics
     /// If `b` and `x` differ in length or a frame does not have one value per vertex.
@@ -321,33 +322,18 @@ impl PoissonSolver {
         x: &mut [Vec<DVec3>],
     ) -> Result<Vec<SolveStats>, SolveError> {
         assert_eq!(b.len(), x.len(), "one solution per right-hand side");
-        let mut lanes: Vec<Lanes> = self.scratch.take();
-        lanes.resize(self.n, [[0.0; FRAMES_PER_PANEL]; 3]);
+        for bf in b {
+            assert_eq!(bf.len(), self.n, "b must have one value per vertex");
+        }
         let mut stats = Vec::with_capacity(b.len());
         for start in (0..b.len()).step_by(FRAMES_PER_PANEL) {
             let end = b.len().min(start + FRAMES_PER_PANEL);
-            for (f, bf) in b[start..end].iter().enumerate() {
-                assert_eq!(bf.len(), self.n, "b must have one value per vertex");
-                for (lane, value) in lanes.iter_mut().zip(bf) {
-                    for c in 0..3 {
-                        lane[c][f] = value[c];
-                    }
-                }
-            }
             if start > 0 && matches!(self.backend, Backend::Cg { .. }) {
                 let (done, rest) = x.split_at_mut(start);
                 self.warm_start(&done[start - 1], &mut rest[0]);
             }
-            let solved = self.solve_panel(&lanes, &mut x[start..end]);
-            match solved {
-                Ok(solved) => stats.extend(solved),
-                Err(e) => {
-                    self.scratch.give(lanes);
-                    return Err(e);
-                }
-            }
+            stats.extend(self.solve_frames(&b[start..end], &mut x[start..end])?);
         }
-        self.scratch.give(lanes);
         Ok(stats)
     }
 
@@ -371,6 +357,15 @@ impl PoissonSolver {
         x: &mut [Vec<DVec3>],
     ) -> Result<Vec<SolveStats>, SolveError> {
         assert_eq!(b.len(), self.n, "b must have one entry per vertex");
+        self.solve_frames(b, x)
+    }
+
+    /// Solves the frames of one panel, whose right-hand sides come in any [`Rhs`] layout.
+    fn solve_frames<B: Rhs + ?Sized>(
+        &self,
+        b: &B,
+        x: &mut [Vec<DVec3>],
+    ) -> Result<Vec<SolveStats>, SolveError> {
         assert!(
             (1..=FRAMES_PER_PANEL).contains(&x.len()),
             "one to FRAMES_PER_PANEL frames per panel"
@@ -386,10 +381,10 @@ impl PoissonSolver {
                     rows,
                 };
                 Ok(match x.len() {
-                    1 => panel.solve::<1, { panel_width(1) }>(b, x).to_vec(),
-                    2 => panel.solve::<2, { panel_width(2) }>(b, x).to_vec(),
-                    3 => panel.solve::<3, { panel_width(3) }>(b, x).to_vec(),
-                    _ => panel.solve::<4, { panel_width(4) }>(b, x).to_vec(),
+                    1 => panel.solve::<1, { panel_width(1) }, B>(b, x).to_vec(),
+                    2 => panel.solve::<2, { panel_width(2) }, B>(b, x).to_vec(),
+                    3 => panel.solve::<3, { panel_width(3) }, B>(b, x).to_vec(),
+                    _ => panel.solve::<4, { panel_width(4) }, B>(b, x).to_vec(),
                 })
             }
             Backend::Cg {
@@ -407,8 +402,11 @@ impl PoissonSolver {
                     let xf = &mut x[f];
                     let mut frame = SolveStats::default();
                     for c in 0..3 {
-                        let mut rhs: Vec<f64> =
-                            self.free.iter().map(|&v| b[v as usize][c][f]).collect();
+                        let mut rhs: Vec<f64> = self
+                            .free
+                            .iter()
+                            .map(|&v| b.value(v as usize, f)[c])
+                            .collect();
                         for (a, &v) in self.fixed.iter().enumerate() {
                             let lc = self.l_fa.col(a);
                             for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
@@ -592,6 +590,29 @@ const _: () = assert!(
 /// lets the assembly of several frames fill them with whole SIMD vectors (one lane per frame).
 pub type Lanes = [[f64; FRAMES_PER_PANEL]; 3];
 
+/// The right-hand sides of a panel's frames, in whichever layout the caller has them.
+trait Rhs {
+    /// Vertex `v`'s value in frame `f`.
+    fn value(&self, v: usize, f: usize) -> [f64; 3];
+}
+
+/// Side by side ([`PoissonSolver::solve_panel`]).
+impl Rhs for [Lanes] {
+    #[inline(always)]
+    fn value(&self, v: usize, f: usize) -> [f64; 3] {
+        let lanes = &self[v];
+        [lanes[0][f], lanes[1][f], lanes[2][f]]
+    }
+}
+
+/// One vertex array per frame ([`PoissonSolver::solve`]).
+impl Rhs for [Vec<DVec3>] {
+    #[inline(always)]
+    fn value(&self, v: usize, f: usize) -> [f64; 3] {
+        self[f][v].to_array()
+    }
+}
+
 /// Columns of a panel of `frames` frames: `3 · frames` rounded up to whole AVX2 registers (4
 /// doubles), so that every row is a whole number of aligned registers; the padding columns
 /// are zero and stay zero.
@@ -616,9 +637,9 @@ impl Panels<'_> {
     /// Solves the `F` frames `b`, `x` as one row-major panel of `W = panel_width(F)` columns
     /// in the factor's order (column `c F + f` is coordinate `c` of frame `f`, so a full panel's
     /// row is a vertex's [`Lanes`] as they are) and returns each frame's statistics.
-    fn solve<const F: usize, const W: usize>(
+    fn solve<const F: usize, const W: usize, B: Rhs + ?Sized>(
         &self,
-        b: &[Lanes],
+        b: &B,
         x: &mut [Vec<DVec3>],
     ) -> [SolveStats; F] {
         debug_assert!(W == panel_width(F) && x.len() == F);
@@ -630,10 +651,12 @@ impl Panels<'_> {
         // Gather the right-hand sides in the factor's order (sequential writes).
         let mut panel: Vec<Row<W>> = solver.scratch.take();
         panel.extend(factor.vertex.iter().map(|&v| {
-            let lanes = &b[v as usize];
             let mut row = [0.0; W];
-            for c in 0..3 {
-                row[c * F..(c + 1) * F].copy_from_slice(&lanes[c][..F]);
+            for f in 0..F {
+                let value = b.value(v as usize, f);
+                for c in 0..3 {
+                    row[c * F + f] = value[c];
+                }
             }
             Row(row)
         }));
@@ -660,7 +683,7 @@ impl Panels<'_> {
         }
         solver.scratch.give(panel);
         solver
-            .scaled_residuals::<F>(rows, b, x)
+            .scaled_residuals::<F, B>(rows, b, x)
             .map(|residual| SolveStats {
                 residual,
                 iterations: 0,
@@ -673,18 +696,16 @@ impl PoissonSolver {
     /// vertices `v` and the three coordinates, computed from the frames' vertex arrays in vertex
     /// order (cache-friendly on a mesh, and without a copy of the right-hand side). Each frame's
     /// value depends on that frame only.
-    fn scaled_residuals<const F: usize>(
+    fn scaled_residuals<const F: usize, B: Rhs + ?Sized>(
         &self,
         rows: &FreeRows,
-        b: &[Lanes],
+        b: &B,
         x: &[Vec<DVec3>],
     ) -> [f64; F] {
         let mut worst = [0.0f64; F];
         for (i, (&v, &inv)) in self.free.iter().zip(&rows.inv_diag).enumerate() {
             let (neighbours, weights) = rows.row(i);
-            let lanes = &b[v as usize];
-            let mut r: [[f64; 3]; F] =
-                std::array::from_fn(|f| [lanes[0][f], lanes[1][f], lanes[2][f]]);
+            let mut r: [[f64; 3]; F] = std::array::from_fn(|f| b.value(v as usize, f));
             for (&u, &w) in neighbours.iter().zip(weights) {
                 for f in 0..F {
                     let xu = x[f][u as usize].to_array();
