@@ -695,15 +695,40 @@ impl PoissonSolver {
     /// Per frame, the largest Jacobi-scaled residual `|b_v − Σ_u L_vu x_u| / L_vv` over the free
     /// vertices `v` and the three coordinates, computed from the frames' vertex arrays in vertex
     /// order (cache-friendly on a mesh, and without a copy of the right-hand side). Each frame's
-    /// value depends on that frame only.
+    /// value depends on that frame only. Compiled for the CPU's SIMD level ([`Residuals`]).
     fn scaled_residuals<const F: usize, B: Rhs + ?Sized>(
         &self,
         rows: &FreeRows,
         b: &B,
         x: &[Vec<DVec3>],
     ) -> [f64; F] {
+        pulp::Arch::new().dispatch(Residuals::<F, B> {
+            solver: self,
+            rows,
+            b,
+            x,
+        })
+    }
+}
+
+/// [`PoissonSolver::scaled_residuals`] as a [`pulp::WithSimd`], so that its loops are compiled
+/// (and vectorised by the compiler) for the CPU's SIMD level; the operations are the same
+/// products and differences either way, so the bits do not change.
+struct Residuals<'a, const F: usize, B: Rhs + ?Sized> {
+    solver: &'a PoissonSolver,
+    rows: &'a FreeRows,
+    b: &'a B,
+    x: &'a [Vec<DVec3>],
+}
+
+impl<const F: usize, B: Rhs + ?Sized> pulp::WithSimd for Residuals<'_, F, B> {
+    type Output = [f64; F];
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> [f64; F] {
+        let Self { solver, rows, b, x } = self;
         let mut worst = [0.0f64; F];
-        for (i, (&v, &inv)) in self.free.iter().zip(&rows.inv_diag).enumerate() {
+        for (i, (&v, &inv)) in solver.free.iter().zip(&rows.inv_diag).enumerate() {
             let (neighbours, weights) = rows.row(i);
             let mut r: [[f64; 3]; F] = std::array::from_fn(|f| b.value(v as usize, f));
             for (&u, &w) in neighbours.iter().zip(weights) {
@@ -714,13 +739,10 @@ impl PoissonSolver {
                     }
                 }
             }
-            // Like `f64::max`, a NaN is passed over (the caller checks the positions).
+            // `f64::max` passes over a NaN (the caller checks the positions).
             for f in 0..F {
                 for c in 0..3 {
-                    let scaled = (r[f][c] * inv).abs();
-                    if scaled > worst[f] {
-                        worst[f] = scaled;
-                    }
+                    worst[f] = worst[f].max((r[f][c] * inv).abs());
                 }
             }
         }
