@@ -5,16 +5,16 @@
 //! runs on one thread. The pair is the one of psi-morph's `interpolate` bench: a torus and the
 //! same torus twisted about the x axis.
 //!
-//! Columns: vertices; faces; [`Metrics::frame`] (volume and area of the frame and of the linear
-//! blend, distortion, flips); the linear blend the metrics need
-//! (`Interpolator::linear_positions`); [`field_normals`] of a gradient field (the expected
-//! normals); one Poisson frame alone; per frame in a batch of 16; and the metrics as a share of
-//! the batched frame.
+//! Columns: vertices; faces; [`Metrics::frame`] as the pipeline calls it (volume and area of the
+//! frame and of the linear blend, distortion, flips against the normals of the frame's target
+//! gradient field, [`Expected::Field`]); [`Metrics::new`], once per run; the linear blend the
+//! metrics need (`Interpolator::linear_positions`); one Poisson frame alone; per frame in a
+//! batch of 16; and the metrics as a share of the batched frame.
 
 use std::time::Instant;
 
 use psi_mesh::shapes;
-use psi_metrics::{Metrics, Sample, field_normals};
+use psi_metrics::{Expected, Metrics, Sample};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 
 const BATCH: usize = 16;
@@ -39,7 +39,7 @@ fn main() {
         .collect();
     let sizes = if args.is_empty() { vec![25, 100] } else { args };
     println!(
-        "| vertices | faces | metrics ms | linear blend ms | field normals ms | 1 frame ms | per frame in batch of {BATCH} ms | metrics / batched frame |"
+        "| vertices | faces | metrics ms | setup ms | linear blend ms | 1 frame ms | per frame in batch of {BATCH} ms | metrics / batched frame |"
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
     for k in sizes {
@@ -65,25 +65,24 @@ fn main() {
             .expect("frame");
         let frame = frames.remove(0);
         let geometry = interp.geometry();
+        let runs = 9;
+        let setup = median_ms(runs, || {
+            std::hint::black_box(Metrics::new(geometry, a.faces()));
+        });
         let metrics = Metrics::new(geometry, a.faces());
         let sample = Sample {
             frame: 0,
             t: 0.37,
             positions: &frame.positions,
             linear: &frame.linear,
-            expected_normals: geometry.normals(),
+            expected: Expected::Field(frame.field.as_deref().expect("a field was asked for")),
             residual: frame.stats.residual,
         };
-        let runs = 9;
         let measure = median_ms(runs, || {
             std::hint::black_box(metrics.frame(&sample));
         });
         let blend = median_ms(runs, || {
             std::hint::black_box(interp.linear_positions(&spec));
-        });
-        let field = frame.field.as_deref().expect("a field was asked for");
-        let normals = median_ms(runs, || {
-            std::hint::black_box(field_normals(geometry, field));
         });
         let one = median_ms(5, || {
             interp.frame(&spec).expect("frame");
@@ -99,8 +98,8 @@ fn main() {
             a.vertex_count(),
             a.face_count(),
             measure,
+            setup,
             blend,
-            normals,
             one,
             batch,
             100.0 * measure / batch,

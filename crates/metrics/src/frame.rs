@@ -1,9 +1,11 @@
-//! The metrics of one frame.
+//! The metrics of one frame, in one pass over the faces.
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use psi_ops::FaceGeometry;
 
-use crate::measure::{Flips, distortion, flipped_faces, signed_volume, surface_area};
+use crate::measure::{
+    DistortionSum, Flips, Shape, TangentMap, Triangle, domain_area, field_facing, vertex_centroid,
+};
 
 /// What [`Metrics::frame`] measures of one frame: one row of `metrics.csv`.
 #[derive(Debug, Clone, PartialEq)]
@@ -12,23 +14,37 @@ pub struct FrameMetrics {
     pub frame: usize,
     /// Time value of the frame.
     pub t: f64,
-    /// Signed volume of the frame ([`signed_volume`]).
+    /// Signed volume of the frame ([`crate::signed_volume`]).
     pub volume: f64,
-    /// Surface area of the frame.
+    /// Surface area of the frame ([`crate::surface_area`]).
     pub area: f64,
     /// Signed volume of the vertex-wise linear blend at the same `t`.
     pub linear_volume: f64,
     /// Surface area of that linear blend.
     pub linear_area: f64,
-    /// Area-weighted mean of [`crate::face_distortion`] over the domain faces.
+    /// Area-weighted mean of [`crate::face_distortion`] over the domain faces
+    /// ([`crate::distortion`]).
     pub distortion_mean: f64,
     /// Largest per-face distortion.
     pub distortion_max: f64,
-    /// Faces whose normal points against the expected one.
+    /// Faces whose normal points against the expected one ([`crate::flipped_faces`]).
     pub flipped: Flips,
     /// The solver's residual for this frame ([`psi_ops::SolveStats::residual`]; 0 for the linear
     /// method).
     pub residual: f64,
+}
+
+/// The normals a frame's faces should have, for counting flipped faces.
+#[derive(Debug, Clone, Copy)]
+pub enum Expected<'a> {
+    /// The domain's face normals ([`FaceGeometry::normals`]): a plain check against the domain,
+    /// for a frame that was not solved for a gradient field (the linear method).
+    Domain,
+    /// The target gradient field the frame was solved for, one matrix `G_T` per domain face: a
+    /// face should point along the image of its domain plane, `G_T t1 × G_T t2` for a tangent
+    /// basis with `t1 × t2 = n_T` (for a morph, `G_T = P_T(t) J_T(V_r)`). It is computed face by
+    /// face inside [`Metrics::frame`], never stored. Inactive domain faces are not counted.
+    Field(&'a [DMat3]),
 }
 
 /// One frame as the pipeline has it: the inputs of [`Metrics::frame`].
@@ -43,51 +59,314 @@ pub struct Sample<'a> {
     /// The vertex-wise linear blend at the same `t`
     /// (`psi_morph::Interpolator::linear_positions`).
     pub linear: &'a [DVec3],
-    /// One expected normal per face: [`crate::field_normals`] of the target gradient field, or
-    /// the domain normals for a plain check.
-    pub expected_normals: &'a [DVec3],
+    /// The normals the faces should have.
+    pub expected: Expected<'a>,
     /// The solver's residual.
     pub residual: f64,
 }
 
-/// The metrics of a morph on one domain mesh: borrows the domain's geometry and faces, and
-/// measures frames with [`Metrics::frame`] (`&self`, from any number of threads).
-#[derive(Debug, Clone, Copy)]
-pub struct Metrics<'a> {
-    geometry: &'a FaceGeometry,
-    faces: &'a [[u32; 3]],
+/// Faces that [`Metrics::frame`] takes at a time (a multiple of every vector width).
+const CHUNK: usize = 32;
+
+/// What [`Metrics`] keeps of [`CHUNK`] consecutive domain faces, by entry (`[i]` is face `i` of
+/// the chunk), so that a loop over the faces of a chunk runs on vector registers.
+#[derive(Debug, Clone)]
+struct DomainChunk {
+    /// Faces in the chunk: [`CHUNK`], fewer in the last one (the other entries are zero).
+    len: usize,
+    /// The faces' vertex indices.
+    corners: [[u32; 3]; CHUNK],
+    /// Domain areas; 0 for an inactive face.
+    area: [f64; CHUNK],
+    /// Domain unit normals, by coordinate (zero for an inactive face).
+    normal: [[f64; CHUNK]; 3],
+    /// [`TangentMap::alpha`], by entry (zero for an inactive face).
+    alpha: [[f64; CHUNK]; 2],
+    /// [`TangentMap::beta`], by entry.
+    beta: [[f64; CHUNK]; 2],
 }
 
-impl<'a> Metrics<'a> {
+impl DomainChunk {
+    /// The chunk of the domain faces `faces`, from face `first` of `geometry` on.
+    fn new(geometry: &FaceGeometry, first: usize, faces: &[[u32; 3]]) -> Self {
+        let mut chunk = Self {
+            len: faces.len(),
+            corners: [[0; 3]; CHUNK],
+            area: [0.0; CHUNK],
+            normal: [[0.0; CHUNK]; 3],
+            alpha: [[0.0; CHUNK]; 2],
+            beta: [[0.0; CHUNK]; 2],
+        };
+        for (i, &corners) in faces.iter().enumerate() {
+            let f = first + i;
+            let (n, map) = (geometry.normals()[f], TangentMap::new(geometry, f));
+            chunk.corners[i] = corners;
+            chunk.area[i] = geometry.areas()[f];
+            for j in 0..3 {
+                chunk.normal[j][i] = n[j];
+            }
+            for j in 0..2 {
+                chunk.alpha[j][i] = map.alpha[j];
+                chunk.beta[j][i] = map.beta[j];
+            }
+        }
+        chunk
+    }
+
+    /// The domain normal of face `i`.
+    #[inline(always)]
+    fn normal(&self, i: usize) -> DVec3 {
+        DVec3::new(self.normal[0][i], self.normal[1][i], self.normal[2][i])
+    }
+
+    /// The tangent map of face `i`.
+    #[inline(always)]
+    fn map(&self, i: usize) -> TangentMap {
+        TangentMap {
+            alpha: [self.alpha[0][i], self.alpha[1][i]],
+            beta: [self.beta[0][i], self.beta[1][i]],
+        }
+    }
+}
+
+/// The metrics of a morph on one domain mesh: built once per domain from its geometry (what
+/// every frame needs of each face: corners, area, normal, [`TangentMap`]), it measures frames
+/// with [`Metrics::frame`] (`&self`, from any number of threads).
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    chunks: Vec<DomainChunk>,
+    /// Number of faces.
+    faces: usize,
+    /// [`domain_area`], the weight of the mean distortion.
+    area: f64,
+}
+
+impl Metrics {
     /// Metrics on the domain whose per-face geometry is `geometry` and whose faces are `faces`
     /// (shared by every model).
     ///
     /// # Panics
     /// If `faces` and `geometry` differ in length.
-    pub fn new(geometry: &'a FaceGeometry, faces: &'a [[u32; 3]]) -> Self {
+    pub fn new(geometry: &FaceGeometry, faces: &[[u32; 3]]) -> Self {
         assert_eq!(faces.len(), geometry.face_count(), "one face per face");
-        Self { geometry, faces }
+        Self {
+            chunks: faces
+                .chunks(CHUNK)
+                .enumerate()
+                .map(|(k, faces)| DomainChunk::new(geometry, k * CHUNK, faces))
+                .collect(),
+            faces: faces.len(),
+            area: domain_area(geometry),
+        }
     }
 
     /// Measures one frame: volume and area of the frame and of its linear blend, distortion
     /// against the domain, flipped faces against the expected normals.
     ///
+    /// The numbers are exactly those of [`crate::signed_volume`], [`crate::surface_area`],
+    /// [`crate::distortion`] and [`crate::flipped_faces`] (with the normals
+    /// [`Expected::Field`] describes), added up in the same face order, but in one pass over the
+    /// faces.
+    ///
     /// # Panics
-    /// If the expected normals are not one per face or a face index is out of range for the
+    /// If the field is not one matrix per face or a face index is out of range for the
     /// positions.
     pub fn frame(&self, sample: &Sample<'_>) -> FrameMetrics {
-        let d = distortion(self.geometry, self.faces, sample.positions);
+        match sample.expected {
+            Expected::Domain => self.measure(sample, DomainNormals),
+            Expected::Field(field) => {
+                assert_eq!(field.len(), self.faces, "one matrix per face");
+                self.measure(sample, FieldNormals::new(field))
+            }
+        }
+    }
+
+    /// [`Metrics::frame`] with the expected normals from `expected`.
+    ///
+    /// A chunk of faces goes in three loops: the corners are copied from the positions, by
+    /// coordinate; everything per face is computed, entry by entry, in a loop without branches
+    /// that runs on vector registers, square roots and divisions included; the results are
+    /// added up in face order. (Face by face, each face waited for its square roots, and
+    /// the per-face values went through memory between calls.)
+    fn measure<E: ExpectedNormals>(&self, sample: &Sample<'_>, expected: E) -> FrameMetrics {
+        let (apex, linear_apex) = (
+            vertex_centroid(sample.positions),
+            vertex_centroid(sample.linear),
+        );
+        let (mut shape, mut linear) = (Shape::default(), Shape::default());
+        let mut distortion = DistortionSum::default();
+        let mut flipped = Flips::default();
+        let mut lanes = Lanes::default();
+        // Both embeddings cut to one length: one bounds check per corner for the two.
+        let n = sample.positions.len().min(sample.linear.len());
+        let (positions, blend) = (&sample.positions[..n], &sample.linear[..n]);
+        for (k, chunk) in self.chunks.iter().enumerate() {
+            for (i, &corners) in chunk.corners[..chunk.len].iter().enumerate() {
+                lanes.frame.set(i, positions, corners);
+                lanes.linear.set(i, blend, corners);
+            }
+            let field = expected.chunk(k);
+            let out = &mut lanes.out;
+            for i in 0..CHUNK {
+                let tri = Triangle::of(lanes.frame.corners(i));
+                let blend = Triangle::of(lanes.linear.corners(i));
+                out.twice_area[i] = tri.twice_area();
+                out.linear_twice_area[i] = blend.twice_area();
+                out.six_cone[i] = tri.six_cone(apex);
+                out.linear_six_cone[i] = blend.six_cone(linear_apex);
+                // An inactive face has no distortion (and adds 0 with its area 0).
+                let d = chunk.map(i).distortion(&tri);
+                out.distortion[i] = if chunk.area[i] > 0.0 { d } else { 0.0 };
+                out.facing[i] = E::facing(field, i, &tri, chunk.normal(i));
+            }
+            for i in 0..chunk.len {
+                shape.add(out.twice_area[i], out.six_cone[i]);
+                linear.add(out.linear_twice_area[i], out.linear_six_cone[i]);
+                distortion.add(out.distortion[i], chunk.area[i]);
+            }
+            for i in 0..chunk.len {
+                flipped.record(k * CHUNK + i, out.facing[i]);
+            }
+        }
+        let d = distortion.finish(self.area);
         FrameMetrics {
             frame: sample.frame,
             t: sample.t,
-            volume: signed_volume(sample.positions, self.faces),
-            area: surface_area(sample.positions, self.faces),
-            linear_volume: signed_volume(sample.linear, self.faces),
-            linear_area: surface_area(sample.linear, self.faces),
+            volume: shape.volume(),
+            area: shape.area(),
+            linear_volume: linear.volume(),
+            linear_area: linear.area(),
             distortion_mean: d.mean,
             distortion_max: d.max,
-            flipped: flipped_faces(sample.positions, self.faces, sample.expected_normals),
+            flipped,
             residual: sample.residual,
+        }
+    }
+}
+
+/// Where [`Metrics::measure`] gets the expected normals from, a chunk at a time.
+trait ExpectedNormals {
+    /// What a chunk needs.
+    type Chunk<'c>: Copy
+    where
+        Self: 'c;
+
+    /// What chunk `k` needs.
+    fn chunk(&self, k: usize) -> Self::Chunk<'_>;
+
+    /// [`Triangle::facing`] of entry `i` of a chunk, embedded as `face`, to its expected
+    /// normal; `n` is its domain normal.
+    fn facing(chunk: Self::Chunk<'_>, i: usize, face: &Triangle, n: DVec3) -> f64;
+}
+
+/// [`Expected::Domain`].
+struct DomainNormals;
+
+impl ExpectedNormals for DomainNormals {
+    type Chunk<'c> = ();
+
+    #[inline(always)]
+    fn chunk(&self, _: usize) {}
+
+    #[inline(always)]
+    fn facing((): (), _: usize, face: &Triangle, n: DVec3) -> f64 {
+        face.facing(n)
+    }
+}
+
+/// [`Expected::Field`]: [`field_facing`] with the field's matrices, read where they are (the
+/// vector loop gathers them from the chunk's matrices); the last chunk's, if it is not full,
+/// from a copy padded with zeros.
+struct FieldNormals<'a> {
+    field: &'a [DMat3],
+    tail: [DMat3; CHUNK],
+}
+
+impl<'a> FieldNormals<'a> {
+    fn new(field: &'a [DMat3]) -> Self {
+        let full = field.len() / CHUNK * CHUNK;
+        let mut tail = [DMat3::ZERO; CHUNK];
+        tail[..field.len() - full].copy_from_slice(&field[full..]);
+        Self { field, tail }
+    }
+}
+
+impl ExpectedNormals for FieldNormals<'_> {
+    type Chunk<'c>
+        = &'c [DMat3; CHUNK]
+    where
+        Self: 'c;
+
+    #[inline(always)]
+    fn chunk(&self, k: usize) -> &[DMat3; CHUNK] {
+        self.field
+            .get(k * CHUNK..(k + 1) * CHUNK)
+            .map_or(&self.tail, |chunk| {
+                chunk.try_into().expect("CHUNK matrices")
+            })
+    }
+
+    #[inline(always)]
+    fn facing(field: &[DMat3; CHUNK], i: usize, face: &Triangle, n: DVec3) -> f64 {
+        field_facing(face, &field[i], n)
+    }
+}
+
+/// The corners of a chunk of faces of one embedding, by corner and coordinate.
+struct Corners([[[f64; CHUNK]; 3]; 3]);
+
+impl Corners {
+    /// Takes the corners of entry `i`, the face `corners` of `positions`.
+    #[inline(always)]
+    fn set(&mut self, i: usize, positions: &[DVec3], corners: [u32; 3]) {
+        for (c, &v) in corners.iter().enumerate() {
+            let x = positions[v as usize];
+            for j in 0..3 {
+                self.0[c][j][i] = x[j];
+            }
+        }
+    }
+
+    /// The corners of entry `i`.
+    #[inline(always)]
+    fn corners(&self, i: usize) -> [DVec3; 3] {
+        let corner = |[x, y, z]: &[[f64; CHUNK]; 3]| DVec3::new(x[i], y[i], z[i]);
+        [corner(&self.0[0]), corner(&self.0[1]), corner(&self.0[2])]
+    }
+}
+
+/// What [`Metrics::measure`] computes of the faces of a chunk, by entry.
+struct Out {
+    twice_area: [f64; CHUNK],
+    linear_twice_area: [f64; CHUNK],
+    six_cone: [f64; CHUNK],
+    linear_six_cone: [f64; CHUNK],
+    distortion: [f64; CHUNK],
+    facing: [f64; CHUNK],
+}
+
+/// The working space of [`Metrics::measure`] for a chunk (entries past the last face of the last
+/// chunk hold the previous chunk's numbers, computed and ignored).
+struct Lanes {
+    frame: Corners,
+    linear: Corners,
+    out: Out,
+}
+
+impl Default for Lanes {
+    fn default() -> Self {
+        let zero = [0.0; CHUNK];
+        Self {
+            frame: Corners([[zero; 3]; 3]),
+            linear: Corners([[zero; 3]; 3]),
+            out: Out {
+                twice_area: zero,
+                linear_twice_area: zero,
+                six_cone: zero,
+                linear_six_cone: zero,
+                distortion: zero,
+                facing: zero,
+            },
         }
     }
 }

@@ -15,21 +15,24 @@
 //! - [`face_distortion`]: how far a face's Jacobian on the domain mesh is from a rotation times
 //!   a scale, `|σ1 − σ2| / √(2 (σ1² + σ2²))`, from a closed form in the face's tangent plane
 //!   (no SVD); [`distortion`] gives its area-weighted mean and its maximum.
-//! - [`flipped_faces`]: faces whose normal points against the one the morph asked for
-//!   ([`field_normals`] of the target gradient field, or the domain normals).
+//! - [`flipped_faces`]: faces whose normal points against the one the morph asked for (that of
+//!   the target gradient field, [`Expected::Field`], or the domain normal).
 //! - [`Metrics`] measures a whole frame ([`Sample`] in, [`FrameMetrics`] out), [`Thresholds`]
 //!   turns a row into [`Flag`]s, [`csv`] writes the rows as exact, deterministic text,
 //!   [`summary`] makes the one-line report and [`report_png_rgb`] draws the Fig. 7-style plot
 //!   into an RGB buffer.
 //!
 //! Everything here computes and formats; nothing reads or writes files (the pipeline writes
-//! them, atomically). The Jacobians come from [`psi_ops::FaceGeometry`], the same ones the
-//! Poisson solve uses, so the distortion measures exactly what the solve minimised against.
+//! them, atomically). The Jacobians come from the hat gradients of [`psi_ops::FaceGeometry`],
+//! the same ones the Poisson solve uses, so the distortion measures exactly what the solve
+//! minimised against.
 //!
-//! Cost: one frame's metrics are five passes over the faces, linear in the mesh size. On the
-//! two-core development machine (shared with other builds) that was about 2 ms at 25k vertices
-//! and 14 ms at 100k, a fifth to a third of a frame's Poisson solve in a batch; the distortion
-//! (one Jacobian and two square roots per face) is most of it. `benches/metrics.rs` measures it.
+//! Cost: [`Metrics::new`] computes once per domain what every frame needs of each face (its
+//! corners, area and normal, and the Jacobian on its tangent plane as four constants on the
+//! frame's edges); [`Metrics::frame`] is then one pass over the faces, a chunk of them at a
+//! time, that computes each face's edges once for the volume, the area, the distortion and the
+//! flip test, and the expected normal of a field face by face, without storing it.
+//! `benches/metrics.rs` measures it.
 //!
 //! The plot is drawn by plotters without its system-font backend (font-kit, fontconfig,
 //! freetype): the labels are rasterised by `ab_glyph` from DejaVu Sans, which the `dejavu`
@@ -48,10 +51,10 @@ mod summary;
 
 pub use csv::{COLUMNS, Surface, csv};
 pub use flags::{Flag, Thresholds};
-pub use frame::{FrameMetrics, Metrics, Sample};
+pub use frame::{Expected, FrameMetrics, Metrics, Sample};
 pub use measure::{
-    Distortion, Flips, LISTED_FLIPS, distortion, face_distortion, field_normals, flipped_faces,
-    signed_volume, surface_area, vertex_centroid,
+    Distortion, Flips, LISTED_FLIPS, distortion, face_distortion, flipped_faces, signed_volume,
+    surface_area, vertex_centroid,
 };
 pub use plot::{MAX_SIZE, MIN_SIZE, PlotError, report_png_rgb};
 pub use summary::summary;

@@ -1,4 +1,8 @@
 //! Whole-mesh and per-face measurements: volume, area, distortion, flipped faces.
+//!
+//! Every measurement is a sum over the faces of a per-face term. The terms are defined here once
+//! ([`Triangle`], [`TangentMap`], [`Flips::record`]); the public functions add up one of them,
+//! and [`crate::Metrics`] adds up all of them in one pass, in the same face order.
 
 use glam::{DMat3, DVec3};
 use psi_ops::FaceGeometry;
@@ -15,18 +19,101 @@ pub fn vertex_centroid(positions: &[DVec3]) -> DVec3 {
     positions.iter().sum::<DVec3>() / positions.len() as f64
 }
 
-/// The three corner positions of a face.
-fn corners(positions: &[DVec3], [a, b, c]: [u32; 3]) -> [DVec3; 3] {
-    [
-        positions[a as usize],
-        positions[b as usize],
-        positions[c as usize],
-    ]
+/// One face of an embedding: its first corner, its two edges from that corner and their cross
+/// product (twice the area times the unit normal).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Triangle {
+    x0: DVec3,
+    e1: DVec3,
+    e2: DVec3,
+    cross: DVec3,
 }
 
-/// Six times the signed volume of the tetrahedron from `apex` to the face.
-fn six_cone([x0, x1, x2]: [DVec3; 3], apex: DVec3) -> f64 {
-    (x0 - apex).dot((x1 - apex).cross(x2 - apex))
+impl Triangle {
+    /// The face with corners `[a, b, c]` of `positions`.
+    ///
+    /// # Panics
+    /// If a corner is out of range for `positions`.
+    #[inline(always)]
+    pub(crate) fn new(positions: &[DVec3], [a, b, c]: [u32; 3]) -> Self {
+        Self::of([
+            positions[a as usize],
+            positions[b as usize],
+            positions[c as usize],
+        ])
+    }
+
+    /// The face with corner positions `[x0, x1, x2]`.
+    #[inline(always)]
+    pub(crate) fn of([x0, x1, x2]: [DVec3; 3]) -> Self {
+        let (e1, e2) = (x1 - x0, x2 - x0);
+        Self {
+            x0,
+            e1,
+            e2,
+            cross: e1.cross(e2),
+        }
+    }
+
+    /// Twice the area: the length of `e1 × e2`.
+    #[inline(always)]
+    pub(crate) fn twice_area(&self) -> f64 {
+        self.cross.length()
+    }
+
+    /// How the face turns to `expected` (a direction of any length): `(e1 × e2) · expected`,
+    /// negative for a face that [`flipped_faces`] counts.
+    #[inline(always)]
+    pub(crate) fn facing(&self, expected: DVec3) -> f64 {
+        self.cross.dot(expected)
+    }
+
+    /// Six times the signed volume of the tetrahedron from `apex` to the face:
+    /// `(x0 − apex) · (x1 − apex) × (x2 − apex)`, which is `(x0 − apex) · (e1 × e2)` (the other
+    /// terms of the product are triple products with `x0 − apex` twice).
+    #[inline(always)]
+    pub(crate) fn six_cone(&self, apex: DVec3) -> f64 {
+        (self.x0 - apex).dot(self.cross)
+    }
+}
+
+/// Twice the area and six times the signed cone volume of faces, added in order: the sums of
+/// [`surface_area`] and [`signed_volume`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Shape {
+    twice_area: f64,
+    six_volume: f64,
+}
+
+impl Shape {
+    /// Adds a face: twice its area ([`Triangle::twice_area`]) and six times its cone volume
+    /// ([`Triangle::six_cone`]).
+    #[inline]
+    pub(crate) fn add(&mut self, twice_area: f64, six_cone: f64) {
+        self.twice_area += twice_area;
+        self.six_volume += six_cone;
+    }
+
+    /// The faces `faces` of `positions`, with the cones from their vertex centroid.
+    fn of(positions: &[DVec3], faces: &[[u32; 3]]) -> Self {
+        let apex = vertex_centroid(positions);
+        let mut shape = Self::default();
+        for &tri in faces {
+            let face = Triangle::new(positions, tri);
+            shape.add(face.twice_area(), face.six_cone(apex));
+        }
+        shape
+    }
+
+    /// The signed volume of the faces added.
+    pub(crate) fn volume(&self) -> f64 {
+        self.six_volume / 6.0
+    }
+
+    /// The area of the faces added.
+    pub(crate) fn area(&self) -> f64 {
+        0.5 * self.twice_area
+    }
 }
 
 /// Signed volume by the divergence theorem: the sum over the faces of the signed volumes of the
@@ -42,12 +129,7 @@ fn six_cone([x0, x1, x2]: [DVec3; 3], apex: DVec3) -> f64 {
 /// # Panics
 /// If a face index is out of range for `positions`.
 pub fn signed_volume(positions: &[DVec3], faces: &[[u32; 3]]) -> f64 {
-    let apex = vertex_centroid(positions);
-    let six: f64 = faces
-        .iter()
-        .map(|&tri| six_cone(corners(positions, tri), apex))
-        .sum();
-    six / 6.0
+    Shape::of(positions, faces).volume()
 }
 
 /// Total area of the faces.
@@ -55,11 +137,7 @@ pub fn signed_volume(positions: &[DVec3], faces: &[[u32; 3]]) -> f64 {
 /// # Panics
 /// If a face index is out of range for `positions`.
 pub fn surface_area(positions: &[DVec3], faces: &[[u32; 3]]) -> f64 {
-    let twice: f64 = faces
-        .iter()
-        .map(|&tri| psi_mesh::face_cross(positions, tri).length())
-        .sum();
-    0.5 * twice
+    Shape::of(positions, faces).area()
 }
 
 /// An orthonormal basis `(t1, t2)` of the plane normal to the unit vector `n`, with
@@ -89,27 +167,75 @@ fn tangent_basis(n: DVec3) -> (DVec3, DVec3) {
 /// Cost: no SVD. In a tangent basis `(t1, t2)` of the face, the Gram matrix of `J t1, J t2` is
 /// `[[a, b], [b, c]]` with `σ1² + σ2² = a + c`, `σ1 σ2 = √(ac − b²)` and
 /// `(σ1² − σ2²)² = (a − c)² + 4b²`, so `d² = ((a − c)² + 4b²) / (2 (a + c) (a + c + 2 σ1 σ2))`.
-/// That form has no cancellation: a similarity gives a few ulps, not `√ε`.
+/// That form has no cancellation: a similarity gives a few ulps, not `√ε`. ([`distortion`] and
+/// [`crate::Metrics`] get `J t1, J t2` from the frame's edges instead of a Jacobian, see
+/// [`TangentMap`].)
 pub fn face_distortion(jacobian: DMat3, normal: DVec3) -> f64 {
-    gram_distortion(tangent_gram(jacobian, normal))
+    let (t1, t2) = tangent_basis(normal);
+    let [a, b, c] = gram(jacobian * t1, jacobian * t2);
+    gram_distortion([a, b, c], (a * c - b * b).max(0.0).sqrt())
 }
 
-/// The Gram matrix `[a, b, c]` of `J t1, J t2` for a tangent basis of the face.
-fn tangent_gram(jacobian: DMat3, normal: DVec3) -> [f64; 3] {
-    let (t1, t2) = tangent_basis(normal);
-    let (u, v) = (jacobian * t1, jacobian * t2);
+/// The Gram matrix `[a, b, c]` (`a = u · u`, `b = u · v`, `c = v · v`) of the images `u, v` of a
+/// face's tangent basis.
+#[inline(always)]
+fn gram(u: DVec3, v: DVec3) -> [f64; 3] {
     [u.length_squared(), u.dot(v), v.length_squared()]
 }
 
-/// [`face_distortion`] from the Gram matrix of [`tangent_gram`].
-fn gram_distortion([a, b, c]: [f64; 3]) -> f64 {
+/// [`face_distortion`] from the Gram matrix of the images of a tangent basis and the product of
+/// the singular values, `σ1 σ2 = √(ac − b²) = |u × v|`.
+///
+/// Without branches, so that a loop of it runs on vector registers: a face collapsed to a point
+/// (`a + c = 0`) computes `0 / 0` and takes 0 instead.
+#[inline(always)]
+fn gram_distortion([a, b, c]: [f64; 3], product: f64) -> f64 {
     let sum = a + c;
-    if sum == 0.0 {
-        return 0.0;
-    }
-    let product = (a * c - b * b).max(0.0).sqrt();
     let gap = (a - c) * (a - c) + 4.0 * b * b;
-    (gap / (2.0 * sum * (sum + 2.0 * product))).sqrt()
+    let d = (gap / (2.0 * sum * (sum + 2.0 * product))).sqrt();
+    if sum == 0.0 { 0.0 } else { d }
+}
+
+/// The Jacobian of an embedding on a domain face, applied to the face's tangent basis, as
+/// constants of the domain face: `J t1 = α1 e1 + α2 e2` and `J t2 = β1 e1 + β2 e2` for the edges
+/// `e1 = x1 − x0`, `e2 = x2 − x0` of the embedding.
+///
+/// `J = Σ_c x_c ⊗ ∇φ_c` and the hat gradients sum to zero, so `J t = Σ_c (∇φ_c · t) (x_c − x0)`:
+/// `α_c = ∇φ_c · t1` and `β_c = ∇φ_c · t2`. Per frame that is four scalings of the edges, no
+/// Jacobian and no tangent basis; the edges are also those of the volume and the area, and the
+/// distortion no longer depends on where the mesh is (no cancellation of large coordinates).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TangentMap {
+    /// `[α1, α2]`.
+    pub(crate) alpha: [f64; 2],
+    /// `[β1, β2]`.
+    pub(crate) beta: [f64; 2],
+}
+
+impl TangentMap {
+    /// The map of domain face `f` (the tangent basis of [`face_distortion`]).
+    pub(crate) fn new(geometry: &FaceGeometry, f: usize) -> Self {
+        let (t1, t2) = tangent_basis(geometry.normals()[f]);
+        let [_, g1, g2] = geometry.gradients()[f];
+        Self {
+            alpha: [g1.dot(t1), g2.dot(t1)],
+            beta: [g1.dot(t2), g2.dot(t2)],
+        }
+    }
+
+    /// [`face_distortion`] of the face `face` of an embedding.
+    ///
+    /// `J t1 × J t2 = (α1 β2 − α2 β1) (e1 × e2)`, so the product of the singular values is
+    /// `|α1 β2 − α2 β1|` times twice the face's area: no `√(ac − b²)`, which is one square root
+    /// less (and no cancellation for a thin face).
+    #[inline(always)]
+    pub(crate) fn distortion(&self, face: &Triangle) -> f64 {
+        let [a1, a2] = self.alpha;
+        let [b1, b2] = self.beta;
+        let (u, v) = (face.e1 * a1 + face.e2 * a2, face.e1 * b1 + face.e2 * b2);
+        let det = (a1 * b2 - a2 * b1).abs();
+        gram_distortion(gram(u, v), det * face.twice_area())
+    }
 }
 
 /// Area-weighted mean and maximum of [`face_distortion`] over the faces of a domain.
@@ -131,79 +257,49 @@ pub fn distortion(geometry: &FaceGeometry, faces: &[[u32; 3]], positions: &[DVec
     assert_eq!(faces.len(), geometry.face_count(), "one face per face");
     let mut sum = DistortionSum::default();
     for (f, &tri) in faces.iter().enumerate() {
-        sum.add(geometry, f, tri, positions);
+        if geometry.is_active(f) {
+            let d = TangentMap::new(geometry, f).distortion(&Triangle::new(positions, tri));
+            sum.add(d, geometry.areas()[f]);
+        }
     }
-    sum.finish()
+    sum.finish(domain_area(geometry))
 }
 
-/// Faces whose Gram matrices [`DistortionSum`] collects before it evaluates them.
-const CHUNK: usize = 32;
-
-/// Running area-weighted sum and maximum of [`face_distortion`].
-///
-/// The Gram matrices of the faces are collected in chunks and only then turned into distortions:
-/// that last step is a chain of square roots and divisions, and a short loop over a chunk lets
-/// the processor overlap the chains of many faces (about a third faster than one face at a
-/// time, measured on the benchmark torus).
-struct DistortionSum {
-    gram: [[f64; 3]; CHUNK],
-    area: [f64; CHUNK],
-    len: usize,
+/// Running area-weighted sum and maximum of [`face_distortion`], in the order the faces are
+/// added.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct DistortionSum {
     weighted: f64,
-    total: f64,
     max: f64,
 }
 
-impl Default for DistortionSum {
-    fn default() -> Self {
-        Self {
-            gram: [[0.0; 3]; CHUNK],
-            area: [0.0; CHUNK],
-            len: 0,
-            weighted: 0.0,
-            total: 0.0,
-            max: 0.0,
-        }
-    }
-}
-
 impl DistortionSum {
-    /// Adds face `f` (corners `tri`) of the embedding `positions`, if it is active.
-    fn add(&mut self, geometry: &FaceGeometry, f: usize, tri: [u32; 3], positions: &[DVec3]) {
-        if !geometry.is_active(f) {
-            return;
-        }
-        self.gram[self.len] =
-            tangent_gram(geometry.jacobian(f, tri, positions), geometry.normals()[f]);
-        self.area[self.len] = geometry.areas()[f];
-        self.len += 1;
-        if self.len == CHUNK {
-            self.flush();
-        }
+    /// Adds a domain face of area `area` and distortion `d` (an inactive face, of area 0, adds
+    /// nothing if `d` is 0).
+    #[inline(always)]
+    pub(crate) fn add(&mut self, d: f64, area: f64) {
+        self.weighted += area * d;
+        self.max = self.max.max(d);
     }
 
-    /// Turns the collected Gram matrices into distortions and adds them up.
-    fn flush(&mut self) {
-        for (&gram, &area) in self.gram[..self.len].iter().zip(&self.area) {
-            let d = gram_distortion(gram);
-            self.weighted += area * d;
-            self.total += area;
-            self.max = self.max.max(d);
-        }
-        self.len = 0;
-    }
-
-    fn finish(mut self) -> Distortion {
-        self.flush();
+    /// The mean and the maximum of what was added, for a domain of area `total` (the sum of the
+    /// areas added, [`domain_area`]).
+    pub(crate) fn finish(self, total: f64) -> Distortion {
         Distortion {
-            mean: if self.total > 0.0 {
-                self.weighted / self.total
+            mean: if total > 0.0 {
+                self.weighted / total
             } else {
                 0.0
             },
             max: self.max,
         }
     }
+}
+
+/// The area of the active faces of a domain, in face order: the total weight of
+/// [`DistortionSum`] (inactive faces have area 0).
+pub(crate) fn domain_area(geometry: &FaceGeometry) -> f64 {
+    geometry.areas().iter().sum()
 }
 
 /// The faces whose normal points against the expected one.
@@ -218,9 +314,10 @@ pub struct Flips {
 /// Faces of `positions` whose normal points against `expected` (one vector per face, of any
 /// length): those with `n · n_expected < 0`.
 ///
-/// Pass the normals the morph asked for: [`field_normals`] of the target gradient field, or the
-/// domain's normals ([`FaceGeometry::normals`]) to check a mesh against the domain. A face that
-/// is degenerate in the frame, or whose expected normal is zero, is not counted.
+/// Pass the normals the morph asked for: the domain's normals ([`FaceGeometry::normals`]) to
+/// check a mesh against the domain, or those of a target gradient field (what
+/// [`crate::Expected::Field`] makes [`crate::Metrics`] use). A face that is degenerate in the
+/// frame, or whose expected normal is zero, is not counted.
 ///
 /// # Panics
 /// If `expected` and `faces` differ in length or a face index is out of range for `positions`.
@@ -228,15 +325,16 @@ pub fn flipped_faces(positions: &[DVec3], faces: &[[u32; 3]], expected: &[DVec3]
     assert_eq!(expected.len(), faces.len(), "one expected normal per face");
     let mut flips = Flips::default();
     for (f, (&tri, n)) in faces.iter().zip(expected).enumerate() {
-        flips.record(f, psi_mesh::face_cross(positions, tri), *n);
+        flips.record(f, Triangle::new(positions, tri).facing(*n));
     }
     flips
 }
 
 impl Flips {
-    /// Counts face `f` if its `cross` product points against `expected`.
-    fn record(&mut self, f: usize, cross: DVec3, expected: DVec3) {
-        if cross.dot(expected) < 0.0 {
+    /// Counts face `f` if it turns away from its expected normal ([`Triangle::facing`]).
+    #[inline]
+    pub(crate) fn record(&mut self, f: usize, facing: f64) {
+        if facing < 0.0 {
             self.count += 1;
             if self.faces.len() < LISTED_FLIPS {
                 self.faces.push(f as u32);
@@ -245,26 +343,21 @@ impl Flips {
     }
 }
 
-/// The unit normals that a per-face gradient field asks for: the image of the domain face's
-/// plane under `G_T`, oriented as `G t1 × G t2` for a tangent basis with `t1 × t2 = n_T`. For
-/// the Jacobians of an embedding this is that embedding's face normal; for the target field of a
-/// morph (`G_T = P_T(t) J_T(V_r)`) it is the normal the Poisson solve aims at. Zero for inactive
-/// domain faces and where `G_T` collapses the face plane.
+/// How a face of an embedding turns to the normal that a gradient field's matrix `g` asks for
+/// on a domain face of unit normal `n`: [`Triangle::facing`] of the image of the face's plane
+/// under `g`, oriented as `g t1 × g t2` for a tangent basis with `t1 × t2 = n` (for the target
+/// field of a morph, `G_T = P_T(t) J_T(V_r)`, the normal the Poisson solve aims at; for the
+/// Jacobian of an embedding, that embedding's normal times a positive number).
 ///
-/// # Panics
-/// If `field` and `geometry` differ in length.
-pub fn field_normals(geometry: &FaceGeometry, field: &[DMat3]) -> Vec<DVec3> {
-    assert_eq!(field.len(), geometry.face_count(), "one matrix per face");
-    field
-        .iter()
-        .zip(geometry.normals())
-        .enumerate()
-        .map(|(f, (g, &n))| {
-            if !geometry.is_active(f) {
-                return DVec3::ZERO;
-            }
-            let (t1, t2) = tangent_basis(n);
-            (*g * t1).cross(*g * t2).normalize_or_zero()
-        })
-        .collect()
+/// `g t1 × g t2 = cof(g) n` (`(g a) × (g b) = cof(g) (a × b)`), so with `w = e1 × e2` the
+/// facing is `w · cof(g) n = n · cof(g)ᵀ w`, and by Cramer's rule the components of
+/// `cof(g)ᵀ w` are `det[w, g1, g2]`, `det[g0, w, g2]` and `det[g0, g1, w]` (`g0, g1, g2` the
+/// columns of `g`): two cross products and four dot products, no tangent basis. Zero for an
+/// inactive domain face (`n = 0`).
+#[inline(always)]
+pub(crate) fn field_facing(face: &Triangle, g: &DMat3, n: DVec3) -> f64 {
+    let [g0, g1, g2] = [g.x_axis, g.y_axis, g.z_axis];
+    let w = face.cross;
+    let m = g0.cross(w);
+    n.dot(DVec3::new(w.dot(g1.cross(g2)), g2.dot(m), -g1.dot(m)))
 }

@@ -6,8 +6,8 @@ use std::f64::consts::PI;
 use glam::{DMat3, DVec3};
 use psi_mesh::{TriMesh, shapes};
 use psi_metrics::{
-    FrameMetrics, LISTED_FLIPS, Metrics, Sample, Surface, distortion, face_distortion,
-    field_normals, flipped_faces, signed_volume, surface_area,
+    Expected, FrameMetrics, LISTED_FLIPS, Metrics, Sample, Surface, distortion, face_distortion,
+    flipped_faces, signed_volume, surface_area,
 };
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 use psi_ops::FaceGeometry;
@@ -203,7 +203,7 @@ fn a_vertex_pushed_through_an_edge_flips_exactly_the_faces_it_crosses() {
         t: 0.5,
         positions: &p,
         linear: grid.positions(),
-        expected_normals: g.normals(),
+        expected: Expected::Domain,
         residual: 0.0,
     });
     assert_eq!(row.flipped.faces, vec![3, 6]);
@@ -220,20 +220,198 @@ fn a_vertex_pushed_through_an_edge_flips_exactly_the_faces_it_crosses() {
     assert_eq!(flips.faces, (0..LISTED_FLIPS as u32).collect::<Vec<_>>());
 }
 
+/// The normals a field asks for, computed here independently of psi-metrics: `G t1 × G t2` for
+/// a tangent basis `(t1, t2)` of the domain face.
+fn field_normals(geometry: &FaceGeometry, field: &[DMat3]) -> Vec<DVec3> {
+    field
+        .iter()
+        .zip(geometry.normals())
+        .map(|(g, &n)| {
+            let t1 = if n.x.abs() < 0.5 {
+                n.cross(DVec3::X)
+            } else {
+                n.cross(DVec3::Y)
+            }
+            .normalize_or_zero();
+            (*g * t1).cross(*g * n.cross(t1))
+        })
+        .collect()
+}
+
+/// [`Metrics::frame`] of `positions` (also as the linear blend) with the expected normals of
+/// `field`.
+fn frame_against_field(
+    geometry: &FaceGeometry,
+    mesh: &TriMesh,
+    positions: &[DVec3],
+    field: &[DMat3],
+) -> FrameMetrics {
+    Metrics::new(geometry, mesh.faces()).frame(&Sample {
+        frame: 0,
+        t: 0.0,
+        positions,
+        linear: positions,
+        expected: Expected::Field(field),
+        residual: 0.0,
+    })
+}
+
 #[test]
-fn field_normals_are_the_normals_of_an_embedding_s_jacobians() {
+fn a_field_asks_for_the_normals_of_its_embedding() {
     let m = shapes::torus(2.0, 0.6, 16, 8);
     let g = FaceGeometry::new(&m);
-    let own = field_normals(&g, &g.jacobians(m.faces(), m.positions()));
-    for (n, e) in own.iter().zip(g.normals()) {
-        assert!((*n - *e).length() < 1e-13);
-    }
+    let count = |mesh: &TriMesh, g: &FaceGeometry, p: &[DVec3], field: &[DMat3]| {
+        frame_against_field(g, mesh, p, field).flipped.count
+    };
+    // The Jacobians of an embedding ask for that embedding's normals, whatever its scale.
+    let own = g.jacobians(m.faces(), m.positions());
+    assert_eq!(count(&m, &g, m.positions(), &own), 0);
+    let grown = moved(&m, |p| 3.0 * p);
+    assert_eq!(count(&m, &g, grown.positions(), &own), 0);
+    // Turned: the frame that did not turn is flipped where the turned normal points against
+    // the unturned one, exactly as flipped_faces counts against the turned normals.
     let r = rotation(DVec3::new(1.0, 1.0, 0.0), 2.8);
     let turned = moved(&m, |p| 0.5 * (r * p));
-    let normals = field_normals(&g, &g.jacobians(m.faces(), turned.positions()));
-    for (n, e) in normals.iter().zip(g.normals()) {
-        assert!((*n - r * *e).length() < 1e-12);
+    let field = g.jacobians(m.faces(), turned.positions());
+    let turned_normals: Vec<DVec3> = g.normals().iter().map(|&e| r * e).collect();
+    let expect = flipped_faces(m.positions(), m.faces(), &turned_normals);
+    assert!(
+        0 < expect.count && expect.count < m.face_count(),
+        "{expect:?}"
+    );
+    assert_eq!(
+        frame_against_field(&g, &m, m.positions(), &field).flipped,
+        expect
+    );
+    assert_eq!(count(&m, &g, turned.positions(), &field), 0);
+    // A mirrored flat grid turns every face over: against the grid's own field, and the grid
+    // against the mirror's field.
+    let grid = shapes::grid(4, 4);
+    let gg = FaceGeometry::new(&grid);
+    let mirrored = moved(&grid, |q| DVec3::new(-q.x, q.y, q.z));
+    let (own, mirror) = (
+        gg.jacobians(grid.faces(), grid.positions()),
+        gg.jacobians(grid.faces(), mirrored.positions()),
+    );
+    assert_eq!(count(&grid, &gg, mirrored.positions(), &own), 32);
+    assert_eq!(count(&grid, &gg, grid.positions(), &mirror), 32);
+    assert_eq!(count(&grid, &gg, mirrored.positions(), &mirror), 0);
+}
+
+/// Relative difference, against the larger magnitude.
+fn relative(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
     }
+}
+
+/// `Metrics::frame` (one pass, chunked, expected normals from the field face by face) against
+/// the separate public functions, on frames of the benchmark pair (the last chunk is not full).
+#[test]
+fn one_pass_measures_what_the_separate_functions_measure() {
+    let (a, b) = shapes::twisted_torus(3000);
+    let faces = a.faces();
+    let interp = Interpolator::new(
+        vec![
+            Model {
+                name: "torus".into(),
+                mesh: a.clone(),
+            },
+            Model {
+                name: "twisted".into(),
+                mesh: b,
+            },
+        ],
+        &MorphOptions::default(),
+    )
+    .unwrap();
+    let geometry = interp.geometry();
+    let metrics = Metrics::new(geometry, faces);
+    for t in [0.0, 0.37, 1.0] {
+        let frame = interp
+            .frames_with_fields(&[FrameSpec::pair(0, 1, t)])
+            .unwrap()
+            .remove(0);
+        let field = frame.field.as_deref().unwrap();
+        let (p, linear) = (&frame.positions[..], &frame.linear[..]);
+        let field_normals = field_normals(geometry, field);
+        for (expected, normals) in [
+            (Expected::Domain, geometry.normals()),
+            (Expected::Field(field), &field_normals[..]),
+        ] {
+            let row = metrics.frame(&Sample {
+                frame: 1,
+                t,
+                positions: p,
+                linear,
+                expected,
+                residual: 0.5,
+            });
+            let d = distortion(geometry, faces, p);
+            for (fused, separate) in [
+                (row.volume, signed_volume(p, faces)),
+                (row.area, surface_area(p, faces)),
+                (row.linear_volume, signed_volume(linear, faces)),
+                (row.linear_area, surface_area(linear, faces)),
+                (row.distortion_mean, d.mean),
+                (row.distortion_max, d.max),
+            ] {
+                assert!(
+                    relative(fused, separate) <= 1e-12,
+                    "t = {t}: {fused:e} vs {separate:e}"
+                );
+            }
+            assert!(row.distortion_max > 0.01 || t == 0.0, "t = {t}: {d:?}");
+            assert_eq!(row.flipped, flipped_faces(p, faces, normals), "t = {t}");
+            assert_eq!((row.frame, row.t, row.residual), (1, t, 0.5));
+        }
+        // The distortion through the frame's Jacobians, face by face (face_distortion).
+        let jacobians = geometry.jacobians(faces, p);
+        let (mut weighted, mut total, mut max) = (0.0, 0.0, 0.0f64);
+        for (f, j) in jacobians.iter().enumerate() {
+            if geometry.is_active(f) {
+                let d = face_distortion(*j, geometry.normals()[f]);
+                weighted += geometry.areas()[f] * d;
+                total += geometry.areas()[f];
+                max = max.max(d);
+            }
+        }
+        // The same up to rounding; at t = 0 (the domain itself) both are rounding noise.
+        let d = distortion(geometry, faces, p);
+        let close = |a: f64, b: f64| relative(a, b) < 1e-9 || a.max(b) < 1e-12;
+        assert!(
+            close(d.mean, weighted / total),
+            "t = {t}: {d:?}, {}",
+            weighted / total
+        );
+        assert!(close(d.max, max), "t = {t}: {d:?} vs {max:e}");
+    }
+}
+
+#[test]
+fn inactive_domain_faces_are_left_out_of_the_distortion() {
+    // Face 1 is degenerate on the domain; in the frame vertex 3 leaves the line, which would be
+    // a large distortion if the face counted.
+    let p = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::new(2.0, 0.0, 0.0)];
+    let domain = TriMesh::try_new(p, vec![[0, 1, 2], [0, 1, 3]]).unwrap();
+    let g = FaceGeometry::new(&domain);
+    assert_eq!(g.inactive_faces(), &[1]);
+    let frame = vec![DVec3::ZERO, DVec3::X, DVec3::new(0.3, 2.0, 0.0), DVec3::Y];
+    let row = Metrics::new(&g, domain.faces()).frame(&Sample {
+        frame: 0,
+        t: 0.0,
+        positions: &frame,
+        linear: &frame,
+        expected: Expected::Domain,
+        residual: 0.0,
+    });
+    let d = distortion(&g, domain.faces(), &frame);
+    assert_eq!((row.distortion_mean, row.distortion_max), (d.mean, d.max));
+    assert!(d.max > 0.1 && d.mean == d.max, "{d:?}");
+    assert_eq!(row.flipped.count, 0);
+    assert_eq!(row.area, surface_area(&frame, domain.faces()));
 }
 
 /// The paper's Fig. 7 experiment on a closed bar turned rigidly by 150°.
@@ -271,16 +449,13 @@ fn rigid_turn_keeps_the_poisson_volume_and_collapses_the_linear_one() {
             // The field the solve aims at: the source turned by tθ.
             let rt = rotation(axis, t * theta);
             let exact = moved(&source, |p| rt * p);
-            let expected = field_normals(
-                geometry,
-                &geometry.jacobians(source.faces(), exact.positions()),
-            );
+            let field = geometry.jacobians(source.faces(), exact.positions());
             metrics.frame(&Sample {
                 frame: i,
                 t,
                 positions: &frame.positions,
                 linear: &linear,
-                expected_normals: &expected,
+                expected: Expected::Field(&field),
                 residual: frame.stats.residual,
             })
         })

@@ -16,7 +16,7 @@ use glam::DMat3;
 use psi_config::{MeshFormat, OutputPlan, PreviewPlan};
 use psi_io::{Attributes, FileKind, PlyOptions};
 use psi_mesh::DVec3;
-use psi_metrics::{FrameMetrics, Metrics, Sample, Surface, Thresholds};
+use psi_metrics::{Expected, FrameMetrics, Metrics, Sample, Surface, Thresholds};
 use psi_morph::SolveStats;
 use psi_ops::FaceGeometry;
 use psi_render::{Camera, CameraSettings, Projection, Style};
@@ -120,7 +120,7 @@ pub fn exporters(
     }
     if output.metrics {
         out.push(Box::new(MetricsExporter {
-            geometry: ctx.geometry.clone(),
+            metrics: Metrics::new(&ctx.geometry, &ctx.faces),
             faces: ctx.faces.clone(),
             rows: Mutex::new(BTreeMap::new()),
         }));
@@ -350,7 +350,8 @@ const REPORT_SIZE: (u32, u32) = (960, 720);
 
 /// Per-frame metrics: `metrics.csv` (every selected frame) and `report.png` (complete runs).
 struct MetricsExporter {
-    geometry: Arc<FaceGeometry>,
+    /// What every frame's metrics need of the domain, computed once.
+    metrics: Metrics,
     faces: Arc<Vec<[u32; 3]>>,
     rows: Mutex<BTreeMap<usize, FrameMetrics>>,
 }
@@ -371,16 +372,15 @@ impl Exporter for MetricsExporter {
     }
 
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
-        let expected = match frame.field {
-            Some(field) => psi_metrics::field_normals(&self.geometry, field),
-            None => self.geometry.normals().to_vec(),
-        };
-        let row = Metrics::new(&self.geometry, &self.faces).frame(&Sample {
+        let row = self.metrics.frame(&Sample {
             frame: frame.index,
             t: frame.t,
             positions: frame.positions,
             linear: frame.linear,
-            expected_normals: &expected,
+            expected: match frame.field {
+                Some(field) => Expected::Field(field),
+                None => Expected::Domain,
+            },
             residual: frame.stats.residual,
         });
         if let Ok(mut rows) = self.rows.lock() {
