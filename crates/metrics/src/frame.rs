@@ -166,17 +166,28 @@ impl Metrics {
     /// The numbers are exactly those of [`crate::signed_volume`], [`crate::surface_area`],
     /// [`crate::distortion`] and [`crate::flipped_faces`] (with the normals
     /// [`Expected::Field`] describes), added up in the same face order, but in one pass over the
-    /// faces.
+    /// faces. It runs with the widest SIMD the processor has (AVX2 on x86-64, through `pulp`, as
+    /// psi-ops' solver does); every operation is the same per lane and none is fused, so the
+    /// bits do not depend on the vector width.
     ///
     /// # Panics
     /// If the field is not one matrix per face or a face index is out of range for the
     /// positions.
     pub fn frame(&self, sample: &Sample<'_>) -> FrameMetrics {
+        let arch = pulp::Arch::new();
         match sample.expected {
-            Expected::Domain => self.measure(sample, DomainNormals),
+            Expected::Domain => arch.dispatch(Measure {
+                metrics: self,
+                sample,
+                expected: DomainNormals,
+            }),
             Expected::Field(field) => {
                 assert_eq!(field.len(), self.faces, "one matrix per face");
-                self.measure(sample, FieldNormals::new(field))
+                arch.dispatch(Measure {
+                    metrics: self,
+                    sample,
+                    expected: FieldNormals::new(field),
+                })
             }
         }
     }
@@ -188,6 +199,7 @@ impl Metrics {
     /// that runs on vector registers, square roots and divisions included; the results are
     /// added up in face order. (Face by face, each face waited for its square roots, and
     /// the per-face values went through memory between calls.)
+    #[inline(always)]
     fn measure<E: ExpectedNormals>(&self, sample: &Sample<'_>, expected: E) -> FrameMetrics {
         let (apex, linear_apex) = (
             vertex_centroid(sample.positions),
@@ -241,6 +253,24 @@ impl Metrics {
             flipped,
             residual: sample.residual,
         }
+    }
+}
+
+/// [`Metrics::measure`] as a [`pulp::WithSimd`] operation: pulp calls it from a function
+/// compiled for the processor's SIMD level, and since it and everything it calls per face are
+/// `#[inline(always)]`, they are compiled for that level too.
+struct Measure<'a, E> {
+    metrics: &'a Metrics,
+    sample: &'a Sample<'a>,
+    expected: E,
+}
+
+impl<E: ExpectedNormals> pulp::WithSimd for Measure<'_, E> {
+    type Output = FrameMetrics;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> FrameMetrics {
+        self.metrics.measure(self.sample, self.expected)
     }
 }
 
