@@ -10,6 +10,18 @@
 //! gradient field, [`Expected::Field`]); [`Metrics::new`], once per run; the linear blend the
 //! metrics need (`Interpolator::linear_positions`); one Poisson frame alone; per frame in a
 //! batch of 16; and the metrics as a share of the batched frame.
+//!
+//! On the two-core development machine, shared with another engineer's builds (load 2.1–2.6),
+//! five runs at 25k and two at 100k:
+//!
+//! | vertices | faces | metrics ms | setup ms | linear blend ms | 1 frame ms | per frame in batch of 16 ms | metrics / batched frame |
+//! |---:|---:|---:|---:|---:|---:|---:|---:|
+//! | 24964 | 49928 | 0.77–1.25 | 0.61–1.13 | 0.03–0.06 | 5.5–8.6 | 4.2–6.6 | 18–26 % |
+//! | 99856 | 199712 | 3.5–4.0 | 4.2–4.6 | 0.25 | 26.9–27.7 | 17.4–17.5 | 20–23 % |
+//!
+//! Before the one-pass metrics (seven passes, a Jacobian and a tangent basis per face, the
+//! field normals as a separate vector) the same runs gave 3.8–5.1 ms plus 0.7–1.1 ms for the
+//! field normals at 25k, and 16.5 plus 2.7 ms at 100k.
 
 use std::time::Instant;
 

@@ -65,8 +65,9 @@ pub struct Sample<'a> {
     pub residual: f64,
 }
 
-/// Faces that [`Metrics::frame`] takes at a time (a multiple of every vector width).
-const CHUNK: usize = 32;
+/// Faces that [`Metrics::frame`] takes at a time: a multiple of every vector width. 16 was
+/// faster than 8, 32, 64 and 128 on the benchmark torus (by 10–25 % at 25k and 100k vertices).
+const CHUNK: usize = 16;
 
 /// What [`Metrics`] keeps of [`CHUNK`] consecutive domain faces, by entry (`[i]` is face `i` of
 /// the chunk), so that a loop over the faces of a chunk runs on vector registers.
@@ -130,8 +131,9 @@ impl DomainChunk {
 }
 
 /// The metrics of a morph on one domain mesh: built once per domain from its geometry (what
-/// every frame needs of each face: corners, area, normal, [`TangentMap`]), it measures frames
-/// with [`Metrics::frame`] (`&self`, from any number of threads).
+/// every frame needs of each face: corners, area, normal, and the Jacobian on the face's
+/// tangent plane as four constants on the frame's edges), it measures frames with
+/// [`Metrics::frame`] (`&self`, from any number of threads).
 #[derive(Debug, Clone)]
 pub struct Metrics {
     chunks: Vec<DomainChunk>,
@@ -196,9 +198,11 @@ impl Metrics {
     ///
     /// A chunk of faces goes in three loops: the corners are copied from the positions, by
     /// coordinate; everything per face is computed, entry by entry, in a loop without branches
-    /// that runs on vector registers, square roots and divisions included; the results are
-    /// added up in face order. (Face by face, each face waited for its square roots, and
-    /// the per-face values went through memory between calls.)
+    /// that runs on vector registers, square roots and divisions included (four faces at a time
+    /// with AVX2, where a loop of whole faces would wait for each face's square roots); the
+    /// results are added up in face order, so the sums are those of the public functions. The
+    /// copy is about a third of the instructions (callgrind, 25k vertices: 145 per face in
+    /// all), the vector loop less than half.
     #[inline(always)]
     fn measure<E: ExpectedNormals>(&self, sample: &Sample<'_>, expected: E) -> FrameMetrics {
         let (apex, linear_apex) = (

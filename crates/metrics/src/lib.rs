@@ -31,8 +31,16 @@
 //! corners, area and normal, and the Jacobian on its tangent plane as four constants on the
 //! frame's edges); [`Metrics::frame`] is then one pass over the faces, a chunk of them at a
 //! time, that computes each face's edges once for the volume, the area, the distortion and the
-//! flip test, and the expected normal of a field face by face, without storing it.
-//! `benches/metrics.rs` measures it.
+//! flip test, and the expected normal of a field face by face, without storing it, on vector
+//! registers (AVX2 where the processor has it). `benches/metrics.rs` measures it. On the
+//! two-core development machine, shared with another engineer's builds (load 2.1–2.6), at 25k
+//! vertices (50k faces) a frame's metrics with the field's normals took 0.77–1.25 ms (median
+//! of 9, five runs), against 3.8–5.1 ms plus 0.7–1.1 ms for the field normals before, and
+//! 3.5–4.0 ms at 100k (16.5 plus 2.7 before): a fifth of a frame in a batch of 16 (4.2–6.6 ms
+//! and 17.5 ms there), where it was most of one. About 145 instructions per face (callgrind):
+//! a third copy the corners for the vector loop, less than half are the vector loop. In
+//! `psi run configs/heads.toml --threads 1` (11k vertices, 61 frames) the metrics are now
+//! within the run-to-run noise of the CPU time.
 //!
 //! The plot is drawn by plotters without its system-font backend (font-kit, fontconfig,
 //! freetype): the labels are rasterised by `ab_glyph` from DejaVu Sans, which the `dejavu`

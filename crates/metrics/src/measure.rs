@@ -168,8 +168,9 @@ fn tangent_basis(n: DVec3) -> (DVec3, DVec3) {
 /// `[[a, b], [b, c]]` with `σ1² + σ2² = a + c`, `σ1 σ2 = √(ac − b²)` and
 /// `(σ1² − σ2²)² = (a − c)² + 4b²`, so `d² = ((a − c)² + 4b²) / (2 (a + c) (a + c + 2 σ1 σ2))`.
 /// That form has no cancellation: a similarity gives a few ulps, not `√ε`. ([`distortion`] and
-/// [`crate::Metrics`] get `J t1, J t2` from the frame's edges instead of a Jacobian, see
-/// [`TangentMap`].)
+/// [`crate::Metrics`] get `J t1 = α1 e1 + α2 e2` and `J t2 = β1 e1 + β2 e2` from the frame's
+/// edges `e1 = x1 − x0`, `e2 = x2 − x0`, with constants `α_c = ∇φ_c · t1`, `β_c = ∇φ_c · t2`
+/// of the domain face, instead of a Jacobian, and `σ1 σ2 = |α1 β2 − α2 β1| |e1 × e2|`.)
 pub fn face_distortion(jacobian: DMat3, normal: DVec3) -> f64 {
     let (t1, t2) = tangent_basis(normal);
     let [a, b, c] = gram(jacobian * t1, jacobian * t2);
