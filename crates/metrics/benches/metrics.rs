@@ -5,16 +5,29 @@
 //! runs on one thread. The pair is the one of psi-morph's `interpolate` bench: a torus and the
 //! same torus twisted about the x axis.
 //!
-//! Columns: vertices; faces; [`Metrics::frame`] (volume and area of the frame and of the linear
-//! blend, distortion, flips); the linear blend the metrics need
-//! (`Interpolator::linear_positions`); one Poisson frame alone; per frame in a batch of 16,
-//! without and with the expected normals the metrics need (`Interpolator::frames_with_normals`);
-//! and the metrics with those normals as a share of the batched frame.
+//! Columns: vertices; faces; [`Metrics::frame`] as the pipeline calls it (volume and area of the
+//! frame and of the linear blend, distortion, flips against the normals of the frame's target
+//! gradient field, [`Expected::Normals`]); [`Metrics::new`], once per run; the linear blend the
+//! metrics need (`Interpolator::linear_positions`); one Poisson frame alone; per frame in a
+//! batch of 16, without and with the expected normals (`Interpolator::frames_with_normals`);
+//! and the metrics with those normals' cost as a share of the batched frame.
+//!
+//! On the two-core development machine, shared with another engineer's builds (load 2.1–2.6),
+//! five runs at 25k and two at 100k:
+//!
+//! | vertices | faces | metrics ms | setup ms | linear blend ms | 1 frame ms | per frame in batch of 16 ms | metrics / batched frame |
+//! |---:|---:|---:|---:|---:|---:|---:|---:|
+//! | 24964 | 49928 | 0.77–1.25 | 0.61–1.13 | 0.03–0.06 | 5.5–8.6 | 4.2–6.6 | 18–26 % |
+//! | 99856 | 199712 | 3.5–4.0 | 4.2–4.6 | 0.25 | 26.9–27.7 | 17.4–17.5 | 20–23 % |
+//!
+//! Before the one-pass metrics (seven passes, a Jacobian and a tangent basis per face, the
+//! field normals as a separate vector) the same runs gave 3.8–5.1 ms plus 0.7–1.1 ms for the
+//! field normals at 25k, and 16.5 plus 2.7 ms at 100k.
 
 use std::time::Instant;
 
 use psi_mesh::shapes;
-use psi_metrics::{Metrics, Sample};
+use psi_metrics::{Expected, Metrics, Sample};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 
 const BATCH: usize = 16;
@@ -39,9 +52,9 @@ fn main() {
         .collect();
     let sizes = if args.is_empty() { vec![25, 100] } else { args };
     println!(
-        "| vertices | faces | metrics ms | linear blend ms | 1 frame ms | per frame in batch of {BATCH} ms | the same with expected normals ms | metrics / batched frame |"
+        "| vertices | faces | metrics ms | setup ms | linear blend ms | 1 frame ms | per frame in batch of {BATCH} ms | the same with expected normals ms | metrics / batched frame |"
     );
-    println!("|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for k in sizes {
         let (a, b) = shapes::twisted_torus(k * 1000);
         let interp = Interpolator::new(
@@ -65,16 +78,19 @@ fn main() {
             .expect("frame");
         let frame = frames.remove(0);
         let geometry = interp.geometry();
+        let runs = 9;
+        let setup = median_ms(runs, || {
+            std::hint::black_box(Metrics::new(geometry, a.faces()));
+        });
         let metrics = Metrics::new(geometry, a.faces());
         let sample = Sample {
             frame: 0,
             t: 0.37,
             positions: &frame.positions,
             linear: &frame.linear,
-            expected_normals: frame.normals.as_deref().expect("normals were asked for"),
+            expected: Expected::Normals(frame.normals.as_deref().expect("normals were asked for")),
             residual: frame.stats.residual,
         };
-        let runs = 9;
         let measure = median_ms(runs, || {
             std::hint::black_box(metrics.frame(&sample));
         });
@@ -82,22 +98,27 @@ fn main() {
             std::hint::black_box(interp.linear_positions(&spec));
         });
         let one = median_ms(5, || {
-            interp.frame(&spec).expect("frame");
+            interp.recycle(interp.frame(&spec).expect("frame"));
         });
         let specs: Vec<FrameSpec> = (0..BATCH)
             .map(|i| FrameSpec::pair(0, 1, i as f64 / (BATCH - 1) as f64))
             .collect();
         let batch = median_ms(3, || {
-            interp.frames(&specs).expect("frames");
+            for frame in interp.frames(&specs).expect("frames") {
+                interp.recycle(frame);
+            }
         }) / BATCH as f64;
         let with_normals = median_ms(3, || {
-            interp.frames_with_normals(&specs).expect("frames");
+            for frame in interp.frames_with_normals(&specs).expect("frames") {
+                interp.recycle(frame);
+            }
         }) / BATCH as f64;
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} % |",
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} % |",
             a.vertex_count(),
             a.face_count(),
             measure,
+            setup,
             blend,
             one,
             batch,
