@@ -35,6 +35,9 @@ pub(crate) struct PairLane<'a> {
     pub target_terms: &'a [[DVec3; 3]],
     /// The frame's transition values.
     pub h: &'a Transition,
+    /// Per face, [`normal_terms`] of the source face's normal and the pair's stretch, for the
+    /// expected normals (empty when they are not asked for).
+    pub normal_terms: &'a [[DVec3; 3]],
     /// The source model (for the expected normals).
     pub source: &'a TriMesh,
     /// The target model (for the expected normals of faces without a transform).
@@ -74,7 +77,7 @@ impl<B: Sums + ?Sized> WithSimd4 for PairPanel<'_, B> {
             let h = face.h;
             let (sin, cos) = sin_cos(simd, simd.mul(h, face.half));
             let rotation = Rotation {
-                q: face.axis.map(|a| simd.mul(a, sin)),
+                q: each(face.axis, |a| simd.mul(a, sin)),
                 w: cos,
             };
             let stretch = face.stretch;
@@ -116,6 +119,10 @@ impl<B: Sums + ?Sized> WithSimd4 for PairPanel<'_, B> {
                     face: &face,
                     h,
                     rotation: &rotation,
+                    shared: panel
+                        .shared
+                        .as_ref()
+                        .filter(|_| face.live.iter().any(|&l| l)),
                 };
                 expected_normals(simd, geometry, &lanes, &cut, normals);
             }
@@ -246,7 +253,7 @@ impl<S: Simd4> Face<S> {
             panel.live
         };
         let mask = simd.eq(
-            simd.load(live.map(|live| if live { 1.0 } else { 0.0 })),
+            simd.load(each(live, |live| if live { 1.0 } else { 0.0 })),
             simd.splat(1.0),
         );
         let h = panel.h.unwrap_or_else(|| {
@@ -269,11 +276,11 @@ impl<S: Simd4> Face<S> {
             Some(lane) if live.iter().any(|&l| l) => {
                 let [x, y, z, half] = lane.transforms.axis(f);
                 let term = &lane.source_terms[f];
-                face.axis = [x, y, z].map(|a| simd.splat(a));
+                face.axis = each([x, y, z], |a| simd.splat(a));
                 face.half = simd.splat(half);
-                face.stretch = lane.transforms.stretches()[f]
-                    .to_cols_array()
-                    .map(|s| simd.splat(s));
+                face.stretch = each(lane.transforms.stretches()[f].to_cols_array(), |s| {
+                    simd.splat(s)
+                });
                 face.term =
                     std::array::from_fn(|c| std::array::from_fn(|k| simd.splat(term[c][k])));
             }
@@ -299,10 +306,10 @@ impl<S: Simd4> Face<S> {
                         }
                     }
                 }
-                face.axis = [axes[0], axes[1], axes[2]].map(|a| simd.load(a));
+                face.axis = each([axes[0], axes[1], axes[2]], |a| simd.load(a));
                 face.half = simd.load(axes[3]);
-                face.stretch = stretch.map(|s| simd.load(s));
-                face.term = term.map(|t| t.map(|t| simd.load(t)));
+                face.stretch = each(stretch, |s| simd.load(s));
+                face.term = each(term, |t| each(t, |t| simd.load(t)));
             }
         }
         face
@@ -319,7 +326,7 @@ impl<S: Simd4> Rotation<S> {
     /// `R v = v + w t + q × t` with `t = 2 q × v`.
     #[inline(always)]
     fn apply(&self, simd: S, v: [S::V; 3]) -> [S::V; 3] {
-        let t = cross(simd, self.q, v).map(|t| simd.add(t, t));
+        let t = each(cross(simd, self.q, v), |t| simd.add(t, t));
         let qt = cross(simd, self.q, t);
         std::array::from_fn(|k| simd.add(simd.fma(self.w, t[k], v[k]), qt[k]))
     }
@@ -332,6 +339,8 @@ struct Cut<'a, S: Simd4> {
     face: &'a Face<S>,
     h: S::V,
     rotation: &'a Rotation<S>,
+    /// The pair of every lane, when they share one (see [`Panel`]) and the face is live.
+    shared: Option<&'a PairLane<'a>>,
 }
 
 /// The expected normals of face `f` for every `Some` lane: the direction `G t1 × G t2` of the
@@ -357,6 +366,7 @@ fn expected_normals<S: Simd4>(
         face,
         h,
         rotation,
+        shared,
     } = *cut;
     if !geometry.is_active(f) {
         for (l, lane) in lanes.iter().enumerate() {
@@ -366,32 +376,32 @@ fn expected_normals<S: Simd4>(
         }
         return;
     }
-    let mut a = [[0.0; N]; 3];
-    let mut between = [[0.0; N]; 3];
-    let mut c = [[0.0; N]; 3];
-    for (l, lane) in lanes.iter().enumerate() {
-        let Some(lane) = lane.filter(|_| face.live[l]) else {
-            continue;
-        };
-        let n = lane.source.face_cross(f);
-        let s = lane.transforms.stretches()[f];
-        let trace = s.x_axis.x + s.y_axis.y + s.z_axis.z;
-        let terms = [n, trace * n - s * n, cofactor_times(s, n)];
-        for k in 0..3 {
-            (a[k][l], between[k][l], c[k][l]) = (terms[0][k], terms[1][k], terms[2][k]);
+    let terms = |lane: &PairLane<'_>| lane.normal_terms[f];
+    let [a, between, c]: [[S::V; 3]; 3] = match shared {
+        // Every lane's pair is the same: its terms once, in every lane.
+        Some(lane) => each(terms(lane), |t| each(t.to_array(), |t| simd.splat(t))),
+        None => {
+            let mut lanes_terms = [[[0.0; N]; 3]; 3];
+            for (l, lane) in lanes.iter().enumerate() {
+                let Some(lane) = lane.filter(|_| face.live[l]) else {
+                    continue;
+                };
+                for (to, term) in lanes_terms.iter_mut().zip(terms(&lane)) {
+                    for k in 0..3 {
+                        to[k][l] = term[k];
+                    }
+                }
+            }
+            each(lanes_terms, |t| each(t, |t| simd.load(t)))
         }
-    }
+    };
     let k = simd.sub(simd.splat(1.0), h);
     let (kk, kh, hh) = (simd.mul(k, k), simd.mul(k, h), simd.mul(h, h));
     let m = std::array::from_fn(|i| {
-        let quadratic = simd.mul(hh, simd.load(c[i]));
-        simd.fma(
-            kk,
-            simd.load(a[i]),
-            simd.fma(kh, simd.load(between[i]), quadratic),
-        )
+        let quadratic = simd.mul(hh, c[i]);
+        simd.fma(kk, a[i], simd.fma(kh, between[i], quadratic))
     });
-    let rotated = rotation.apply(simd, m).map(|v| simd.store(v));
+    let rotated = each(rotation.apply(simd, m), |v| simd.store(v));
     for (l, lane) in lanes.iter().enumerate() {
         let Some(lane) = lane else { continue };
         normals[l][f] = if face.live[l] {
@@ -405,11 +415,25 @@ fn expected_normals<S: Simd4>(
     }
 }
 
+/// What the expected normal of a face needs whatever `h` is: `n_s`, `tr S · n_s − S n_s` and
+/// `cof(S) n_s`, for the source face's normal (of any length) `n_s` and the pair's stretch `S`
+/// (see [`expected_normals`]).
+pub(crate) fn normal_terms(n: DVec3, s: DMat3) -> [DVec3; 3] {
+    let trace = s.x_axis.x + s.y_axis.y + s.z_axis.z;
+    [n, trace * n - s * n, cofactor_times(s, n)]
+}
+
 /// `cof(G) n`, where `cof(G) (u × v) = (G u) × (G v)`: the image of a face of normal `n` under
 /// `G` is spanned by `G t1, G t2` and oriented along `cof(G) n` (for a tangent basis with
 /// `t1 × t2 = n`). The columns of `cof(G)` are `g2 × g3, g3 × g1, g1 × g2`.
 pub(crate) fn cofactor_times(g: DMat3, n: DVec3) -> DVec3 {
     n.x * g.y_axis.cross(g.z_axis) + n.y * g.z_axis.cross(g.x_axis) + n.z * g.x_axis.cross(g.y_axis)
+}
+
+/// `[f(a[0]), f(a[1]), …]`, as `<[T; K]>::map`, which the compiler left out of line here.
+#[inline(always)]
+fn each<T: Copy, U, const K: usize>(a: [T; K], f: impl Fn(T) -> U) -> [U; K] {
+    std::array::from_fn(|i| f(a[i]))
 }
 
 #[inline(always)]

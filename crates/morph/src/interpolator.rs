@@ -255,6 +255,9 @@ pub struct Interpolator {
     solver: Option<Arc<PoissonSolver>>,
     corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     transforms: Vec<OnceLock<FaceTransforms>>,
+    /// Per pair, what the expected normals need of each face whatever `h` is (computed on first
+    /// use, see [`PairLane::normal_terms`]).
+    normal_terms: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     warnings: Vec<String>,
     /// The right-hand-side buffers of earlier calls, for reuse.
     scratch: ScratchPool,
@@ -383,6 +386,7 @@ impl Interpolator {
             .collect();
         Ok(Self {
             corners,
+            normal_terms: (0..k * k).map(|_| OnceLock::new()).collect(),
             transforms,
             options: options.clone(),
             models,
@@ -744,8 +748,11 @@ impl Interpolator {
                 normals
             }));
         }
-        let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] =
-            std::array::from_fn(|l| specs.get(l).and_then(|spec| self.pair_lane(spec)));
+        let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] = std::array::from_fn(|l| {
+            specs
+                .get(l)
+                .and_then(|spec| self.pair_lane(spec, keep_normals))
+        });
         if lanes.iter().any(Option::is_some) {
             // One frame alone: lane 0 only.
             let first_lane_only = specs.len() == 1;
@@ -766,8 +773,21 @@ impl Interpolator {
         normals
     }
 
-    /// What [`PairPanel`] needs of a spec that is a two-model morph without an edit.
-    fn pair_lane<'a>(&'a self, spec: &'a FrameSpec) -> Option<PairLane<'a>> {
+    /// The terms of [`PairLane::normal_terms`] of pair `s → t` (computed on first use).
+    fn normal_terms(&self, s: usize, t: usize) -> &[[DVec3; 3]] {
+        let k = self.models.len();
+        self.normal_terms[s * k + t].get_or_init(|| {
+            let source = &self.models[s].mesh;
+            let pair = self.pair(s, t);
+            (0..source.face_count())
+                .map(|f| crate::assembly::normal_terms(source.face_cross(f), pair.stretches()[f]))
+                .collect()
+        })
+    }
+
+    /// What [`PairPanel`] needs of a spec that is a two-model morph without an edit (the
+    /// normal terms only `with_normals`).
+    fn pair_lane<'a>(&'a self, spec: &'a FrameSpec, with_normals: bool) -> Option<PairLane<'a>> {
         let Mix::Pair { source, target, h } = &spec.mix else {
             return None;
         };
@@ -775,6 +795,11 @@ impl Interpolator {
             return None;
         }
         Some(PairLane {
+            normal_terms: if with_normals {
+                self.normal_terms(*source, *target)
+            } else {
+                &[]
+            },
             transforms: self.pair(*source, *target),
             source_terms: self.corner_field(*source),
             target_terms: self.corner_field(*target),
@@ -975,7 +1000,9 @@ mod tests {
                 let panel = PairPanel {
                     geometry: &interp.geometry,
                     faces: interp.models[0].mesh.faces(),
-                    lanes: std::array::from_fn(|l| specs.get(l).and_then(|s| interp.pair_lane(s))),
+                    lanes: std::array::from_fn(|l| {
+                        specs.get(l).and_then(|s| interp.pair_lane(s, true))
+                    }),
                     b: &mut b[..],
                     normals: Some(&mut normals),
                 };
