@@ -46,7 +46,7 @@ pub(crate) struct PairLane<'a> {
 
 /// Adds the right-hand sides of the two-model frames of a panel to `b` (lane `l` for frame
 /// `l`; lanes that are `None` are left untouched) and, when asked, writes their expected
-/// normals. Run it with [`crate::simd4::dispatch`].
+/// normals. Run it with [`PairPanel::dispatch`].
 pub(crate) struct PairPanel<'a, B: Sums + ?Sized> {
     /// The domain's per-face geometry.
     pub geometry: &'a FaceGeometry,
@@ -58,6 +58,13 @@ pub(crate) struct PairPanel<'a, B: Sums + ?Sized> {
     pub b: &'a mut B,
     /// Per lane, when asked: one expected normal per face, to be written for the `Some` lanes.
     pub normals: Option<&'a mut [Vec<DVec3>]>,
+}
+
+impl<B: Sums + ?Sized> PairPanel<'_, B> {
+    /// Runs the panel with the best [`Simd4`] of this CPU, lane 0 only when `B` keeps no other.
+    pub(crate) fn dispatch(self) {
+        crate::simd4::dispatch(self, B::FIRST_LANE_ONLY);
+    }
 }
 
 impl<B: Sums + ?Sized> WithSimd4 for PairPanel<'_, B> {
@@ -132,6 +139,8 @@ impl<B: Sums + ?Sized> WithSimd4 for PairPanel<'_, B> {
 
 /// Where the right-hand sides of a panel are added up.
 pub(crate) trait Sums {
+    /// True when only lane 0 is kept, so that only lane 0 needs computing.
+    const FIRST_LANE_ONLY: bool;
     /// Adds `value` to vertex `v`'s sums in the lanes `live` holds.
     fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]);
     /// Adds `value` to vertex `v`'s sum in lane `l`.
@@ -140,6 +149,8 @@ pub(crate) trait Sums {
 
 /// Every lane, side by side: the layout of [`psi_ops::PoissonSolver::solve_panel`].
 impl Sums for [Lanes] {
+    const FIRST_LANE_ONLY: bool = false;
+
     #[inline(always)]
     fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
         let out = &mut self[v];
@@ -160,6 +171,8 @@ impl Sums for [Lanes] {
 /// Lane 0 alone, one vector per vertex (a panel of one frame): a quarter of the memory of
 /// [`Lanes`], and the same sums.
 impl Sums for [DVec3] {
+    const FIRST_LANE_ONLY: bool = true;
+
     #[inline(always)]
     fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
         let out = &mut self[v];
@@ -458,11 +471,11 @@ mod tests {
     fn cofactor_of_a_stretch_blend_is_quadratic_in_h() {
         let s = DMat3::from_cols_array(&[1.2, 0.1, -0.3, 0.1, 0.8, 0.2, -0.3, 0.2, 1.5]);
         let n = DVec3::new(0.2, -0.5, 0.9);
-        let trace = 1.2 + 0.8 + 1.5;
+        let [a, between, c] = normal_terms(n, s);
         for h in [0.0, 0.25, 0.7, 1.0, 1.6] {
             let m = DMat3::IDENTITY * (1.0 - h) + s * h;
             let k = 1.0 - h;
-            let quadratic = k * k * n + k * h * (trace * n - s * n) + h * h * cofactor_times(s, n);
+            let quadratic = k * k * a + k * h * between + h * h * c;
             assert!((cofactor_times(m, n) - quadratic).length() < 1e-13);
         }
     }

@@ -754,16 +754,14 @@ impl Interpolator {
                 .and_then(|spec| self.pair_lane(spec, keep_normals))
         });
         if lanes.iter().any(Option::is_some) {
-            // One frame alone: lane 0 only.
-            let first_lane_only = specs.len() == 1;
-            let panel = PairPanel {
+            PairPanel {
                 geometry: &self.geometry,
                 faces,
                 lanes,
                 b,
                 normals: keep_normals.then_some(&mut normals[..]),
-            };
-            crate::simd4::dispatch(panel, first_lane_only);
+            }
+            .dispatch();
         }
         for (l, spec) in specs.iter().enumerate() {
             if lanes[l].is_none() {
@@ -1007,7 +1005,7 @@ mod tests {
                     normals: Some(&mut normals),
                 };
                 if simd {
-                    crate::simd4::dispatch(panel, false);
+                    panel.dispatch();
                 } else {
                     crate::simd4::WithSimd4::run(panel, crate::simd4::Portable);
                 }

@@ -4,8 +4,7 @@
 //! [`Simd4`] is the handful of lane-wise operations the panel assembly needs. It has three
 //! implementations with the same results bit for bit: AVX2 + FMA registers through
 //! [`pulp::x86::V3`] (one instruction per operation), plain arrays ([`Portable`]) for other
-//! CPUs, and [`FirstLane`], which computes only lane 0 (for a panel of one frame, a quarter of
-//! the work). Every operation is IEEE-exact per lane (additions, products, fused multiply-adds,
+//! CPUs, and [`FirstLane`], which computes only lane 0 (for a frame alone). Every operation is IEEE-exact per lane (additions, products, fused multiply-adds,
 //! rounding to the nearest integer, comparisons, selection), so a lane's value never depends on
 //! the implementation or on the other lanes.
 
@@ -250,8 +249,9 @@ const REDUCTION_LIMIT: f64 = 1e6;
 /// `(sin x, cos x)` in every lane: the argument reduced to `|r| ≤ π/4` by the nearest multiple
 /// `n` of `π/2` (in two parts, with fused multiply-adds: an error of about one unit in the last
 /// place of `r`), then musl's polynomial kernels `__sin` and `__cos` (the ones `libm::sincos`
-/// uses) and the quadrant `n mod 4`, all branch-free. Within a few units in the last place of
-/// `libm::sincos`, and exact at 0: `sin 0 = 0`, `cos 0 = 1`.
+/// uses) and the quadrant `n mod 4`, all branch-free. Within `4 ε` (absolute) of
+/// `libm::sincos` on the tested arguments (up to `|x| ≈ 27`), and exact at 0: `sin 0 = 0`,
+/// `cos 0 = 1`.
 #[inline(always)]
 pub(crate) fn sin_cos<S: Simd4>(simd: S, x: S::V) -> (S::V, S::V) {
     const PIO2_HI: f64 = std::f64::consts::FRAC_PI_2;

@@ -339,8 +339,8 @@ impl PoissonSolver {
 
     /// Solves `L X = B` for the frames of one panel (at most [`FRAMES_PER_PANEL`]), whose
     /// right-hand sides are given side by side: `b[v][c][f]` is coordinate `c` of vertex `v` in
-    /// frame `f` (lanes past `x.len()` are ignored). This is the layout a frame's assembly
-    /// fills without a copy per frame, and the one [`PoissonSolver::solve`] converts to.
+    /// frame `f` (lanes past `x.len()` are ignored). This is the layout the assembly of several
+    /// frames fills with whole SIMD vectors, one lane per frame.
     ///
     /// `x` is as for [`PoissonSolver::solve`]. With Cholesky the frames go through the factor in
     /// one pass, and each frame's result is the same bits in any lane and with any number of
@@ -712,7 +712,7 @@ impl PoissonSolver {
 }
 
 /// [`PoissonSolver::scaled_residuals`] as a [`pulp::WithSimd`], so that its loops are compiled
-/// (and vectorised by the compiler) for the CPU's SIMD level; the operations are the same
+/// for the CPU's SIMD level (the compiler picks the instructions); the operations are the same
 /// products and differences either way, so the bits do not change.
 struct Residuals<'a, const F: usize, B: Rhs + ?Sized> {
     solver: &'a PoissonSolver,
