@@ -6,7 +6,10 @@
 //!
 //! `R(h ω_T) (c + h (S_T c − c))`,
 //!
-//! a rotated vector rather than a product of matrices. [`PairPanel`] computes that for up to
+//! a rotated vector rather than a product of matrices. The corner terms of a face sum to zero
+//! (the hat gradients do), so the third corner's value is minus the sum of the other two, and
+//! the part that does not depend on `h`, `S_T c − c`, is computed once per pair ([`PairFace`]).
+//! [`PairPanel`] computes that for up to
 //! [`FRAMES_PER_PANEL`] frames at once, face by face: every value of a frame lives in one lane
 //! of a [`Simd4`] vector (an AVX2 register where the CPU has one), the lanes go through the same
 //! operations, and the results land in the [`Lanes`] layout the solver reads. The sine and
@@ -24,12 +27,43 @@ use crate::simd4::{Simd4, WithSimd4, sin_cos};
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
 
+/// What the panel assembly reads of one face of a pair whatever `h` is, in one record of two
+/// cache lines: the rotation's unit axis and half angle, and for the first two corners the
+/// source model's term `c` and `S c − c` (the third corner's are minus the sums of these).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(crate) struct PairFace {
+    /// `[â, θ/2]` ([`FaceTransforms::axis`]).
+    axis: [f64; 4],
+    /// The corner terms `c_1, c_2`.
+    term: [[f64; 3]; 2],
+    /// `S c_1 − c_1, S c_2 − c_2`.
+    delta: [[f64; 3]; 2],
+}
+
+impl PairFace {
+    /// The record of face `f` of `transforms`, whose source model has the corner terms `terms`.
+    pub(crate) fn new(transforms: &FaceTransforms, f: usize, terms: &[DVec3; 3]) -> Self {
+        let s = transforms.stretches()[f];
+        Self {
+            axis: transforms.axis(f),
+            term: [terms[0].to_array(), terms[1].to_array()],
+            delta: [
+                (s * terms[0] - terms[0]).to_array(),
+                (s * terms[1] - terms[1]).to_array(),
+            ],
+        }
+    }
+}
+
 /// What [`PairPanel`] needs of one frame that is a two-model morph (without an edit).
 #[derive(Clone, Copy)]
 pub(crate) struct PairLane<'a> {
     /// The transforms from the source model to the target model.
     pub transforms: &'a FaceTransforms,
-    /// Corner terms of the source model.
+    /// The pair's [`PairFace`] records.
+    pub faces: &'a [PairFace],
+    /// Corner terms of the source model (for faces without a transform).
     pub source_terms: &'a [[DVec3; 3]],
     /// Corner terms of the target model (for faces without a transform).
     pub target_terms: &'a [[DVec3; 3]],
@@ -87,27 +121,16 @@ impl<B: Sums + ?Sized> WithSimd4 for PairPanel<'_, B> {
                 q: each(face.axis, |a| simd.mul(a, sin)),
                 w: cos,
             };
-            let stretch = face.stretch;
-            for (c, &v) in tri.iter().enumerate() {
-                let term = face.term[c];
-                // (1 − h) t + h S t = t + h (S t − t).
-                let value = rotation.apply(
-                    simd,
-                    std::array::from_fn(|row| {
-                        let st = simd.fma(
-                            stretch[row],
-                            term[0],
-                            simd.fma(
-                                stretch[3 + row],
-                                term[1],
-                                simd.mul(stretch[6 + row], term[2]),
-                            ),
-                        );
-                        simd.fma(h, simd.sub(st, term[row]), term[row])
-                    }),
-                );
-                b.add(simd, v as usize, live, value);
+            // (1 − h) c + h S c = c + h (S c − c), for two corners; the third is minus their sum.
+            let first = rotation.apply(simd, blend(simd, h, face.term[0], face.delta[0]));
+            let second = rotation.apply(simd, blend(simd, h, face.term[1], face.delta[1]));
+            let mut third = first;
+            for k in 0..3 {
+                third[k] = simd.neg(simd.add(first[k], second[k]));
             }
+            b.add(simd, tri[0] as usize, live, first);
+            b.add(simd, tri[1] as usize, live, second);
+            b.add(simd, tri[2] as usize, live, third);
             // Faces without a transform (degenerate in the source) blend their Jacobians.
             for (l, lane) in lanes.iter().enumerate().filter(|_| panel.singular) {
                 if let Some(lane) = lane.filter(|lane| lane.transforms.is_singular(f)) {
@@ -192,8 +215,8 @@ impl Sums for [DVec3] {
 /// What is the same for every face of a panel.
 struct Panel<'a, S: Simd4> {
     lanes: &'a [Option<PairLane<'a>>; N],
-    /// The lane every lane's pair equals (the same transforms and source terms), if there is
-    /// one: the face's values are then read once and broadcast.
+    /// The lane every lane's pair equals (the same face records), if there is one: the face's
+    /// values are then read once and broadcast.
     shared: Option<PairLane<'a>>,
     /// Whether some lane's pair has faces without a transform.
     singular: bool,
@@ -217,10 +240,10 @@ impl<'a, S: Simd4> Panel<'a, S> {
             }
         }
         let shared = lanes.iter().flatten().next().filter(|first| {
-            lanes.iter().flatten().all(|lane| {
-                std::ptr::eq(lane.transforms, first.transforms)
-                    && std::ptr::eq(lane.source_terms, first.source_terms)
-            })
+            lanes
+                .iter()
+                .flatten()
+                .all(|lane| std::ptr::eq(lane.faces, first.faces))
         });
         Self {
             lanes,
@@ -248,10 +271,10 @@ struct Face<S: Simd4> {
     axis: [S::V; 3],
     /// Half the rotation angle.
     half: S::V,
-    /// The stretch `S`, column-major.
-    stretch: [S::V; 9],
-    /// The corner terms of the source model: `[corner][coordinate]`.
-    term: [[S::V; 3]; 3],
+    /// The first two corner terms of the source model: `[corner][coordinate]`.
+    term: [[S::V; 3]; 2],
+    /// `S c − c` of the same corners.
+    delta: [[S::V; 3]; 2],
 }
 
 impl<S: Simd4> Face<S> {
@@ -282,47 +305,42 @@ impl<S: Simd4> Face<S> {
             h,
             axis: [zero; 3],
             half: zero,
-            stretch: [zero; 9],
-            term: [[zero; 3]; 3],
+            term: [[zero; 3]; 2],
+            delta: [[zero; 3]; 2],
         };
         match panel.shared {
             Some(lane) if live.iter().any(|&l| l) => {
-                let [x, y, z, half] = lane.transforms.axis(f);
-                let term = &lane.source_terms[f];
+                let record = &lane.faces[f];
+                let [x, y, z, half] = record.axis;
                 face.axis = each([x, y, z], |a| simd.splat(a));
                 face.half = simd.splat(half);
-                face.stretch = each(lane.transforms.stretches()[f].to_cols_array(), |s| {
-                    simd.splat(s)
-                });
-                face.term =
-                    std::array::from_fn(|c| std::array::from_fn(|k| simd.splat(term[c][k])));
+                face.term = each(record.term, |t| each(t, |t| simd.splat(t)));
+                face.delta = each(record.delta, |d| each(d, |d| simd.splat(d)));
             }
             Some(_) => {}
             None => {
                 let mut axes = [[0.0; N]; 4];
-                let mut stretch = [[0.0; N]; 9];
-                let mut term = [[[0.0; N]; 3]; 3];
+                let mut term = [[[0.0; N]; 3]; 2];
+                let mut delta = [[[0.0; N]; 3]; 2];
                 for (l, lane) in lanes.iter().enumerate() {
                     let Some(lane) = lane.filter(|_| live[l]) else {
                         continue;
                     };
-                    for (k, a) in lane.transforms.axis(f).into_iter().enumerate() {
+                    let record = &lane.faces[f];
+                    for (k, a) in record.axis.into_iter().enumerate() {
                         axes[k][l] = a;
                     }
-                    let cols = lane.transforms.stretches()[f].to_cols_array();
-                    for (k, s) in cols.into_iter().enumerate() {
-                        stretch[k][l] = s;
-                    }
-                    for (c, t) in lane.source_terms[f].iter().enumerate() {
+                    for c in 0..2 {
                         for k in 0..3 {
-                            term[c][k][l] = t[k];
+                            term[c][k][l] = record.term[c][k];
+                            delta[c][k][l] = record.delta[c][k];
                         }
                     }
                 }
                 face.axis = each([axes[0], axes[1], axes[2]], |a| simd.load(a));
                 face.half = simd.load(axes[3]);
-                face.stretch = each(stretch, |s| simd.load(s));
                 face.term = each(term, |t| each(t, |t| simd.load(t)));
+                face.delta = each(delta, |d| each(d, |d| simd.load(d)));
             }
         }
         face
@@ -441,6 +459,17 @@ pub(crate) fn normal_terms(n: DVec3, s: DMat3) -> [DVec3; 3] {
 /// `t1 × t2 = n`). The columns of `cof(G)` are `g2 × g3, g3 × g1, g1 × g2`.
 pub(crate) fn cofactor_times(g: DMat3, n: DVec3) -> DVec3 {
     n.x * g.y_axis.cross(g.z_axis) + n.y * g.z_axis.cross(g.x_axis) + n.z * g.x_axis.cross(g.y_axis)
+}
+
+/// `c + h d`. (Written out: as a closure or with `<[T; 3]>::map` the compiler left it out of
+/// line, compiled without FMA, which made the assembly ten times slower.)
+#[inline(always)]
+fn blend<S: Simd4>(simd: S, h: S::V, c: [S::V; 3], d: [S::V; 3]) -> [S::V; 3] {
+    [
+        simd.fma(h, d[0], c[0]),
+        simd.fma(h, d[1], c[1]),
+        simd.fma(h, d[2], c[2]),
+    ]
 }
 
 /// `[f(a[0]), f(a[1]), …]`, as `<[T; K]>::map`, which the compiler left out of line here.

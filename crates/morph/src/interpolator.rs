@@ -10,7 +10,7 @@ use psi_ops::{
 };
 
 use crate::FaceTransforms;
-use crate::assembly::{PairLane, PairPanel, Sums, cofactor_times};
+use crate::assembly::{PairFace, PairLane, PairPanel, Sums, cofactor_times};
 use crate::branches::RotationBranch;
 
 /// How in-between shapes are made.
@@ -253,11 +253,15 @@ pub struct Interpolator {
     options: MorphOptions,
     geometry: Arc<FaceGeometry>,
     solver: Option<Arc<PoissonSolver>>,
+    /// The translation rule of `solver` (empty without one).
+    barycenters: Barycenters,
     corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     transforms: Vec<OnceLock<FaceTransforms>>,
     /// Per pair, what the expected normals need of each face whatever `h` is (computed on first
     /// use, see [`PairLane::normal_terms`]).
     normal_terms: Vec<OnceLock<Vec<[DVec3; 3]>>>,
+    /// Per pair, the [`PairFace`] records of the panel assembly (computed on first use).
+    pair_faces: Vec<OnceLock<Vec<PairFace>>>,
     warnings: Vec<String>,
     /// The right-hand-side buffers of earlier calls, for reuse.
     scratch: ScratchPool,
@@ -385,8 +389,16 @@ impl Interpolator {
             })
             .collect();
         Ok(Self {
+            barycenters: solver.as_deref().map_or(
+                Barycenters {
+                    group: Vec::new(),
+                    sizes: Vec::new(),
+                },
+                Barycenters::new,
+            ),
             corners,
             normal_terms: (0..k * k).map(|_| OnceLock::new()).collect(),
+            pair_faces: (0..k * k).map(|_| OnceLock::new()).collect(),
             transforms,
             options: options.clone(),
             models,
@@ -427,8 +439,9 @@ impl Interpolator {
         &self.warnings
     }
 
-    /// Computes the transforms of the given `(source, target)` model pairs and the divergence
-    /// terms of every model now rather than on first use, and returns warnings about faces that have no
+    /// Computes the transforms of the given `(source, target)` model pairs (with their
+    /// [`PairFace`] records for the Poisson method) and the divergence terms of every model now
+    /// rather than on first use, and returns warnings about faces that have no
     /// transform (degenerate in the source) and are blended linearly.
     pub fn prepare(&self, pairs: &[(usize, usize)]) -> Result<Vec<String>, MorphError> {
         let mut warnings = Vec::new();
@@ -446,6 +459,9 @@ impl Interpolator {
                 .map(|(_, p)| p.rotations());
             let tr = self.pair_after(s, t, before);
             previous = Some((t, tr));
+            if self.solver.is_some() {
+                self.pair_faces(s, t);
+            }
             if !tr.singular_faces().is_empty() {
                 warnings.push(format!(
                     "{} faces are degenerate in '{}' and are blended linearly towards '{}': {}",
@@ -589,8 +605,7 @@ impl Interpolator {
             let stats = stats?;
             let mut normals = normals.into_iter();
             for ((mut positions, linear), stats) in x.into_iter().zip(linear).zip(stats) {
-                translate(solver, &mut positions, &linear);
-                if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
+                if let Some(vertex) = self.barycenters.apply(&mut positions, &linear) {
                     return Err(MorphError::NonFiniteResult { vertex });
                 }
                 frames.push(Frame {
@@ -783,6 +798,18 @@ impl Interpolator {
         })
     }
 
+    /// The [`PairFace`] records of pair `s → t` (computed on first use).
+    fn pair_faces(&self, s: usize, t: usize) -> &[PairFace] {
+        let k = self.models.len();
+        self.pair_faces[s * k + t].get_or_init(|| {
+            let pair = self.pair(s, t);
+            let terms = self.corner_field(s);
+            (0..pair.face_count())
+                .map(|f| PairFace::new(pair, f, &terms[f]))
+                .collect()
+        })
+    }
+
     /// What [`PairPanel`] needs of a spec that is a two-model morph without an edit (the
     /// normal terms only `with_normals`).
     fn pair_lane<'a>(&'a self, spec: &'a FrameSpec, with_normals: bool) -> Option<PairLane<'a>> {
@@ -799,6 +826,7 @@ impl Interpolator {
                 &[]
             },
             transforms: self.pair(*source, *target),
+            faces: self.pair_faces(*source, *target),
             source_terms: self.corner_field(*source),
             target_terms: self.corner_field(*target),
             h,
@@ -917,28 +945,64 @@ impl Interpolator {
     }
 }
 
-/// Applies the barycenter rule to every component that holds no anchor.
-fn translate(solver: &PoissonSolver, positions: &mut [DVec3], linear: &[DVec3]) {
-    let comps = solver.components();
-    let k = comps.count();
-    let mut shift = vec![DVec3::ZERO; k];
-    let mut count = vec![0usize; k];
-    for (v, &c) in comps.labels().iter().enumerate() {
-        if solver.is_used(v) {
-            shift[c as usize] += linear[v] - positions[v];
-            count[c as usize] += 1;
-        }
+/// The barycenter rule, set up once per solver: each component without an anchor is shifted so
+/// that the mean of its used vertices is that of the linear blend (the shift of every vertex
+/// of a component is one sum over the component and one division).
+#[derive(Debug)]
+struct Barycenters {
+    /// Per vertex, the component whose shift it takes: its own when it is used and its
+    /// component has no anchor, else `sizes.len()` (a group whose shift stays zero).
+    group: Vec<u32>,
+    /// Per component, the number of its used vertices.
+    sizes: Vec<usize>,
+}
+
+impl Barycenters {
+    fn new(solver: &PoissonSolver) -> Self {
+        let comps = solver.components();
+        let k = comps.count();
+        let mut sizes = vec![0; k];
+        let group = comps
+            .labels()
+            .iter()
+            .enumerate()
+            .map(|(v, &c)| {
+                if solver.is_used(v) {
+                    sizes[c as usize] += 1;
+                }
+                if solver.is_used(v) && !solver.is_anchored(c as usize) {
+                    c
+                } else {
+                    k as u32
+                }
+            })
+            .collect();
+        Self { group, sizes }
     }
-    // One division per component.
-    for (shift, &count) in shift.iter_mut().zip(&count) {
-        if count > 0 {
-            *shift /= count as f64;
+
+    /// Shifts `positions` by the rule towards `linear` (the frame's linear blend); returns the
+    /// first vertex whose shifted position is not finite, if any.
+    fn apply(&self, positions: &mut [DVec3], linear: &[DVec3]) -> Option<usize> {
+        let mut shift = vec![DVec3::ZERO; self.sizes.len() + 1];
+        for ((&g, l), p) in self.group.iter().zip(linear).zip(positions.iter()) {
+            shift[g as usize] += *l - *p;
         }
-    }
-    for (v, &c) in comps.labels().iter().enumerate() {
-        let c = c as usize;
-        if solver.is_used(v) && !solver.is_anchored(c) {
-            positions[v] += shift[c];
+        // One division per component; the last group is not shifted.
+        for (shift, &size) in shift.iter_mut().zip(&self.sizes) {
+            if size > 0 {
+                *shift /= size as f64;
+            }
+        }
+        shift[self.sizes.len()] = DVec3::ZERO;
+        let mut finite = true;
+        for (&g, p) in self.group.iter().zip(positions.iter_mut()) {
+            *p += shift[g as usize];
+            finite &= p.is_finite();
+        }
+        if finite {
+            None
+        } else {
+            positions.iter().position(|p| !p.is_finite())
         }
     }
 }
