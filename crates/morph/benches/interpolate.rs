@@ -10,8 +10,9 @@
 //! non-zeros; one frame alone (blend + right-hand side + solve + translation, the frame's
 //! buffers given back with `Interpolator::recycle` as the pipeline does); per frame in a
 //! batch of 16 frames (the factor is passed once per `FRAMES_PER_PANEL` frames); of these, the
-//! time in [`psi_ops::PoissonSolver::solve_panel`] alone (one frame, and per frame of the batch
-//! of 16), the rest being the frame's blend, right-hand side and translation; the linear baseline
+//! time in the solver alone ([`psi_ops::PoissonSolver::solve`] for one frame,
+//! [`psi_ops::PoissonSolver::solve_lanes`] per frame of the batch of 16: the calls the
+//! interpolator makes), the rest being the frame's blend, right-hand side and translation; the linear baseline
 //! per frame; and the peak resident memory of the process during that size's set-up and frames
 //! (VmHWM, reset before each size, read before the solve-alone runs).
 //!
@@ -147,12 +148,19 @@ fn main() {
         // The solve overwrites only the free vertices, so `x` can be reused between runs.
         let mut x = vec![start.clone()];
         let solve_one = time_ms(runs, || {
-            solver.solve_panel(&lanes, &mut x).expect("solve");
+            solver
+                .solve(std::slice::from_ref(&rhs), &mut x)
+                .expect("solve");
         });
-        let mut x = vec![start; FRAMES_PER_PANEL];
+        let mut x: Vec<Lanes> = start
+            .iter()
+            .map(|p| p.to_array().map(|c| [c; FRAMES_PER_PANEL]))
+            .collect();
         let solve_batch = time_ms(runs.min(5).max(runs / 4), || {
             for _ in 0..BATCH / FRAMES_PER_PANEL {
-                solver.solve_panel(&lanes, &mut x).expect("solve");
+                solver
+                    .solve_lanes(&lanes, &mut x, FRAMES_PER_PANEL)
+                    .expect("solve");
             }
         })
         .per(BATCH);

@@ -170,7 +170,7 @@ pub(crate) trait Sums {
     fn add_lane(&mut self, v: usize, l: usize, value: DVec3);
 }
 
-/// Every lane, side by side: the layout of [`psi_ops::PoissonSolver::solve_panel`].
+/// Every lane, side by side: the layout of [`psi_ops::PoissonSolver::solve_lanes`].
 impl Sums for [Lanes] {
     const FIRST_LANE_ONLY: bool = false;
 

@@ -162,6 +162,10 @@ impl FrameSpec {
     }
 }
 
+/// Solved frames: per frame its positions, expected normals (none unless asked for) and
+/// statistics.
+type Solved = (Vec<Vec<DVec3>>, Vec<Vec<DVec3>>, Vec<SolveStats>);
+
 /// One computed frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
@@ -566,10 +570,13 @@ impl Interpolator {
                 .collect());
         };
         let mut frames: Vec<Frame> = Vec::with_capacity(specs.len());
-        let n = self.models[0].mesh.vertex_count();
-        let mut lanes: Vec<Lanes> = self.scratch.take();
-        let mut single: Vec<DVec3> = self.scratch.take();
-        for chunk in specs.chunks(FRAMES_PER_PANEL) {
+        // Conjugate gradient solves frames one after another, each from the one before.
+        let panel = if self.factor_batches() {
+            FRAMES_PER_PANEL
+        } else {
+            1
+        };
+        for chunk in specs.chunks(panel) {
             let linear: Vec<Vec<DVec3>> = chunk
                 .iter()
                 .map(|spec| {
@@ -578,36 +585,16 @@ impl Interpolator {
                     linear
                 })
                 .collect();
-            let mut x: Vec<Vec<DVec3>> = linear
-                .iter()
-                .map(|linear| {
-                    let mut x = self.scratch.take();
-                    x.extend_from_slice(linear);
-                    x
-                })
-                .collect();
-            if let Some(previous) = frames.last().filter(|_| !self.factor_batches()) {
-                solver.warm_start(&previous.positions, &mut x[0]);
-            }
             // A frame alone is assembled and solved in one vector per vertex, a panel side by
             // side; both give a frame the same bits.
-            let (normals, stats) = if chunk.len() == 1 {
-                single.clear();
-                single.resize(n, DVec3::ZERO);
-                let normals = self.assemble(chunk, &mut single[..], keep_normals);
-                (normals, solver.solve(std::slice::from_ref(&single), &mut x))
-            } else {
-                lanes.clear();
-                lanes.resize(n, [[0.0; FRAMES_PER_PANEL]; 3]);
-                let normals = self.assemble(chunk, &mut lanes[..], keep_normals);
-                (normals, solver.solve_panel(&lanes, &mut x))
-            };
-            let stats = stats?;
-            let mut normals = normals.into_iter();
-            for ((mut positions, linear), stats) in x.into_iter().zip(linear).zip(stats) {
-                if let Some(vertex) = self.barycenters.apply(&mut positions, &linear) {
-                    return Err(MorphError::NonFiniteResult { vertex });
+            let (positions, normals, stats) = match linear.as_slice() {
+                [linear] => {
+                    self.solve_alone(solver, &chunk[0], linear, frames.last(), keep_normals)?
                 }
+                _ => self.solve_side_by_side(solver, chunk, &linear, keep_normals)?,
+            };
+            let mut normals = normals.into_iter();
+            for ((positions, linear), stats) in positions.into_iter().zip(linear).zip(stats) {
                 frames.push(Frame {
                     positions,
                     linear,
@@ -616,9 +603,104 @@ impl Interpolator {
                 });
             }
         }
-        self.scratch.give(lanes);
-        self.scratch.give(single);
         Ok(frames)
+    }
+
+    /// One frame, assembled and solved in one vector per vertex and translated: its positions,
+    /// expected normals (when asked) and statistics. Conjugate gradient starts from the
+    /// `previous` frame when there is one.
+    fn solve_alone(
+        &self,
+        solver: &PoissonSolver,
+        spec: &FrameSpec,
+        linear: &[DVec3],
+        previous: Option<&Frame>,
+        keep_normals: bool,
+    ) -> Result<Solved, MorphError> {
+        let n = linear.len();
+        let mut b: Vec<DVec3> = self.scratch.take();
+        b.resize(n, DVec3::ZERO);
+        let normals = self.assemble(std::slice::from_ref(spec), &mut b[..], keep_normals);
+        let mut x: Vec<DVec3> = self.scratch.take();
+        x.extend_from_slice(linear);
+        if let Some(previous) = previous.filter(|_| !self.factor_batches()) {
+            solver.warm_start(&previous.positions, &mut x);
+        }
+        let mut x = [x];
+        let stats = solver.solve(std::slice::from_ref(&b), &mut x);
+        self.scratch.give(b);
+        let [mut positions] = x;
+        let stats = stats?;
+        let mut sums = self.barycenters.sums();
+        self.barycenters.add(&mut sums.linear, linear);
+        self.barycenters.add(&mut sums.solved, &positions);
+        let shifts = self.barycenters.shifts(&sums, 1);
+        for (&g, p) in self.barycenters.group.iter().zip(positions.iter_mut()) {
+            let shift = &shifts[g as usize];
+            *p += DVec3::new(shift[0][0], shift[1][0], shift[2][0]);
+        }
+        if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(MorphError::NonFiniteResult { vertex });
+        }
+        Ok((vec![positions], normals, stats))
+    }
+
+    /// The frames of a panel (two or more, with Cholesky), assembled and solved side by side
+    /// and translated: their positions, expected normals (when asked) and statistics.
+    fn solve_side_by_side(
+        &self,
+        solver: &PoissonSolver,
+        specs: &[FrameSpec],
+        linear: &[Vec<DVec3>],
+        keep_normals: bool,
+    ) -> Result<Solved, MorphError> {
+        let n = linear[0].len();
+        let frames = specs.len();
+        let mut b: Vec<Lanes> = self.scratch.take();
+        b.resize(n, [[0.0; FRAMES_PER_PANEL]; 3]);
+        let normals = self.assemble(specs, &mut b[..], keep_normals);
+        // The solve starts from the linear blends, which the fixed and unused vertices keep.
+        let mut sums = self.barycenters.sums();
+        let mut x: Vec<Lanes> = self.scratch.take();
+        x.extend((0..n).map(|v| {
+            let mut lanes = [[0.0; FRAMES_PER_PANEL]; 3];
+            for (f, linear) in linear.iter().enumerate() {
+                for c in 0..3 {
+                    lanes[c][f] = linear[v][c];
+                }
+            }
+            lanes
+        }));
+        self.barycenters.add_lanes(&mut sums.linear, &x);
+        let stats = solver.solve_lanes(&b, &mut x, frames);
+        self.scratch.give(b);
+        let stats = stats?;
+        self.barycenters.add_lanes(&mut sums.solved, &x);
+        let shifts = self.barycenters.shifts(&sums, frames);
+        let mut positions: Vec<Vec<DVec3>> = (0..frames)
+            .map(|_| {
+                let mut p = self.scratch.take();
+                p.reserve(n);
+                p
+            })
+            .collect();
+        for (&g, x) in self.barycenters.group.iter().zip(&x) {
+            let shift = &shifts[g as usize];
+            for (f, p) in positions.iter_mut().enumerate() {
+                p.push(DVec3::new(
+                    x[0][f] + shift[0][f],
+                    x[1][f] + shift[1][f],
+                    x[2][f] + shift[2][f],
+                ));
+            }
+        }
+        self.scratch.give(x);
+        for p in &positions {
+            if let Some(vertex) = p.iter().position(|p| !p.is_finite()) {
+                return Err(MorphError::NonFiniteResult { vertex });
+            }
+        }
+        Ok((positions, normals, stats))
     }
 
     /// True when several frames go through the factor together (Cholesky), false when they are
@@ -946,8 +1028,10 @@ impl Interpolator {
 }
 
 /// The barycenter rule, set up once per solver: each component without an anchor is shifted so
-/// that the mean of its used vertices is that of the linear blend (the shift of every vertex
-/// of a component is one sum over the component and one division).
+/// that the mean of its used vertices is that of the linear blend. The shift of every vertex of
+/// a component is the difference of two sums over the component in vertex order, the linear
+/// blend's and the solution's, divided once by the count; a frame alone and a frame side by side
+/// with others get the same bits.
 #[derive(Debug)]
 struct Barycenters {
     /// Per vertex, the component whose shift it takes: its own when it is used and its
@@ -955,6 +1039,12 @@ struct Barycenters {
     group: Vec<u32>,
     /// Per component, the number of its used vertices.
     sizes: Vec<usize>,
+}
+
+/// The two sums of every group, one lane per frame (lane 0 for a frame alone).
+struct GroupSums {
+    linear: Vec<Lanes>,
+    solved: Vec<Lanes>,
 }
 
 impl Barycenters {
@@ -980,30 +1070,49 @@ impl Barycenters {
         Self { group, sizes }
     }
 
-    /// Shifts `positions` by the rule towards `linear` (the frame's linear blend); returns the
-    /// first vertex whose shifted position is not finite, if any.
-    fn apply(&self, positions: &mut [DVec3], linear: &[DVec3]) -> Option<usize> {
-        let mut shift = vec![DVec3::ZERO; self.sizes.len() + 1];
-        for ((&g, l), p) in self.group.iter().zip(linear).zip(positions.iter()) {
-            shift[g as usize] += *l - *p;
+    /// Zero sums.
+    fn sums(&self) -> GroupSums {
+        let zero = vec![[[0.0; FRAMES_PER_PANEL]; 3]; self.sizes.len() + 1];
+        GroupSums {
+            linear: zero.clone(),
+            solved: zero,
         }
-        // One division per component; the last group is not shifted.
-        for (shift, &size) in shift.iter_mut().zip(&self.sizes) {
-            if size > 0 {
-                *shift /= size as f64;
+    }
+
+    /// Adds every vertex's value to its group's sums, in lane 0.
+    fn add(&self, sums: &mut [Lanes], values: &[DVec3]) {
+        for (&g, value) in self.group.iter().zip(values) {
+            let sum = &mut sums[g as usize];
+            for c in 0..3 {
+                sum[c][0] += value[c];
             }
         }
-        shift[self.sizes.len()] = DVec3::ZERO;
-        let mut finite = true;
-        for (&g, p) in self.group.iter().zip(positions.iter_mut()) {
-            *p += shift[g as usize];
-            finite &= p.is_finite();
+    }
+
+    /// Adds every vertex's values to its group's sums, lane by lane.
+    fn add_lanes(&self, sums: &mut [Lanes], values: &[Lanes]) {
+        for (&g, value) in self.group.iter().zip(values) {
+            let sum = &mut sums[g as usize];
+            for c in 0..3 {
+                for f in 0..FRAMES_PER_PANEL {
+                    sum[c][f] += value[c][f];
+                }
+            }
         }
-        if finite {
-            None
-        } else {
-            positions.iter().position(|p| !p.is_finite())
+    }
+
+    /// Each group's shift in the first `frames` lanes: `(Σ linear − Σ solved) / count`, zero for
+    /// the group that is not shifted.
+    fn shifts(&self, sums: &GroupSums, frames: usize) -> Vec<Lanes> {
+        let mut shifts = vec![[[0.0; FRAMES_PER_PANEL]; 3]; self.sizes.len() + 1];
+        for (c, &size) in self.sizes.iter().enumerate().filter(|(_, s)| **s > 0) {
+            for k in 0..3 {
+                for f in 0..frames {
+                    shifts[c][k][f] = (sums.linear[c][k][f] - sums.solved[c][k][f]) / size as f64;
+                }
+            }
         }
+        shifts
     }
 }
 

@@ -306,12 +306,12 @@ impl PoissonSolver {
     /// target gradient field ([`FaceGeometry::divergence`]). On input `x[f]` holds the values of
     /// the fixed vertices (anchors and pins) and, for conjugate gradient, the starting guess of
     /// the free ones of the first frame; every later frame starts from the previous frame's
-    /// solution (a warm start, see [`PoissonSolver::solve_panel`]). On return the free vertices
+    /// solution (a warm start, see [`PoissonSolver::warm_start`]). On return the free vertices
     /// hold the solution; fixed and unused vertices are left as given. Returns what each frame's
     /// solve achieved.
     ///
     /// The frames go through the factor [`FRAMES_PER_PANEL`] at a time, as the panels of
-    /// [`PoissonSolver::solve_panel`] do (read straight from these arrays); with Cholesky each
+    /// [`PoissonSolver::solve_lanes`] do (read straight from these arrays); with Cholesky each
     /// frame's result is the same bits whether it is solved alone, with others, or side by side.
     ///
     /// # Panics
@@ -337,27 +337,68 @@ impl PoissonSolver {
         Ok(stats)
     }
 
-    /// Solves `L X = B` for the frames of one panel (at most [`FRAMES_PER_PANEL`]), whose
-    /// right-hand sides are given side by side: `b[v][c][f]` is coordinate `c` of vertex `v` in
-    /// frame `f` (lanes past `x.len()` are ignored). This is the layout the assembly of several
-    /// frames fills with whole SIMD vectors, one lane per frame.
+    /// Solves `L X = B` for the frames of one panel (at most [`FRAMES_PER_PANEL`]) side by side:
+    /// `b[v][c][f]` and `x[v][c][f]` are coordinate `c` of vertex `v` in frame `f`, and lanes
+    /// from `frames` on are ignored. This is the layout the assembly of several frames fills
+    /// with whole SIMD vectors, one lane per frame, and the solution comes back in it.
     ///
-    /// `x` is as for [`PoissonSolver::solve`]. With Cholesky the frames go through the factor in
-    /// one pass, and each frame's result is the same bits in any lane and with any number of
-    /// frames. With conjugate gradient the frames are solved one after another, each after the
-    /// first starting from the previous one's solution; to start the first from the frame before
-    /// the panel, call [`PoissonSolver::warm_start`] on it first.
+    /// On input `x` holds the values of the fixed vertices (anchors and pins) in every frame's
+    /// lane, and for conjugate gradient the starting guess of the free ones of the first frame
+    /// (every later frame starts from the previous frame's solution). On return the free
+    /// vertices hold the solution; the lanes of fixed and unused vertices are left as given.
+    /// With Cholesky the frames go through the factor in one pass, and each frame's result is the
+    /// same bits in any lane, with any number of frames, and as from [`PoissonSolver::solve`];
+    /// so are the statistics.
     ///
     /// # Panics
-    /// If `b` does not have one entry per vertex, `x` is empty or longer than a panel, or a frame
-    /// of `x` does not have one value per vertex.
-    pub fn solve_panel(
+    /// If `b` or `x` does not have one entry per vertex, or `frames` is not between 1 and
+    /// [`FRAMES_PER_PANEL`].
+    pub fn solve_lanes(
         &self,
         b: &[Lanes],
-        x: &mut [Vec<DVec3>],
+        x: &mut [Lanes],
+        frames: usize,
     ) -> Result<Vec<SolveStats>, SolveError> {
         assert_eq!(b.len(), self.n, "b must have one entry per vertex");
-        self.solve_frames(b, x)
+        assert_eq!(x.len(), self.n, "x must have one entry per vertex");
+        assert!(
+            (1..=FRAMES_PER_PANEL).contains(&frames),
+            "one to FRAMES_PER_PANEL frames per panel"
+        );
+        match &self.backend {
+            Backend::Cholesky { factor, rows } => {
+                let panel = Panels {
+                    solver: self,
+                    factor,
+                    rows,
+                };
+                Ok(match frames {
+                    1 => panel.solve::<1, { panel_width(1) }, _, _>(b, x).to_vec(),
+                    2 => panel.solve::<2, { panel_width(2) }, _, _>(b, x).to_vec(),
+                    3 => panel.solve::<3, { panel_width(3) }, _, _>(b, x).to_vec(),
+                    _ => panel.solve::<4, { panel_width(4) }, _, _>(b, x).to_vec(),
+                })
+            }
+            Backend::Cg { .. } => {
+                // One frame after another: the lanes unpacked into vertex arrays and back.
+                let mut frames_x: Vec<Vec<DVec3>> = (0..frames)
+                    .map(|f| {
+                        x.iter()
+                            .map(|l| DVec3::new(l[0][f], l[1][f], l[2][f]))
+                            .collect()
+                    })
+                    .collect();
+                let stats = self.solve_frames(b, &mut frames_x)?;
+                for (v, lanes) in x.iter_mut().enumerate() {
+                    for (f, xf) in frames_x.iter().enumerate() {
+                        for c in 0..3 {
+                            lanes[c][f] = xf[v][c];
+                        }
+                    }
+                }
+                Ok(stats)
+            }
+        }
     }
 
     /// Solves the frames of one panel, whose right-hand sides come in any [`Rhs`] layout.
@@ -381,10 +422,10 @@ impl PoissonSolver {
                     rows,
                 };
                 Ok(match x.len() {
-                    1 => panel.solve::<1, { panel_width(1) }, B>(b, x).to_vec(),
-                    2 => panel.solve::<2, { panel_width(2) }, B>(b, x).to_vec(),
-                    3 => panel.solve::<3, { panel_width(3) }, B>(b, x).to_vec(),
-                    _ => panel.solve::<4, { panel_width(4) }, B>(b, x).to_vec(),
+                    1 => panel.solve::<1, { panel_width(1) }, B, _>(b, x).to_vec(),
+                    2 => panel.solve::<2, { panel_width(2) }, B, _>(b, x).to_vec(),
+                    3 => panel.solve::<3, { panel_width(3) }, B, _>(b, x).to_vec(),
+                    _ => panel.solve::<4, { panel_width(4) }, B, _>(b, x).to_vec(),
                 })
             }
             Backend::Cg {
@@ -579,15 +620,17 @@ fn free_rows(l: &CscMatrix<f64>, role: &[Role], free: &[u32], diag: &[f64]) -> F
 /// and a 12-column panel of 25k rows (2.4 MB) about fits the L2 cache.
 pub const FRAMES_PER_PANEL: usize = 4;
 
-// `PoissonSolver::solve_panel` lists the panel sizes, 1 to `FRAMES_PER_PANEL` frames.
+// `PoissonSolver::solve_lanes` and `solve_frames` list the panel sizes, 1 to
+// `FRAMES_PER_PANEL` frames.
 const _: () = assert!(
     FRAMES_PER_PANEL == 4,
-    "update the panel sizes of PoissonSolver::solve_panel"
+    "update the panel sizes of PoissonSolver::solve_lanes and solve_frames"
 );
 
 /// One vertex's values in the frames of a panel, side by side: `[c][f]` is coordinate `c` in
-/// frame `f`. The right-hand sides of [`PoissonSolver::solve_panel`] come in this layout, which
-/// lets the assembly of several frames fill them with whole SIMD vectors (one lane per frame).
+/// frame `f`. [`PoissonSolver::solve_lanes`] takes the right-hand sides and gives the solution
+/// in this layout, which lets the assembly of several frames fill them with whole SIMD vectors
+/// (one lane per frame) and the residual be computed for all frames at once.
 pub type Lanes = [[f64; FRAMES_PER_PANEL]; 3];
 
 /// The right-hand sides of a panel's frames, in whichever layout the caller has them.
@@ -596,7 +639,7 @@ trait Rhs {
     fn value(&self, v: usize, f: usize) -> [f64; 3];
 }
 
-/// Side by side ([`PoissonSolver::solve_panel`]).
+/// Side by side ([`PoissonSolver::solve_lanes`]).
 impl Rhs for [Lanes] {
     #[inline(always)]
     fn value(&self, v: usize, f: usize) -> [f64; 3] {
@@ -610,6 +653,34 @@ impl Rhs for [Vec<DVec3>] {
     #[inline(always)]
     fn value(&self, v: usize, f: usize) -> [f64; 3] {
         self[f][v].to_array()
+    }
+}
+
+/// Where a panel's frames take their fixed values from and put their solution, in whichever
+/// layout the caller has them.
+trait Unknowns: Rhs {
+    /// Sets the values of free vertex `v` in the `F` frames from a panel row (column `c F + f`
+    /// is coordinate `c` of frame `f`).
+    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, row: &[f64; W]);
+}
+
+impl Unknowns for [Vec<DVec3>] {
+    #[inline(always)]
+    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, row: &[f64; W]) {
+        for (f, xf) in self.iter_mut().enumerate() {
+            xf[v] = DVec3::new(row[f], row[F + f], row[2 * F + f]);
+        }
+    }
+}
+
+impl Unknowns for [Lanes] {
+    #[inline(always)]
+    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, row: &[f64; W]) {
+        for c in 0..3 {
+            for f in 0..F {
+                self[v][c][f] = row[c * F + f];
+            }
+        }
     }
 }
 
@@ -637,12 +708,12 @@ impl Panels<'_> {
     /// Solves the `F` frames `b`, `x` as one row-major panel of `W = panel_width(F)` columns
     /// in the factor's order (column `c F + f` is coordinate `c` of frame `f`, so a full panel's
     /// row is a vertex's [`Lanes`] as they are) and returns each frame's statistics.
-    fn solve<const F: usize, const W: usize, B: Rhs + ?Sized>(
+    fn solve<const F: usize, const W: usize, B: Rhs + ?Sized, X: Unknowns + ?Sized>(
         &self,
         b: &B,
-        x: &mut [Vec<DVec3>],
+        x: &mut X,
     ) -> [SolveStats; F] {
-        debug_assert!(W == panel_width(F) && x.len() == F);
+        debug_assert!(W == panel_width(F));
         let Self {
             solver,
             factor,
@@ -665,8 +736,8 @@ impl Panels<'_> {
             let lc = solver.l_fa.col(a);
             for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
                 let row = &mut panel[factor.position[i]].0;
-                for (f, xf) in x.iter().enumerate() {
-                    let value = xf[v as usize].to_array();
+                for f in 0..F {
+                    let value = x.value(v as usize, f);
                     for c in 0..3 {
                         row[c * F + f] -= w * value[c];
                     }
@@ -676,14 +747,11 @@ impl Panels<'_> {
         factor.solve_in_place(&mut panel);
         // Scatter in vertex order: random reads of the panel, nearly sequential writes.
         for (&v, &r) in solver.free.iter().zip(&factor.position) {
-            let row = &panel[r].0;
-            for (f, xf) in x.iter_mut().enumerate() {
-                xf[v as usize] = DVec3::new(row[f], row[F + f], row[2 * F + f]);
-            }
+            x.set_row::<F, W>(v as usize, &panel[r].0);
         }
         solver.scratch.give(panel);
         solver
-            .scaled_residuals::<F, B>(rows, b, x)
+            .scaled_residuals::<F, B, X>(rows, b, x)
             .map(|residual| SolveStats {
                 residual,
                 iterations: 0,
@@ -693,16 +761,18 @@ impl Panels<'_> {
 
 impl PoissonSolver {
     /// Per frame, the largest Jacobi-scaled residual `|b_v − Σ_u L_vu x_u| / L_vv` over the free
-    /// vertices `v` and the three coordinates, computed from the frames' vertex arrays in vertex
-    /// order (cache-friendly on a mesh, and without a copy of the right-hand side). Each frame's
-    /// value depends on that frame only. Compiled for the CPU's SIMD level ([`Residuals`]).
-    fn scaled_residuals<const F: usize, B: Rhs + ?Sized>(
+    /// vertices `v` and the three coordinates, computed from the frames' values in vertex order
+    /// (cache-friendly on a mesh, and without a copy of the right-hand side), in either layout:
+    /// side by side, the frames of a coordinate are one SIMD vector. Each frame's value depends
+    /// on that frame only, with the same operations in either layout. Compiled for the CPU's
+    /// SIMD level ([`Residuals`]).
+    fn scaled_residuals<const F: usize, B: Rhs + ?Sized, X: Rhs + ?Sized>(
         &self,
         rows: &FreeRows,
         b: &B,
-        x: &[Vec<DVec3>],
+        x: &X,
     ) -> [f64; F] {
-        pulp::Arch::new().dispatch(Residuals::<F, B> {
+        pulp::Arch::new().dispatch(Residuals::<F, B, X> {
             solver: self,
             rows,
             b,
@@ -714,14 +784,14 @@ impl PoissonSolver {
 /// [`PoissonSolver::scaled_residuals`] as a [`pulp::WithSimd`], so that its loops are compiled
 /// for the CPU's SIMD level (the compiler picks the instructions); the operations are the same
 /// products and differences either way, so the bits do not change.
-struct Residuals<'a, const F: usize, B: Rhs + ?Sized> {
+struct Residuals<'a, const F: usize, B: Rhs + ?Sized, X: Rhs + ?Sized> {
     solver: &'a PoissonSolver,
     rows: &'a FreeRows,
     b: &'a B,
-    x: &'a [Vec<DVec3>],
+    x: &'a X,
 }
 
-impl<const F: usize, B: Rhs + ?Sized> pulp::WithSimd for Residuals<'_, F, B> {
+impl<const F: usize, B: Rhs + ?Sized, X: Rhs + ?Sized> pulp::WithSimd for Residuals<'_, F, B, X> {
     type Output = [f64; F];
 
     #[inline(always)]
@@ -730,19 +800,26 @@ impl<const F: usize, B: Rhs + ?Sized> pulp::WithSimd for Residuals<'_, F, B> {
         let mut worst = [0.0f64; F];
         for (i, (&v, &inv)) in solver.free.iter().zip(&rows.inv_diag).enumerate() {
             let (neighbours, weights) = rows.row(i);
-            let mut r: [[f64; 3]; F] = std::array::from_fn(|f| b.value(v as usize, f));
+            // `[c][f]`: for side-by-side frames the frames of a coordinate are one vector.
+            let mut r = [[0.0; F]; 3];
+            for f in 0..F {
+                let value = b.value(v as usize, f);
+                for c in 0..3 {
+                    r[c][f] = value[c];
+                }
+            }
             for (&u, &w) in neighbours.iter().zip(weights) {
                 for f in 0..F {
-                    let xu = x[f][u as usize].to_array();
+                    let xu = x.value(u as usize, f);
                     for c in 0..3 {
-                        r[f][c] -= w * xu[c];
+                        r[c][f] -= w * xu[c];
                     }
                 }
             }
             // `f64::max` passes over a NaN (the caller checks the positions).
             for f in 0..F {
-                for c in 0..3 {
-                    worst[f] = worst[f].max((r[f][c] * inv).abs());
+                for rc in &r {
+                    worst[f] = worst[f].max((rc[f] * inv).abs());
                 }
             }
         }

@@ -2,7 +2,7 @@
 
 use glam::{DMat3, DVec3};
 use psi_mesh::{TriMesh, shapes};
-use psi_ops::{FaceGeometry, PoissonSolver, SolveError, SolverKind};
+use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes, PoissonSolver, SolveError, SolverKind};
 
 /// Solves for the embedding `target` from its own Jacobians on `domain`, with the fixed vertices
 /// at their target values.
@@ -122,7 +122,7 @@ fn every_component_gets_a_pin_and_the_pin_does_not_matter() {
 }
 
 #[test]
-fn batched_frames_match_single_solves_bit_for_bit() {
+fn batched_and_side_by_side_frames_match_single_solves_bit_for_bit() {
     // Large enough for supernodes wider than one column.
     let domain = shapes::bar(24, 60, 0.4, 3.0, true);
     let g = FaceGeometry::new(&domain);
@@ -159,6 +159,34 @@ fn batched_frames_match_single_solves_bit_for_bit() {
             .collect()
     };
     assert_eq!(bits(&x_all), bits(&singles));
+    // Side by side, in panels of every size and in every lane: the same bits and statistics.
+    for frames in 1..=FRAMES_PER_PANEL {
+        for first in [0, b_all.len() - frames] {
+            let lanes = |v: &[Vec<DVec3>]| -> Vec<Lanes> {
+                (0..n)
+                    .map(|i| {
+                        let mut l = [[0.0; FRAMES_PER_PANEL]; 3];
+                        for f in 0..frames {
+                            for c in 0..3 {
+                                l[c][f] = v[first + f][i][c];
+                            }
+                        }
+                        l
+                    })
+                    .collect()
+            };
+            let mut x = lanes(&vec![vec![DVec3::ZERO; n]; b_all.len()]);
+            let panel_stats = solver.solve_lanes(&lanes(&b_all), &mut x, frames).unwrap();
+            assert_eq!(panel_stats, stats[first..first + frames]);
+            for f in 0..frames {
+                let solved: Vec<DVec3> = x
+                    .iter()
+                    .map(|l| DVec3::new(l[0][f], l[1][f], l[2][f]))
+                    .collect();
+                assert_eq!(bits(&[solved]), bits(&singles[first + f..first + f + 1]));
+            }
+        }
+    }
     // The frames are the embeddings themselves (up to the pinned translation).
     for (x, f) in x_all.iter().zip(&frames) {
         let shift = f[0] - x[0];
