@@ -11,9 +11,9 @@
 //! the part that does not depend on `h`, `S_T c − c`, is computed once per pair ([`PairFace`]).
 //! [`PairPanel`] computes that for up to
 //! [`FRAMES_PER_PANEL`] frames at once, face by face: every value of a frame lives in one lane
-//! of a [`Simd4`] vector (an AVX2 register where the CPU has one), the lanes go through the same
+//! of a [`Simd8`] vector (an AVX-512 register, or two AVX2 ones, where the CPU has them), the lanes go through the same
 //! operations, and the results land in the [`Lanes`] layout the solver reads. The sine and
-//! cosine come from [`sin_cos`], a 4-lane port of musl's kernels. No lane reads another lane's
+//! cosine come from [`sin_cos`], a lane-wise port of musl's kernels. No lane reads another lane's
 //! values, so a frame gets the same bits in any lane and next to any other frames.
 
 use glam::{DMat3, DVec3};
@@ -22,7 +22,7 @@ use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
 
 use crate::FaceTransforms;
 use crate::interpolator::Transition;
-use crate::simd4::{Simd4, WithSimd4, sin_cos};
+use crate::simd8::{Simd8, WithSimd8, sin_cos};
 
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
@@ -95,15 +95,15 @@ pub(crate) struct PairPanel<'a, B: Sums + ?Sized> {
 }
 
 impl<B: Sums + ?Sized> PairPanel<'_, B> {
-    /// Runs the panel with the best [`Simd4`] of this CPU, lane 0 only when `B` keeps no other.
+    /// Runs the panel with the best [`Simd8`] of this CPU, lane 0 only when `B` keeps no other.
     pub(crate) fn dispatch(self) {
-        crate::simd4::dispatch(self, B::FIRST_LANE_ONLY);
+        crate::simd8::dispatch(self, B::FIRST_LANE_ONLY);
     }
 }
 
-impl<B: Sums + ?Sized> WithSimd4 for PairPanel<'_, B> {
+impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
     #[inline(always)]
-    fn run<S: Simd4>(self, simd: S) {
+    fn run<S: Simd8>(self, simd: S) {
         let Self {
             geometry,
             faces,
@@ -165,7 +165,7 @@ pub(crate) trait Sums {
     /// True when only lane 0 is kept, so that only lane 0 needs computing.
     const FIRST_LANE_ONLY: bool;
     /// Adds `value` to vertex `v`'s sums in the lanes `live` holds.
-    fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]);
+    fn add<S: Simd8>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]);
     /// Adds `value` to vertex `v`'s sum in lane `l`.
     fn add_lane(&mut self, v: usize, l: usize, value: DVec3);
 }
@@ -175,7 +175,7 @@ impl Sums for [Lanes] {
     const FIRST_LANE_ONLY: bool = false;
 
     #[inline(always)]
-    fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
+    fn add<S: Simd8>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
         let out = &mut self[v];
         for k in 0..3 {
             let sum = simd.load(out[k]);
@@ -191,16 +191,18 @@ impl Sums for [Lanes] {
     }
 }
 
-/// Lane 0 alone, one vector per vertex (a panel of one frame): a quarter of the memory of
+/// Lane 0 alone, one vector per vertex (a panel of one frame): an eighth of the memory of
 /// [`Lanes`], and the same sums.
 impl Sums for [DVec3] {
     const FIRST_LANE_ONLY: bool = true;
 
     #[inline(always)]
-    fn add<S: Simd4>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
+    fn add<S: Simd8>(&mut self, simd: S, v: usize, live: S::M, value: [S::V; 3]) {
         let out = &mut self[v];
         for k in 0..3 {
-            let sum = simd.load([out[k], 0.0, 0.0, 0.0]);
+            let mut lanes = [0.0; N];
+            lanes[0] = out[k];
+            let sum = simd.load(lanes);
             out[k] = simd.store(simd.select(live, simd.add(sum, value[k]), sum))[0];
         }
     }
@@ -213,7 +215,7 @@ impl Sums for [DVec3] {
 }
 
 /// What is the same for every face of a panel.
-struct Panel<'a, S: Simd4> {
+struct Panel<'a, S: Simd8> {
     lanes: &'a [Option<PairLane<'a>>; N],
     /// The lane every lane's pair equals (the same face records), if there is one: the face's
     /// values are then read once and broadcast.
@@ -226,7 +228,7 @@ struct Panel<'a, S: Simd4> {
     live: [bool; N],
 }
 
-impl<'a, S: Simd4> Panel<'a, S> {
+impl<'a, S: Simd8> Panel<'a, S> {
     fn new(simd: S, lanes: &'a [Option<PairLane<'a>>; N]) -> Self {
         let mut live = [false; N];
         let mut h = Some([0.0; N]);
@@ -260,7 +262,7 @@ impl<'a, S: Simd4> Panel<'a, S> {
 
 /// The values of one face in every lane; dead lanes (no frame, or no transform on this face)
 /// hold zeros, which give exact zeros throughout.
-struct Face<S: Simd4> {
+struct Face<S: Simd8> {
     /// The lanes whose result counts.
     live: [bool; N],
     /// The same as a mask.
@@ -277,7 +279,7 @@ struct Face<S: Simd4> {
     delta: [[S::V; 3]; 2],
 }
 
-impl<S: Simd4> Face<S> {
+impl<S: Simd8> Face<S> {
     /// Face `f` (corners `tri`) of `panel` in every lane. Values shared by every lane are read
     /// once and broadcast, which gives every lane the same values as reading them lane by lane.
     #[inline(always)]
@@ -348,12 +350,12 @@ impl<S: Simd4> Face<S> {
 }
 
 /// The rotation of every lane as a unit quaternion `(q, w)`.
-struct Rotation<S: Simd4> {
+struct Rotation<S: Simd8> {
     q: [S::V; 3],
     w: S::V,
 }
 
-impl<S: Simd4> Rotation<S> {
+impl<S: Simd8> Rotation<S> {
     /// `R v = v + w t + q × t` with `t = 2 q × v`.
     #[inline(always)]
     fn apply(&self, simd: S, v: [S::V; 3]) -> [S::V; 3] {
@@ -364,7 +366,7 @@ impl<S: Simd4> Rotation<S> {
 }
 
 /// One face of a panel, as [`expected_normals`] needs it.
-struct Cut<'a, S: Simd4> {
+struct Cut<'a, S: Simd8> {
     f: usize,
     tri: [u32; 3],
     face: &'a Face<S>,
@@ -384,7 +386,7 @@ struct Cut<'a, S: Simd4> {
 /// quadratic in `h` per lane, then the rotation the right-hand side already has. A face without
 /// a transform has `G = (1 − h) J_s + h J_t`, taken directly ([`cofactor_times`]).
 #[inline(always)]
-fn expected_normals<S: Simd4>(
+fn expected_normals<S: Simd8>(
     simd: S,
     geometry: &FaceGeometry,
     lanes: &[Option<PairLane<'_>>; N],
@@ -464,7 +466,7 @@ pub(crate) fn cofactor_times(g: DMat3, n: DVec3) -> DVec3 {
 /// `c + h d`. (Written out: as a closure or with `<[T; 3]>::map` the compiler left it out of
 /// line, compiled without FMA, which made the assembly ten times slower.)
 #[inline(always)]
-fn blend<S: Simd4>(simd: S, h: S::V, c: [S::V; 3], d: [S::V; 3]) -> [S::V; 3] {
+fn blend<S: Simd8>(simd: S, h: S::V, c: [S::V; 3], d: [S::V; 3]) -> [S::V; 3] {
     [
         simd.fma(h, d[0], c[0]),
         simd.fma(h, d[1], c[1]),
@@ -479,7 +481,7 @@ fn each<T: Copy, U, const K: usize>(a: [T; K], f: impl Fn(T) -> U) -> [U; K] {
 }
 
 #[inline(always)]
-fn cross<S: Simd4>(simd: S, a: [S::V; 3], b: [S::V; 3]) -> [S::V; 3] {
+fn cross<S: Simd8>(simd: S, a: [S::V; 3], b: [S::V; 3]) -> [S::V; 3] {
     let d = |i: usize, j: usize| simd.sub(simd.mul(a[i], b[j]), simd.mul(a[j], b[i]));
     [d(1, 2), d(2, 0), d(0, 1)]
 }

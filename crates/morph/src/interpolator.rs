@@ -1137,7 +1137,8 @@ mod tests {
     }
 
     #[test]
-    fn the_panel_assembly_has_the_same_bits_with_and_without_simd() {
+    fn the_panel_assembly_has_the_same_bits_with_every_simd_level() {
+        use crate::simd8::{Level, run_at};
         let bar = shapes::bar(10, 20, 0.3, 3.0, true);
         let bent = shapes::bend_bar(&bar, 3.0, 2.0);
         let twisted = shapes::twist_bar(&bar, 3.0, 1.5);
@@ -1161,11 +1162,11 @@ mod tests {
                 edit: None,
             },
         ];
-        let shared: Vec<FrameSpec> = (0..4)
-            .map(|i| FrameSpec::pair(2, 1, 0.25 * i as f64))
+        let shared: Vec<FrameSpec> = (0..FRAMES_PER_PANEL)
+            .map(|i| FrameSpec::pair(2, 1, 0.15 * i as f64))
             .collect();
         for specs in [&mixed[..], &shared[..]] {
-            let run = |simd: bool| {
+            let run = |level: Level| {
                 let mut b = vec![[[0.0; FRAMES_PER_PANEL]; 3]; n];
                 let mut normals = vec![vec![DVec3::ZERO; m]; specs.len()];
                 let panel = PairPanel {
@@ -1177,10 +1178,8 @@ mod tests {
                     b: &mut b[..],
                     normals: Some(&mut normals),
                 };
-                if simd {
-                    panel.dispatch();
-                } else {
-                    crate::simd4::WithSimd4::run(panel, crate::simd4::Portable);
+                if !run_at(panel, level) {
+                    return None;
                 }
                 let bits = |v: f64| v.to_bits();
                 let b: Vec<_> = b.iter().map(|l| l.map(|c| c.map(bits))).collect();
@@ -1188,9 +1187,14 @@ mod tests {
                     .iter()
                     .map(|n| n.iter().map(|v| v.to_array().map(bits)).collect())
                     .collect();
-                (b, normals)
+                Some((b, normals))
             };
-            assert_eq!(run(true), run(false));
+            let portable = run(Level::Portable);
+            for level in [Level::Avx2, Level::Avx512] {
+                if let Some(result) = run(level) {
+                    assert!(result == *portable.as_ref().unwrap(), "{level:?}");
+                }
+            }
         }
     }
 

@@ -19,7 +19,7 @@
 //! Frames are cheap and can be computed from many threads at once. Several frames in one call
 //! go together, [`FRAMES_PER_PANEL`] at a time: two-model frames are assembled side by side in
 //! the lanes of SIMD registers (the divergence of `R(hω)((1 − h) I + h S) J` as rotated vectors,
-//! with a 4-lane sine and cosine), and the panel shares one pass over the Cholesky factor. A
+//! with a lane-wise sine and cosine), and the panel goes to the solver side by side. A
 //! frame gets the same bits alone and in any panel. [`Interpolator::recycle`] hands a finished
 //! frame's buffers back for the next ones.
 
@@ -29,7 +29,7 @@ mod assembly;
 pub mod branches;
 mod interpolator;
 pub mod rotation;
-mod simd4;
+mod simd8;
 mod transforms;
 
 pub use interpolator::{

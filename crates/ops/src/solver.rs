@@ -372,12 +372,7 @@ impl PoissonSolver {
                     factor,
                     rows,
                 };
-                Ok(match frames {
-                    1 => panel.solve::<1, { panel_width(1) }, _, _>(b, x).to_vec(),
-                    2 => panel.solve::<2, { panel_width(2) }, _, _>(b, x).to_vec(),
-                    3 => panel.solve::<3, { panel_width(3) }, _, _>(b, x).to_vec(),
-                    _ => panel.solve::<4, { panel_width(4) }, _, _>(b, x).to_vec(),
-                })
+                Ok(panel.solve_all(b, x, frames))
             }
             Backend::Cg { .. } => {
                 // One frame after another: the lanes unpacked into vertex arrays and back.
@@ -421,12 +416,7 @@ impl PoissonSolver {
                     factor,
                     rows,
                 };
-                Ok(match x.len() {
-                    1 => panel.solve::<1, { panel_width(1) }, B, _>(b, x).to_vec(),
-                    2 => panel.solve::<2, { panel_width(2) }, B, _>(b, x).to_vec(),
-                    3 => panel.solve::<3, { panel_width(3) }, B, _>(b, x).to_vec(),
-                    _ => panel.solve::<4, { panel_width(4) }, B, _>(b, x).to_vec(),
-                })
+                Ok(panel.solve_all(b, x, x.len()))
             }
             Backend::Cg {
                 l_ff,
@@ -613,19 +603,32 @@ fn free_rows(l: &CscMatrix<f64>, role: &[Role], free: &[u32], diag: &[f64]) -> F
     }
 }
 
-/// Frames solved together in one pass over the factor (3 columns each), and the grouping the
-/// pipeline uses for batches. Four frames make panels of 12 columns, three AVX2 registers per
-/// row. Two and eight frames per panel (8 and 24 columns) were slower per frame (at 25k vertices
-/// 1.6 and 1.5 ms against 1.0–1.25 for four): the sweeps read and write rows all over the panel,
-/// and a 12-column panel of 25k rows (2.4 MB) about fits the L2 cache.
-pub const FRAMES_PER_PANEL: usize = 4;
+/// Frames solved together in one call side by side ([`PoissonSolver::solve_lanes`]), and the
+/// grouping the interpolator and the pipeline use for batches: eight, one AVX-512 register's
+/// lanes, so that the assembly of a panel's right-hand sides runs all of them in each
+/// instruction.
+///
+/// With AVX-512 the eight frames also go through the factor in one pass (24 columns, three
+/// registers per row); with AVX2 only, four at a time (12 columns, three AVX2 registers per
+/// row): with AVX2, two and eight frames per pass (8 and 24 columns) were slower per frame (at
+/// 25k vertices 1.6 and 1.5 ms against 1.0–1.25 for four), as the sweeps read and write rows
+/// all over the panel. Each frame's result is the same bits either way.
+pub const FRAMES_PER_PANEL: usize = 8;
 
-// `PoissonSolver::solve_lanes` and `solve_frames` list the panel sizes, 1 to
-// `FRAMES_PER_PANEL` frames.
+// `Panels::solve_all` lists the panel sizes, 1 to `FRAMES_PER_PANEL` frames.
 const _: () = assert!(
-    FRAMES_PER_PANEL == 4,
-    "update the panel sizes of PoissonSolver::solve_lanes and solve_frames"
+    FRAMES_PER_PANEL == 8,
+    "update the panel sizes of Panels::solve_all"
 );
+
+/// Frames per pass over the factor on this CPU (see [`FRAMES_PER_PANEL`]).
+fn sweep_frames() -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if pulp::x86::V4::is_available() {
+        return 8;
+    }
+    4
+}
 
 /// One vertex's values in the frames of a panel, side by side: `[c][f]` is coordinate `c` in
 /// frame `f`. [`PoissonSolver::solve_lanes`] takes the right-hand sides and gives the solution
@@ -659,26 +662,26 @@ impl Rhs for [Vec<DVec3>] {
 /// Where a panel's frames take their fixed values from and put their solution, in whichever
 /// layout the caller has them.
 trait Unknowns: Rhs {
-    /// Sets the values of free vertex `v` in the `F` frames from a panel row (column `c F + f`
-    /// is coordinate `c` of frame `f`).
-    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, row: &[f64; W]);
+    /// Sets the values of free vertex `v` in the `F` frames from `first` on from a panel row
+    /// (column `c F + f` is coordinate `c` of frame `first + f`).
+    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, first: usize, row: &[f64; W]);
 }
 
 impl Unknowns for [Vec<DVec3>] {
     #[inline(always)]
-    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, row: &[f64; W]) {
-        for (f, xf) in self.iter_mut().enumerate() {
-            xf[v] = DVec3::new(row[f], row[F + f], row[2 * F + f]);
+    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, first: usize, row: &[f64; W]) {
+        for f in 0..F {
+            self[first + f][v] = DVec3::new(row[f], row[F + f], row[2 * F + f]);
         }
     }
 }
 
 impl Unknowns for [Lanes] {
     #[inline(always)]
-    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, row: &[f64; W]) {
+    fn set_row<const F: usize, const W: usize>(&mut self, v: usize, first: usize, row: &[f64; W]) {
         for c in 0..3 {
             for f in 0..F {
-                self[v][c][f] = row[c * F + f];
+                self[v][c][first + f] = row[c * F + f];
             }
         }
     }
@@ -705,13 +708,55 @@ struct Panels<'a> {
 }
 
 impl Panels<'_> {
-    /// Solves the `F` frames `b`, `x` as one row-major panel of `W = panel_width(F)` columns
-    /// in the factor's order (column `c F + f` is coordinate `c` of frame `f`, so a full panel's
-    /// row is a vertex's [`Lanes`] as they are) and returns each frame's statistics.
+    /// Solves the first `frames` frames of `b`, `x`, as many at a time as [`sweep_frames`]
+    /// says, and returns each frame's statistics.
+    fn solve_all<B: Rhs + ?Sized, X: Unknowns + ?Sized>(
+        &self,
+        b: &B,
+        x: &mut X,
+        frames: usize,
+    ) -> Vec<SolveStats> {
+        let mut stats = Vec::with_capacity(frames);
+        let step = sweep_frames();
+        for first in (0..frames).step_by(step) {
+            stats.extend(match (frames - first).min(step) {
+                1 => self
+                    .solve::<1, { panel_width(1) }, B, X>(b, x, first)
+                    .to_vec(),
+                2 => self
+                    .solve::<2, { panel_width(2) }, B, X>(b, x, first)
+                    .to_vec(),
+                3 => self
+                    .solve::<3, { panel_width(3) }, B, X>(b, x, first)
+                    .to_vec(),
+                4 => self
+                    .solve::<4, { panel_width(4) }, B, X>(b, x, first)
+                    .to_vec(),
+                5 => self
+                    .solve::<5, { panel_width(5) }, B, X>(b, x, first)
+                    .to_vec(),
+                6 => self
+                    .solve::<6, { panel_width(6) }, B, X>(b, x, first)
+                    .to_vec(),
+                7 => self
+                    .solve::<7, { panel_width(7) }, B, X>(b, x, first)
+                    .to_vec(),
+                _ => self
+                    .solve::<8, { panel_width(8) }, B, X>(b, x, first)
+                    .to_vec(),
+            });
+        }
+        stats
+    }
+
+    /// Solves the `F` frames of `b`, `x` from `first` on as one row-major panel of
+    /// `W = panel_width(F)` columns in the factor's order (column `c F + f` is coordinate `c` of
+    /// frame `first + f`) and returns each frame's statistics.
     fn solve<const F: usize, const W: usize, B: Rhs + ?Sized, X: Unknowns + ?Sized>(
         &self,
         b: &B,
         x: &mut X,
+        first: usize,
     ) -> [SolveStats; F] {
         debug_assert!(W == panel_width(F));
         let Self {
@@ -724,7 +769,7 @@ impl Panels<'_> {
         panel.extend(factor.vertex.iter().map(|&v| {
             let mut row = [0.0; W];
             for f in 0..F {
-                let value = b.value(v as usize, f);
+                let value = b.value(v as usize, first + f);
                 for c in 0..3 {
                     row[c * F + f] = value[c];
                 }
@@ -737,7 +782,7 @@ impl Panels<'_> {
             for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
                 let row = &mut panel[factor.position[i]].0;
                 for f in 0..F {
-                    let value = x.value(v as usize, f);
+                    let value = x.value(v as usize, first + f);
                     for c in 0..3 {
                         row[c * F + f] -= w * value[c];
                     }
@@ -747,11 +792,11 @@ impl Panels<'_> {
         factor.solve_in_place(&mut panel);
         // Scatter in vertex order: random reads of the panel, nearly sequential writes.
         for (&v, &r) in solver.free.iter().zip(&factor.position) {
-            x.set_row::<F, W>(v as usize, &panel[r].0);
+            x.set_row::<F, W>(v as usize, first, &panel[r].0);
         }
         solver.scratch.give(panel);
         solver
-            .scaled_residuals::<F, B, X>(rows, b, x)
+            .scaled_residuals::<F, B, X>(rows, b, x, first)
             .map(|residual| SolveStats {
                 residual,
                 iterations: 0,
@@ -760,8 +805,8 @@ impl Panels<'_> {
 }
 
 impl PoissonSolver {
-    /// Per frame, the largest Jacobi-scaled residual `|b_v − Σ_u L_vu x_u| / L_vv` over the free
-    /// vertices `v` and the three coordinates, computed from the frames' values in vertex order
+    /// For the `F` frames from `first` on, the largest Jacobi-scaled residual
+    /// `|b_v − Σ_u L_vu x_u| / L_vv` over the free vertices `v` and the three coordinates, computed from the frames' values in vertex order
     /// (cache-friendly on a mesh, and without a copy of the right-hand side), in either layout:
     /// side by side, the frames of a coordinate are one SIMD vector. Each frame's value depends
     /// on that frame only, with the same operations in either layout. Compiled for the CPU's
@@ -771,12 +816,14 @@ impl PoissonSolver {
         rows: &FreeRows,
         b: &B,
         x: &X,
+        first: usize,
     ) -> [f64; F] {
         pulp::Arch::new().dispatch(Residuals::<F, B, X> {
             solver: self,
             rows,
             b,
             x,
+            first,
         })
     }
 }
@@ -789,6 +836,7 @@ struct Residuals<'a, const F: usize, B: Rhs + ?Sized, X: Rhs + ?Sized> {
     rows: &'a FreeRows,
     b: &'a B,
     x: &'a X,
+    first: usize,
 }
 
 impl<const F: usize, B: Rhs + ?Sized, X: Rhs + ?Sized> pulp::WithSimd for Residuals<'_, F, B, X> {
@@ -796,21 +844,27 @@ impl<const F: usize, B: Rhs + ?Sized, X: Rhs + ?Sized> pulp::WithSimd for Residu
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> [f64; F] {
-        let Self { solver, rows, b, x } = self;
+        let Self {
+            solver,
+            rows,
+            b,
+            x,
+            first,
+        } = self;
         let mut worst = [0.0f64; F];
         for (i, (&v, &inv)) in solver.free.iter().zip(&rows.inv_diag).enumerate() {
             let (neighbours, weights) = rows.row(i);
             // `[c][f]`: for side-by-side frames the frames of a coordinate are one vector.
             let mut r = [[0.0; F]; 3];
             for f in 0..F {
-                let value = b.value(v as usize, f);
+                let value = b.value(v as usize, first + f);
                 for c in 0..3 {
                     r[c][f] = value[c];
                 }
             }
             for (&u, &w) in neighbours.iter().zip(weights) {
                 for f in 0..F {
-                    let xu = x.value(u as usize, f);
+                    let xu = x.value(u as usize, first + f);
                     for c in 0..3 {
                         r[c][f] -= w * xu[c];
                     }
@@ -963,18 +1017,19 @@ impl Factor {
     }
 
     /// Solves `L Lᵀ z = z` in place for the `W` columns of a row-major panel (row `r` is the
-    /// unknown at position `r` of the factor's order), with the widest SIMD the CPU has. The
+    /// unknown at position `r` of the factor's order), in AVX-512 registers when the rows are
+    /// whole ones and the CPU has them, else in AVX2 ones, else the widest SIMD the CPU has. The
     /// arithmetic of a column does not depend on the other columns of the panel.
     fn solve_in_place<const W: usize>(&self, z: &mut [Row<W>]) {
         // Rows (forward) or columns (backward) per tile: `T × W` accumulators in about 8 AVX2
-        // registers. The tile sizes do not change any column's arithmetic (see the type's doc);
-        // within 2–4 they did not change the time either (W = 12, 25k vertices).
-        let arch = pulp::Arch::new();
+        // or 9 AVX-512 registers. The tile sizes do not change any column's arithmetic (see
+        // the type's doc); within 2–4 they did not change the time either (W = 12, 25k
+        // vertices).
         match W {
-            4 => arch.dispatch(Sweeps::<W, 8> { factor: self, z }),
-            8 => arch.dispatch(Sweeps::<W, 4> { factor: self, z }),
-            12 => arch.dispatch(Sweeps::<W, 3> { factor: self, z }),
-            _ => arch.dispatch(Sweeps::<W, 2> { factor: self, z }),
+            4 => sweep_dispatch(Sweeps::<W, 8> { factor: self, z }),
+            8 | 16 => sweep_dispatch(Sweeps::<W, 4> { factor: self, z }),
+            12 | 24 => sweep_dispatch(Sweeps::<W, 3> { factor: self, z }),
+            _ => sweep_dispatch(Sweeps::<W, 2> { factor: self, z }),
         }
     }
 
@@ -1103,6 +1158,23 @@ impl<const W: usize, const T: usize> pulp::WithSimd for Sweeps<'_, W, T> {
                 .backward::<pulp::Scalar, W, T>(pulp::Scalar, self.z);
         }
     }
+}
+
+/// Runs the sweeps compiled for AVX-512 when the rows are whole AVX-512 registers and the CPU
+/// has them, else for AVX2 and FMA where it has them, else for the best SIMD level pulp finds.
+fn sweep_dispatch<const W: usize, const T: usize>(sweeps: Sweeps<'_, W, T>) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if W.is_multiple_of(8)
+            && let Some(simd) = pulp::x86::V4::try_new()
+        {
+            return pulp::Simd::vectorize(simd, sweeps);
+        }
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return pulp::Simd::vectorize(simd, sweeps);
+        }
+    }
+    pulp::Arch::new().dispatch(sweeps)
 }
 
 /// The accumulators of one row of a tile: `W / S::F64_LANES` vectors are used (an array of `W`

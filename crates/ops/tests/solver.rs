@@ -128,7 +128,7 @@ fn batched_and_side_by_side_frames_match_single_solves_bit_for_bit() {
     let g = FaceGeometry::new(&domain);
     let solver = PoissonSolver::new(&domain, &g, &[], SolverKind::Cholesky).unwrap();
     let n = domain.vertex_count();
-    let frames: Vec<Vec<DVec3>> = (0..7)
+    let frames: Vec<Vec<DVec3>> = (0..9)
         .map(|k| {
             let s = 0.1 * k as f64;
             domain

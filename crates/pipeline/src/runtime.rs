@@ -629,16 +629,18 @@ mod tests {
 
     #[test]
     fn groups_are_aligned() {
-        let frames: Vec<usize> = (2..11).collect();
+        let g = GROUP;
+        let frames: Vec<usize> = (2..2 * g + 3).collect();
+        let range = |a: usize, b: usize| (a..b).collect::<Vec<_>>();
         assert_eq!(
             groups(&frames, false),
-            vec![vec![2, 3], vec![4, 5, 6, 7], vec![8, 9, 10]]
+            vec![range(2, g), range(g, 2 * g), range(2 * g, 2 * g + 3)]
         );
         assert_eq!(
             groups(&frames, true),
-            vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7], vec![8, 9, 10]]
+            vec![range(0, g), range(g, 2 * g), range(2 * g, 2 * g + 3)]
         );
-        assert_eq!(groups(&[1, 6], true), vec![vec![0, 1], vec![4, 5, 6]]);
+        assert_eq!(groups(&[1, g + 2], true), vec![vec![0, 1], range(g, g + 3)]);
     }
 
     #[test]

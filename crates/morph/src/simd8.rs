@@ -1,25 +1,34 @@
-//! Four lanes of `f64` arithmetic, explicitly vectorised where the CPU can, and a sine and
+//! Eight lanes of `f64` arithmetic, explicitly vectorised where the CPU can, and a sine and
 //! cosine on them.
 //!
-//! [`Simd4`] is the handful of lane-wise operations the panel assembly needs. It has three
-//! implementations with the same results bit for bit: AVX2 + FMA registers through
-//! [`pulp::x86::V3`] (one instruction per operation), plain arrays ([`Portable`]) for other
-//! CPUs, and [`FirstLane`], which computes only lane 0 (for a frame alone). Every operation is IEEE-exact per lane (additions, products, fused multiply-adds,
+//! [`Simd8`] is the handful of lane-wise operations the panel assembly needs, on
+//! [`LANES`] (eight) lanes, one per frame of a panel. It has four implementations with the same
+//! results bit for bit: AVX-512 registers through [`pulp::x86::V4`] (one instruction per
+//! operation), pairs of AVX2 + FMA registers through [`pulp::x86::V3`], plain arrays
+//! ([`Portable`]) for other CPUs, and [`FirstLane`], which computes only lane 0 (for a frame
+//! alone). Every operation is IEEE-exact per lane (additions, products, fused multiply-adds,
 //! rounding to the nearest integer, comparisons, selection), so a lane's value never depends on
 //! the implementation or on the other lanes.
 
-/// Lane-wise operations on four `f64`s.
-pub(crate) trait Simd4: Copy {
-    /// Four values.
+use psi_ops::FRAMES_PER_PANEL;
+
+/// Lanes per vector: one per frame of a panel.
+pub(crate) const LANES: usize = 8;
+
+const _: () = assert!(LANES == FRAMES_PER_PANEL, "one lane per frame of a panel");
+
+/// Lane-wise operations on eight `f64`s.
+pub(crate) trait Simd8: Copy {
+    /// Eight values.
     type V: Copy;
-    /// Four booleans.
+    /// Eight booleans.
     type M: Copy;
     /// The same value in every lane.
     fn splat(self, x: f64) -> Self::V;
-    /// Four values from an array.
-    fn load(self, a: [f64; 4]) -> Self::V;
-    /// The four values as an array.
-    fn store(self, v: Self::V) -> [f64; 4];
+    /// Eight values from an array.
+    fn load(self, a: [f64; LANES]) -> Self::V;
+    /// The eight values as an array.
+    fn store(self, v: Self::V) -> [f64; LANES];
     /// `a + b`.
     fn add(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a − b`.
@@ -43,24 +52,24 @@ pub(crate) trait Simd4: Copy {
     }
 }
 
-/// [`Simd4`] on plain arrays: any CPU.
+/// [`Simd8`] on plain arrays: any CPU.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Portable;
 
-impl Simd4 for Portable {
-    type V = [f64; 4];
-    type M = [bool; 4];
+impl Simd8 for Portable {
+    type V = [f64; LANES];
+    type M = [bool; LANES];
 
     #[inline(always)]
     fn splat(self, x: f64) -> Self::V {
-        [x; 4]
+        [x; LANES]
     }
     #[inline(always)]
-    fn load(self, a: [f64; 4]) -> Self::V {
+    fn load(self, a: [f64; LANES]) -> Self::V {
         a
     }
     #[inline(always)]
-    fn store(self, v: Self::V) -> [f64; 4] {
+    fn store(self, v: Self::V) -> [f64; LANES] {
         v
     }
     #[inline(always)]
@@ -97,11 +106,11 @@ impl Simd4 for Portable {
     }
 }
 
-/// [`Simd4`] on lane 0 alone, as scalars: the other lanes read as zero and are never computed.
+/// [`Simd8`] on lane 0 alone, as scalars: the other lanes read as zero and are never computed.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FirstLane;
 
-impl Simd4 for FirstLane {
+impl Simd8 for FirstLane {
     type V = f64;
     type M = bool;
 
@@ -110,12 +119,14 @@ impl Simd4 for FirstLane {
         x
     }
     #[inline(always)]
-    fn load(self, a: [f64; 4]) -> Self::V {
+    fn load(self, a: [f64; LANES]) -> Self::V {
         a[0]
     }
     #[inline(always)]
-    fn store(self, v: Self::V) -> [f64; 4] {
-        [v, 0.0, 0.0, 0.0]
+    fn store(self, v: Self::V) -> [f64; LANES] {
+        let mut a = [0.0; LANES];
+        a[0] = v;
+        a
     }
     #[inline(always)]
     fn add(self, a: Self::V, b: Self::V) -> Self::V {
@@ -151,68 +162,136 @@ impl Simd4 for FirstLane {
     }
 }
 
+/// Eight lanes as two AVX2 registers, each operation twice.
 #[cfg(target_arch = "x86_64")]
-impl Simd4 for pulp::x86::V3 {
-    type V = pulp::f64x4;
-    type M = pulp::m64x4;
+impl Simd8 for pulp::x86::V3 {
+    type V = [pulp::f64x4; 2];
+    type M = [pulp::m64x4; 2];
 
     #[inline(always)]
     fn splat(self, x: f64) -> Self::V {
-        self.splat_f64x4(x)
+        [self.splat_f64x4(x); 2]
     }
     #[inline(always)]
-    fn load(self, a: [f64; 4]) -> Self::V {
+    fn load(self, a: [f64; LANES]) -> Self::V {
         pulp::cast(a)
     }
     #[inline(always)]
-    fn store(self, v: Self::V) -> [f64; 4] {
+    fn store(self, v: Self::V) -> [f64; LANES] {
         pulp::cast(v)
     }
     #[inline(always)]
     fn add(self, a: Self::V, b: Self::V) -> Self::V {
-        self.add_f64x4(a, b)
+        [self.add_f64x4(a[0], b[0]), self.add_f64x4(a[1], b[1])]
     }
     #[inline(always)]
     fn sub(self, a: Self::V, b: Self::V) -> Self::V {
-        self.sub_f64x4(a, b)
+        [self.sub_f64x4(a[0], b[0]), self.sub_f64x4(a[1], b[1])]
     }
     #[inline(always)]
     fn mul(self, a: Self::V, b: Self::V) -> Self::V {
-        self.mul_f64x4(a, b)
+        [self.mul_f64x4(a[0], b[0]), self.mul_f64x4(a[1], b[1])]
     }
     #[inline(always)]
     fn fma(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
-        self.mul_add_f64x4(a, b, c)
+        [
+            self.mul_add_f64x4(a[0], b[0], c[0]),
+            self.mul_add_f64x4(a[1], b[1], c[1]),
+        ]
     }
     #[inline(always)]
     fn round(self, a: Self::V) -> Self::V {
-        self.round_f64x4(a)
+        [self.round_f64x4(a[0]), self.round_f64x4(a[1])]
     }
     #[inline(always)]
     fn eq(self, a: Self::V, b: Self::V) -> Self::M {
-        self.cmp_eq_f64x4(a, b)
+        [self.cmp_eq_f64x4(a[0], b[0]), self.cmp_eq_f64x4(a[1], b[1])]
     }
     #[inline(always)]
     fn or(self, a: Self::M, b: Self::M) -> Self::M {
-        self.or_m64x4(a, b)
+        [self.or_m64x4(a[0], b[0]), self.or_m64x4(a[1], b[1])]
     }
     #[inline(always)]
     fn select(self, m: Self::M, t: Self::V, f: Self::V) -> Self::V {
-        self.select_f64x4(m, t, f)
+        [
+            self.select_f64x4(m[0], t[0], f[0]),
+            self.select_f64x4(m[1], t[1], f[1]),
+        ]
     }
 }
 
-/// Runs `op` with the best [`Simd4`] of this CPU: AVX2 + FMA where there is, compiled for it
-/// (the operation and everything it inlines), else [`Portable`]. With `first_lane_only`, only
-/// lane 0 is computed ([`FirstLane`], compiled with FMA where there is).
-pub(crate) fn dispatch<Op: WithSimd4>(op: Op, first_lane_only: bool) {
+/// Eight lanes in one AVX-512 register.
+#[cfg(target_arch = "x86_64")]
+impl Simd8 for pulp::x86::V4 {
+    type V = pulp::f64x8;
+    type M = pulp::b8;
+
+    #[inline(always)]
+    fn splat(self, x: f64) -> Self::V {
+        self.splat_f64x8(x)
+    }
+    #[inline(always)]
+    fn load(self, a: [f64; LANES]) -> Self::V {
+        pulp::cast(a)
+    }
+    #[inline(always)]
+    fn store(self, v: Self::V) -> [f64; LANES] {
+        pulp::cast(v)
+    }
+    #[inline(always)]
+    fn add(self, a: Self::V, b: Self::V) -> Self::V {
+        pulp::Simd::add_f64s(self, a, b)
+    }
+    #[inline(always)]
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V {
+        pulp::Simd::sub_f64s(self, a, b)
+    }
+    #[inline(always)]
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V {
+        pulp::Simd::mul_f64s(self, a, b)
+    }
+    #[inline(always)]
+    fn fma(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
+        self.mul_add_f64x8(a, b, c)
+    }
+    #[inline(always)]
+    fn round(self, a: Self::V) -> Self::V {
+        self.round_f64x8(a)
+    }
+    #[inline(always)]
+    fn eq(self, a: Self::V, b: Self::V) -> Self::M {
+        self.cmp_eq_f64x8(a, b)
+    }
+    #[inline(always)]
+    fn or(self, a: Self::M, b: Self::M) -> Self::M {
+        pulp::b8(a.0 | b.0)
+    }
+    #[inline(always)]
+    fn select(self, m: Self::M, t: Self::V, f: Self::V) -> Self::V {
+        self.select_f64x8(m, t, f)
+    }
+}
+
+/// Runs `op` with the best [`Simd8`] of this CPU: AVX-512 where there is, else AVX2 + FMA,
+/// compiled for it (the operation and everything it inlines), else [`Portable`]. With
+/// `first_lane_only`, only lane 0 is computed ([`FirstLane`], compiled with FMA where there is).
+pub(crate) fn dispatch<Op: WithSimd8>(op: Op, first_lane_only: bool) {
     #[cfg(target_arch = "x86_64")]
-    if let Some(simd) = pulp::x86::V3::try_new() {
-        return if first_lane_only {
-            pulp::Simd::vectorize(simd, Vectorized(op, FirstLane))
-        } else {
-            pulp::Simd::vectorize(simd, Vectorized(op, simd))
-        };
+    {
+        if let Some(simd) = pulp::x86::V4::try_new() {
+            return if first_lane_only {
+                pulp::Simd::vectorize(simd, Vectorized(op, FirstLane))
+            } else {
+                pulp::Simd::vectorize(simd, Vectorized(op, simd))
+            };
+        }
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return if first_lane_only {
+                pulp::Simd::vectorize(simd, Vectorized(op, FirstLane))
+            } else {
+                pulp::Simd::vectorize(simd, Vectorized(op, simd))
+            };
+        }
     }
     if first_lane_only {
         op.run(FirstLane);
@@ -221,19 +300,53 @@ pub(crate) fn dispatch<Op: WithSimd4>(op: Op, first_lane_only: bool) {
     }
 }
 
-/// An operation written once for any [`Simd4`].
-pub(crate) trait WithSimd4 {
-    /// Runs the operation with `simd` (inline everything it calls: `#[inline(always)]`).
-    fn run<S: Simd4>(self, simd: S);
+/// The implementations of [`Simd8`] that run all lanes, for tests that compare them.
+#[cfg(test)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Level {
+    /// [`Portable`].
+    Portable,
+    /// Pairs of AVX2 registers.
+    Avx2,
+    /// AVX-512 registers.
+    Avx512,
 }
 
-/// An operation and the [`Simd4`] it runs with, as a [`pulp::WithSimd`]: pulp calls it from a
-/// function compiled for AVX2 + FMA, into which the operation is inlined.
+/// Runs `op` with the implementation `level`, compiled for it; false (and `op` not run) when
+/// the CPU does not have it.
+#[cfg(test)]
+pub(crate) fn run_at<Op: WithSimd8>(op: Op, level: Level) -> bool {
+    match level {
+        Level::Portable => {
+            op.run(Portable);
+            true
+        }
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx2 => pulp::x86::V3::try_new()
+            .map(|simd| pulp::Simd::vectorize(simd, Vectorized(op, simd)))
+            .is_some(),
+        #[cfg(target_arch = "x86_64")]
+        Level::Avx512 => pulp::x86::V4::try_new()
+            .map(|simd| pulp::Simd::vectorize(simd, Vectorized(op, simd)))
+            .is_some(),
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => false,
+    }
+}
+
+/// An operation written once for any [`Simd8`].
+pub(crate) trait WithSimd8 {
+    /// Runs the operation with `simd` (inline everything it calls: `#[inline(always)]`).
+    fn run<S: Simd8>(self, simd: S);
+}
+
+/// An operation and the [`Simd8`] it runs with, as a [`pulp::WithSimd`]: pulp calls it from a
+/// function compiled for the SIMD level, into which the operation is inlined.
 #[cfg(target_arch = "x86_64")]
 struct Vectorized<Op, S>(Op, S);
 
 #[cfg(target_arch = "x86_64")]
-impl<Op: WithSimd4, L: Simd4> pulp::WithSimd for Vectorized<Op, L> {
+impl<Op: WithSimd8, L: Simd8> pulp::WithSimd for Vectorized<Op, L> {
     type Output = ();
 
     #[inline(always)]
@@ -253,7 +366,7 @@ const REDUCTION_LIMIT: f64 = 1e6;
 /// `libm::sincos` on the tested arguments (up to `|x| ≈ 27`), and exact at 0: `sin 0 = 0`,
 /// `cos 0 = 1`.
 #[inline(always)]
-pub(crate) fn sin_cos<S: Simd4>(simd: S, x: S::V) -> (S::V, S::V) {
+pub(crate) fn sin_cos<S: Simd8>(simd: S, x: S::V) -> (S::V, S::V) {
     const PIO2_HI: f64 = std::f64::consts::FRAC_PI_2;
     const PIO2_LO: f64 = 6.123_233_995_736_766e-17;
     const S1: f64 = -0.16666666666666632;
@@ -321,19 +434,25 @@ mod tests {
     use super::*;
 
     /// Runs `sin_cos` on `x` with every implementation and checks that they agree bit for bit.
-    fn sin_cos_everywhere(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+    fn sin_cos_everywhere(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
         let (s, c) = sin_cos(Portable, x);
         let (s0, c0) = sin_cos(FirstLane, x[0]);
         assert_eq!(
             (s0.to_bits(), c0.to_bits()),
             (s[0].to_bits(), c[0].to_bits())
         );
+        let bits = |a: [f64; LANES]| a.map(f64::to_bits);
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
             let (vs, vc) = sin_cos(simd, simd.load(x));
-            let bits = |a: [f64; 4]| a.map(f64::to_bits);
-            assert_eq!(bits(simd.store(vs)), bits(s), "sin of {x:?}");
-            assert_eq!(bits(simd.store(vc)), bits(c), "cos of {x:?}");
+            assert_eq!(bits(simd.store(vs)), bits(s), "sin of {x:?} (AVX2)");
+            assert_eq!(bits(simd.store(vc)), bits(c), "cos of {x:?} (AVX2)");
+        }
+        #[cfg(target_arch = "x86_64")]
+        if let Some(simd) = pulp::x86::V4::try_new() {
+            let (vs, vc) = sin_cos(simd, simd.load(x));
+            assert_eq!(bits(simd.store(vs)), bits(s), "sin of {x:?} (AVX-512)");
+            assert_eq!(bits(simd.store(vc)), bits(c), "cos of {x:?} (AVX-512)");
         }
         (s, c)
     }
@@ -341,9 +460,18 @@ mod tests {
     #[test]
     fn sin_cos_matches_libm_to_a_few_ulps_and_agrees_across_implementations() {
         let mut worst: f64 = 0.0;
-        for i in 0..100_000 {
-            let x = (i as f64 - 50_000.0) * 2.7e-4 + 0.37e-7 * i as f64;
-            let lanes = [x, -x, 2.0 * x, 0.5 * x];
+        for i in 0..50_000 {
+            let x = (i as f64 - 25_000.0) * 5.4e-4 + 0.37e-7 * i as f64;
+            let lanes = [
+                x,
+                -x,
+                2.0 * x,
+                0.5 * x,
+                0.1 * x,
+                -3.0 * x,
+                x + 0.25,
+                1e-3 * x,
+            ];
             let (s, c) = sin_cos_everywhere(lanes);
             for (l, x) in lanes.into_iter().enumerate() {
                 let (es, ec) = libm::sincos(x);
@@ -355,13 +483,16 @@ mod tests {
 
     #[test]
     fn sin_cos_is_exact_at_zero_and_falls_back_for_huge_arguments() {
-        assert_eq!(sin_cos_everywhere([0.0; 4]), ([0.0; 4], [1.0; 4]));
-        let x = [1e7, -3e9, 1e300, 0.5];
+        assert_eq!(
+            sin_cos_everywhere([0.0; LANES]),
+            ([0.0; LANES], [1.0; LANES])
+        );
+        let x = [1e7, -3e9, 1e300, 0.5, -1e6, 2e6, 7.0, -7.0];
         let (s, c) = sin_cos_everywhere(x);
-        for l in 0..3 {
+        for l in [0, 1, 2, 5] {
             assert_eq!((s[l], c[l]), libm::sincos(x[l]));
         }
-        let (s, c) = sin_cos_everywhere([f64::NAN, 1.0, 2.0, 3.0]);
+        let (s, c) = sin_cos_everywhere([f64::NAN, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         assert!(s[0].is_nan() && c[0].is_nan());
         assert!((s[1] - 1f64.sin()).abs() < 1e-15);
     }
