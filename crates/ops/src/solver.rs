@@ -694,11 +694,57 @@ const fn panel_width(frames: usize) -> usize {
     (3 * frames).div_ceil(4) * 4
 }
 
-/// One row of a panel: the values of one unknown in every column, aligned so that no row
-/// straddles a cache line more than it must and every register load is aligned.
+/// One row of a panel: the values of one unknown in every column ([`Row`] or [`LineRow`]).
+trait PanelRow<const W: usize>: Copy + Send + 'static {
+    /// The row of `values`.
+    fn new(values: [f64; W]) -> Self;
+    /// The values.
+    fn values(&self) -> &[f64; W];
+    /// The values, to change.
+    fn values_mut(&mut self) -> &mut [f64; W];
+}
+
+/// A row aligned to 32 bytes, so that no row straddles a cache line more than it must and
+/// every AVX2 load is aligned.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(32))]
 struct Row<const W: usize>([f64; W]);
+
+/// A row aligned to a cache line, for rows of whole cache lines (`W` a multiple of 8): no
+/// AVX-512 load straddles two lines (the 24-column sweeps were 7 % faster than with [`Row`]).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct LineRow<const W: usize>([f64; W]);
+
+impl<const W: usize> PanelRow<W> for Row<W> {
+    #[inline(always)]
+    fn new(values: [f64; W]) -> Self {
+        Self(values)
+    }
+    #[inline(always)]
+    fn values(&self) -> &[f64; W] {
+        &self.0
+    }
+    #[inline(always)]
+    fn values_mut(&mut self) -> &mut [f64; W] {
+        &mut self.0
+    }
+}
+
+impl<const W: usize> PanelRow<W> for LineRow<W> {
+    #[inline(always)]
+    fn new(values: [f64; W]) -> Self {
+        Self(values)
+    }
+    #[inline(always)]
+    fn values(&self) -> &[f64; W] {
+        &self.0
+    }
+    #[inline(always)]
+    fn values_mut(&mut self) -> &mut [f64; W] {
+        &mut self.0
+    }
+}
 
 /// What a Cholesky solve of one call needs, to solve its frames panel by panel.
 struct Panels<'a> {
@@ -758,6 +804,26 @@ impl Panels<'_> {
         x: &mut X,
         first: usize,
     ) -> [SolveStats; F] {
+        if W.is_multiple_of(8) {
+            self.solve_rows::<F, W, B, X, LineRow<W>>(b, x, first)
+        } else {
+            self.solve_rows::<F, W, B, X, Row<W>>(b, x, first)
+        }
+    }
+
+    /// [`Panels::solve`] with rows of type `R`.
+    fn solve_rows<
+        const F: usize,
+        const W: usize,
+        B: Rhs + ?Sized,
+        X: Unknowns + ?Sized,
+        R: PanelRow<W>,
+    >(
+        &self,
+        b: &B,
+        x: &mut X,
+        first: usize,
+    ) -> [SolveStats; F] {
         debug_assert!(W == panel_width(F));
         let Self {
             solver,
@@ -765,7 +831,7 @@ impl Panels<'_> {
             rows,
         } = self;
         // Gather the right-hand sides in the factor's order (sequential writes).
-        let mut panel: Vec<Row<W>> = solver.scratch.take();
+        let mut panel: Vec<R> = solver.scratch.take();
         panel.extend(factor.vertex.iter().map(|&v| {
             let mut row = [0.0; W];
             for f in 0..F {
@@ -774,13 +840,13 @@ impl Panels<'_> {
                     row[c * F + f] = value[c];
                 }
             }
-            Row(row)
+            R::new(row)
         }));
         // Move the fixed vertices' terms to the right-hand side.
         for (a, &v) in solver.fixed.iter().enumerate() {
             let lc = solver.l_fa.col(a);
             for (&i, &w) in lc.row_indices().iter().zip(lc.values()) {
-                let row = &mut panel[factor.position[i]].0;
+                let row = panel[factor.position[i]].values_mut();
                 for f in 0..F {
                     let value = x.value(v as usize, first + f);
                     for c in 0..3 {
@@ -792,7 +858,7 @@ impl Panels<'_> {
         factor.solve_in_place(&mut panel);
         // Scatter in vertex order: random reads of the panel, nearly sequential writes.
         for (&v, &r) in solver.free.iter().zip(&factor.position) {
-            x.set_row::<F, W>(v as usize, first, &panel[r].0);
+            x.set_row::<F, W>(v as usize, first, panel[r].values());
         }
         solver.scratch.give(panel);
         solver
@@ -1020,16 +1086,16 @@ impl Factor {
     /// unknown at position `r` of the factor's order), in AVX-512 registers when the rows are
     /// whole ones and the CPU has them, else in AVX2 ones, else the widest SIMD the CPU has. The
     /// arithmetic of a column does not depend on the other columns of the panel.
-    fn solve_in_place<const W: usize>(&self, z: &mut [Row<W>]) {
+    fn solve_in_place<const W: usize, R: PanelRow<W>>(&self, z: &mut [R]) {
         // Rows (forward) or columns (backward) per tile: `T × W` accumulators in about 8 AVX2
         // or 9 AVX-512 registers. The tile sizes do not change any column's arithmetic (see
         // the type's doc); within 2–4 they did not change the time either (W = 12, 25k
         // vertices).
         match W {
-            4 => sweep_dispatch(Sweeps::<W, 8> { factor: self, z }),
-            8 | 16 => sweep_dispatch(Sweeps::<W, 4> { factor: self, z }),
-            12 | 24 => sweep_dispatch(Sweeps::<W, 3> { factor: self, z }),
-            _ => sweep_dispatch(Sweeps::<W, 2> { factor: self, z }),
+            4 => sweep_dispatch(Sweeps::<W, 8, R> { factor: self, z }),
+            8 | 16 => sweep_dispatch(Sweeps::<W, 4, R> { factor: self, z }),
+            12 | 24 => sweep_dispatch(Sweeps::<W, 3, R> { factor: self, z }),
+            _ => sweep_dispatch(Sweeps::<W, 2, R> { factor: self, z }),
         }
     }
 
@@ -1042,7 +1108,11 @@ impl Factor {
     /// rows, while the `T × W` accumulators stay in registers; each row below is written once.
     /// (The untiled loop read `L` with stride `ld` per row.)
     #[inline(always)]
-    fn forward<S: pulp::Simd, const W: usize, const T: usize>(&self, simd: S, z: &mut [Row<W>]) {
+    fn forward<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
+        &self,
+        simd: S,
+        z: &mut [R],
+    ) {
         let row_idx = self.row_idx();
         for sn in &self.supernodes {
             let (start, end) = (sn.start, sn.end);
@@ -1058,10 +1128,10 @@ impl Factor {
             let mut i0 = 0;
             while i0 < w {
                 if w - i0 >= T {
-                    forward_triangle_tile::<S, W, T>(simd, block, ld, i0, inv_diag, x);
+                    forward_triangle_tile::<S, W, T, R>(simd, block, ld, i0, inv_diag, x);
                     i0 += T;
                 } else {
-                    forward_triangle_tile::<S, W, 1>(simd, block, ld, i0, inv_diag, x);
+                    forward_triangle_tile::<S, W, 1, R>(simd, block, ld, i0, inv_diag, x);
                     i0 += 1;
                 }
             }
@@ -1070,14 +1140,14 @@ impl Factor {
             let mut tiles = pattern.chunks_exact(T);
             let mut r0 = w;
             for rows in &mut tiles {
-                let acc = gather_rows::<S, W, T>(simd, block, ld, r0, x);
+                let acc = gather_rows::<S, W, T, R>(simd, block, ld, r0, x);
                 for (&row, acc) in rows.iter().zip(&acc) {
                     subtract(simd, &mut tail[row - end], acc);
                 }
                 r0 += T;
             }
             for &row in tiles.remainder() {
-                let [acc] = gather_rows::<S, W, 1>(simd, block, ld, r0, x);
+                let [acc] = gather_rows::<S, W, 1, R>(simd, block, ld, r0, x);
                 subtract(simd, &mut tail[row - end], &acc);
                 r0 += 1;
             }
@@ -1094,7 +1164,11 @@ impl Factor {
     /// triangle is finished from its last column down. Descending order lets the sums over the
     /// already solved rows come first, so the order is the same for every tile size.
     #[inline(always)]
-    fn backward<S: pulp::Simd, const W: usize, const T: usize>(&self, simd: S, z: &mut [Row<W>]) {
+    fn backward<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
+        &self,
+        simd: S,
+        z: &mut [R],
+    ) {
         let row_idx = self.row_idx();
         for sn in self.supernodes.iter().rev() {
             let (start, end) = (sn.start, sn.end);
@@ -1116,10 +1190,10 @@ impl Factor {
                     inv_diag,
                 };
                 if j1 >= T {
-                    backward_tile::<S, W, T>(simd, &tile, j1 - T, x, tail);
+                    backward_tile::<S, W, T, R>(simd, &tile, j1 - T, x, tail);
                     j1 -= T;
                 } else {
-                    backward_tile::<S, W, 1>(simd, &tile, j1 - 1, x, tail);
+                    backward_tile::<S, W, 1, R>(simd, &tile, j1 - 1, x, tail);
                     j1 -= 1;
                 }
             }
@@ -1137,32 +1211,31 @@ impl Factor {
 /// The kernels work on whole SIMD vectors of a row (`W / S::F64_LANES` of them); every
 /// operation is the same per lane (fused multiply-add, subtraction, product), so the bits do not
 /// depend on the vector width either. A width that does not divide the row runs on scalars.
-struct Sweeps<'a, const W: usize, const T: usize> {
+struct Sweeps<'a, const W: usize, const T: usize, R> {
     factor: &'a Factor,
-    z: &'a mut [Row<W>],
+    z: &'a mut [R],
 }
 
-impl<const W: usize, const T: usize> pulp::WithSimd for Sweeps<'_, W, T> {
+impl<const W: usize, const T: usize, R: PanelRow<W>> pulp::WithSimd for Sweeps<'_, W, T, R> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) {
-        // (Not `is_multiple_of`: the workspace keeps Rust 1.85.)
-        if W / S::F64_LANES * S::F64_LANES == W {
-            self.factor.forward::<S, W, T>(simd, self.z);
-            self.factor.backward::<S, W, T>(simd, self.z);
+        if W.is_multiple_of(S::F64_LANES) {
+            self.factor.forward::<S, W, T, R>(simd, self.z);
+            self.factor.backward::<S, W, T, R>(simd, self.z);
         } else {
             self.factor
-                .forward::<pulp::Scalar, W, T>(pulp::Scalar, self.z);
+                .forward::<pulp::Scalar, W, T, R>(pulp::Scalar, self.z);
             self.factor
-                .backward::<pulp::Scalar, W, T>(pulp::Scalar, self.z);
+                .backward::<pulp::Scalar, W, T, R>(pulp::Scalar, self.z);
         }
     }
 }
 
 /// Runs the sweeps compiled for AVX-512 when the rows are whole AVX-512 registers and the CPU
 /// has them, else for AVX2 and FMA where it has them, else for the best SIMD level pulp finds.
-fn sweep_dispatch<const W: usize, const T: usize>(sweeps: Sweeps<'_, W, T>) {
+fn sweep_dispatch<const W: usize, const T: usize, R: PanelRow<W>>(sweeps: Sweeps<'_, W, T, R>) {
     #[cfg(target_arch = "x86_64")]
     {
         if W.is_multiple_of(8)
@@ -1183,14 +1256,14 @@ type Acc<S, const W: usize> = [<S as pulp::Simd>::f64s; W];
 
 /// The SIMD vectors of a row.
 #[inline(always)]
-fn vectors<S: pulp::Simd, const W: usize>(row: &Row<W>) -> &[S::f64s] {
-    S::as_simd_f64s(&row.0).0
+fn vectors<S: pulp::Simd, const W: usize, R: PanelRow<W>>(row: &R) -> &[S::f64s] {
+    S::as_simd_f64s(row.values()).0
 }
 
 /// `y −= acc`, row by row.
 #[inline(always)]
-fn subtract<S: pulp::Simd, const W: usize>(simd: S, y: &mut Row<W>, acc: &Acc<S, W>) {
-    let y = S::as_mut_simd_f64s(&mut y.0).0;
+fn subtract<S: pulp::Simd, const W: usize, R: PanelRow<W>>(simd: S, y: &mut R, acc: &Acc<S, W>) {
+    let y = S::as_mut_simd_f64s(y.values_mut()).0;
     for k in 0..W / S::F64_LANES {
         y[k] = simd.sub_f64s(y[k], acc[k]);
     }
@@ -1198,9 +1271,14 @@ fn subtract<S: pulp::Simd, const W: usize>(simd: S, y: &mut Row<W>, acc: &Acc<S,
 
 /// `acc += l x` for one entry `l` of `L` and one row `x`.
 #[inline(always)]
-fn accumulate<S: pulp::Simd, const W: usize>(simd: S, acc: &mut Acc<S, W>, l: f64, x: &Row<W>) {
+fn accumulate<S: pulp::Simd, const W: usize, R: PanelRow<W>>(
+    simd: S,
+    acc: &mut Acc<S, W>,
+    l: f64,
+    x: &R,
+) {
     let l = simd.splat_f64s(l);
-    let x = vectors::<S, W>(x);
+    let x = vectors::<S, W, R>(x);
     for k in 0..W / S::F64_LANES {
         acc[k] = simd.mul_add_f64s(l, x[k], acc[k]);
     }
@@ -1211,9 +1289,14 @@ fn accumulate<S: pulp::Simd, const W: usize>(simd: S, acc: &mut Acc<S, W>, l: f6
 /// vectorise, 12 scalar divisions per row of a 12-column panel, and sat on the dependency chain
 /// of the dense triangle.)
 #[inline(always)]
-fn finish<S: pulp::Simd, const W: usize>(simd: S, x: &mut Row<W>, sum: &Acc<S, W>, inv: f64) {
+fn finish<S: pulp::Simd, const W: usize, R: PanelRow<W>>(
+    simd: S,
+    x: &mut R,
+    sum: &Acc<S, W>,
+    inv: f64,
+) {
     let inv = simd.splat_f64s(inv);
-    let x = S::as_mut_simd_f64s(&mut x.0).0;
+    let x = S::as_mut_simd_f64s(x.values_mut()).0;
     for k in 0..W / S::F64_LANES {
         x[k] = simd.mul_f64s(simd.sub_f64s(x[k], sum[k]), inv);
     }
@@ -1223,12 +1306,12 @@ fn finish<S: pulp::Simd, const W: usize>(simd: S, x: &mut Row<W>, sum: &Acc<S, W
 /// `Σ_j L_rj x_j` over the columns `j < x.len()`, accumulated from zero in ascending `j` with one
 /// fused multiply-add per entry.
 #[inline(always)]
-fn gather_rows<S: pulp::Simd, const W: usize, const T: usize>(
+fn gather_rows<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
     simd: S,
     block: &[f64],
     ld: usize,
     r0: usize,
-    x: &[Row<W>],
+    x: &[R],
 ) -> [Acc<S, W>; T] {
     let mut acc = [[simd.splat_f64s(0.0); W]; T];
     assert!(r0 + T <= ld, "a tile of rows inside the block");
@@ -1245,15 +1328,15 @@ fn gather_rows<S: pulp::Simd, const W: usize, const T: usize>(
 /// solved rows `j < i0` side by side ([`gather_rows`]), then, row by row, the rest of each sum
 /// (`i0 ≤ j < i`, still ascending) and the division by the diagonal.
 #[inline(always)]
-fn forward_triangle_tile<S: pulp::Simd, const W: usize, const T: usize>(
+fn forward_triangle_tile<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
     simd: S,
     block: &[f64],
     ld: usize,
     i0: usize,
     inv_diag: &[f64],
-    x: &mut [Row<W>],
+    x: &mut [R],
 ) {
-    let sums = gather_rows::<S, W, T>(simd, block, ld, i0, &x[..i0]);
+    let sums = gather_rows::<S, W, T, R>(simd, block, ld, i0, &x[..i0]);
     for (t, sum) in sums.iter().enumerate() {
         let i = i0 + t;
         let mut acc = *sum;
@@ -1267,12 +1350,12 @@ fn forward_triangle_tile<S: pulp::Simd, const W: usize, const T: usize>(
 /// `acc[t] += columns[t][k] x_i` for the `T` columns of a backward tile: one loaded row for
 /// all of them.
 #[inline(always)]
-fn accumulate_columns<S: pulp::Simd, const W: usize, const T: usize>(
+fn accumulate_columns<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
     simd: S,
     acc: &mut [Acc<S, W>; T],
     columns: &[&[f64]; T],
     k: usize,
-    xi: &Row<W>,
+    xi: &R,
 ) {
     for t in 0..T {
         accumulate(simd, &mut acc[t], columns[t][k], xi);
@@ -1294,12 +1377,12 @@ struct Tile<'a> {
 /// the solved supernode rows `i ≥ j0 + T` (descending) side by side, then, column by column from
 /// the last, the rest of each sum (`j < i < j0 + T`, descending) and the division.
 #[inline(always)]
-fn backward_tile<S: pulp::Simd, const W: usize, const T: usize>(
+fn backward_tile<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
     simd: S,
     tile: &Tile<'_>,
     j0: usize,
-    x: &mut [Row<W>],
-    tail: &[Row<W>],
+    x: &mut [R],
+    tail: &[R],
 ) {
     let Tile {
         block,
