@@ -684,20 +684,25 @@ impl Interpolator {
                 p
             })
             .collect();
+        let mut finite = true;
         for (&g, x) in self.barycenters.group.iter().zip(&x) {
             let shift = &shifts[g as usize];
             for (f, p) in positions.iter_mut().enumerate() {
-                p.push(DVec3::new(
+                let position = DVec3::new(
                     x[0][f] + shift[0][f],
                     x[1][f] + shift[1][f],
                     x[2][f] + shift[2][f],
-                ));
+                );
+                finite &= position.is_finite();
+                p.push(position);
             }
         }
         self.scratch.give(x);
-        for p in &positions {
-            if let Some(vertex) = p.iter().position(|p| !p.is_finite()) {
-                return Err(MorphError::NonFiniteResult { vertex });
+        if !finite {
+            for p in &positions {
+                if let Some(vertex) = p.iter().position(|p| !p.is_finite()) {
+                    return Err(MorphError::NonFiniteResult { vertex });
+                }
             }
         }
         Ok((positions, normals, stats))
