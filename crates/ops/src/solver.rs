@@ -1099,14 +1099,21 @@ impl Factor {
         }
     }
 
-    /// `L y = z`, supernode by supernode, in `T`-row tiles.
+    /// `L y = z`, supernode by supernode: its dense triangle in `T`-row tiles, then the rows
+    /// below it in `T`-column tiles.
     ///
-    /// Row `i` gets `y_i = (z_i − Σ_{j<i} L_ij y_j) / L_ii`, the sum accumulated from zero in
-    /// ascending `j` (one fused multiply-add per entry). A tile of `T` rows runs these sums side
-    /// by side: for each column `j` of the supernode it reads the `T` contiguous entries
-    /// `L_{i..i+T, j}` of the column-major block and one row `y_j`, which is loaded once for `T`
-    /// rows, while the `T × W` accumulators stay in registers; each row below is written once.
-    /// (The untiled loop read `L` with stride `ld` per row.)
+    /// A row `i` of the triangle gets `y_i = (z_i − Σ_{j<i} L_ij y_j) / L_ii` over the
+    /// supernode's columns, the sum accumulated from zero in ascending `j` (one fused
+    /// multiply-add per entry). A tile of `T` rows runs these sums side by side: for each column
+    /// `j` it reads the `T` contiguous entries `L_{i..i+T, j}` of the column-major block and one
+    /// row `y_j`, loaded once for `T` rows, while the `T × W` accumulators stay in registers.
+    ///
+    /// The rows below then lose the supernode's products, `z_r −= L_rj y_j` for ascending `j`,
+    /// one fused multiply-add each ([`update_below`]): `T` columns at a time, whose `y_j` stay in
+    /// registers while the tile walks down its `T` columns (contiguous streams of the block), each
+    /// row below loaded and stored once per tile. (Tiles of `T` rows instead, summing along a
+    /// row, read the block across its columns with stride `ld`; that forward sweep took about
+    /// 1.5 times the backward one's time, at 25k vertices.)
     #[inline(always)]
     fn forward<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
         &self,
@@ -1135,21 +1142,23 @@ impl Factor {
                     i0 += 1;
                 }
             }
-            // The rows below: one block product, `T` rows at a time.
+            // The rows below, `T` columns at a time.
             let x = &*x;
-            let mut tiles = pattern.chunks_exact(T);
-            let mut r0 = w;
-            for rows in &mut tiles {
-                let acc = gather_rows::<S, W, T, R>(simd, block, ld, r0, x);
-                for (&row, acc) in rows.iter().zip(&acc) {
-                    subtract(simd, &mut tail[row - end], acc);
+            let below = Below {
+                block,
+                ld,
+                pattern,
+                end,
+            };
+            let mut j0 = 0;
+            while j0 < w {
+                if w - j0 >= T {
+                    update_below::<S, W, T, R>(simd, &below, j0, x, tail);
+                    j0 += T;
+                } else {
+                    update_below::<S, W, 1, R>(simd, &below, j0, x, tail);
+                    j0 += 1;
                 }
-                r0 += T;
-            }
-            for &row in tiles.remainder() {
-                let [acc] = gather_rows::<S, W, 1, R>(simd, block, ld, r0, x);
-                subtract(simd, &mut tail[row - end], &acc);
-                r0 += 1;
             }
         }
     }
@@ -1260,12 +1269,52 @@ fn vectors<S: pulp::Simd, const W: usize, R: PanelRow<W>>(row: &R) -> &[S::f64s]
     S::as_simd_f64s(row.values()).0
 }
 
-/// `y −= acc`, row by row.
+/// What the forward sweep's update of the rows below a supernode reads: the column-major block
+/// of leading dimension `ld` and the rows below (`pattern`, rows of the panel past `end`).
+struct Below<'a> {
+    block: &'a [f64],
+    ld: usize,
+    pattern: &'a [usize],
+    end: usize,
+}
+
+/// `z_r −= L_rj x_j` for the `T` solved columns `j0..j0 + T` of a supernode and every row `r`
+/// below it (`tail[pattern[k] − end]`), in ascending `j`, one fused multiply-add with `−L_rj`
+/// each: the `T` rows `x_j` stay in registers, the tile reads its `T` columns below the
+/// supernode's rows as contiguous streams, and each row below is loaded and stored once.
 #[inline(always)]
-fn subtract<S: pulp::Simd, const W: usize, R: PanelRow<W>>(simd: S, y: &mut R, acc: &Acc<S, W>) {
-    let y = S::as_mut_simd_f64s(y.values_mut()).0;
-    for k in 0..W / S::F64_LANES {
-        y[k] = simd.sub_f64s(y[k], acc[k]);
+fn update_below<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
+    simd: S,
+    below: &Below<'_>,
+    j0: usize,
+    x: &[R],
+    tail: &mut [R],
+) {
+    let Below {
+        block,
+        ld,
+        pattern,
+        end,
+    } = *below;
+    let w = x.len();
+    let columns: [&[f64]; T] =
+        std::array::from_fn(|t| &block[(j0 + t) * ld + w..(j0 + t + 1) * ld]);
+    let n = pattern.len();
+    assert!(columns.iter().all(|c| c.len() == n));
+    let mut xs = [[simd.splat_f64s(0.0); W]; T];
+    for (t, xs) in xs.iter_mut().enumerate() {
+        for (k, v) in vectors::<S, W, R>(&x[j0 + t]).iter().enumerate() {
+            xs[k] = *v;
+        }
+    }
+    for (r, &row) in pattern.iter().enumerate() {
+        let y = S::as_mut_simd_f64s(tail[row - end].values_mut()).0;
+        for t in 0..T {
+            let l = simd.splat_f64s(-columns[t][r]);
+            for k in 0..W / S::F64_LANES {
+                y[k] = simd.mul_add_f64s(l, xs[t][k], y[k]);
+            }
+        }
     }
 }
 
