@@ -1099,21 +1099,16 @@ impl Factor {
         }
     }
 
-    /// `L y = z`, supernode by supernode: its dense triangle in `T`-row tiles, then the rows
-    /// below it in `T`-column tiles.
+    /// `L y = z`, supernode by supernode, column by column, in tiles of `T` columns
+    /// ([`forward_columns`]).
     ///
-    /// A row `i` of the triangle gets `y_i = (z_i − Σ_{j<i} L_ij y_j) / L_ii` over the
-    /// supernode's columns, the sum accumulated from zero in ascending `j` (one fused
-    /// multiply-add per entry). A tile of `T` rows runs these sums side by side: for each column
-    /// `j` it reads the `T` contiguous entries `L_{i..i+T, j}` of the column-major block and one
-    /// row `y_j`, loaded once for `T` rows, while the `T × W` accumulators stay in registers.
-    ///
-    /// The rows below then lose the supernode's products, `z_r −= L_rj y_j` for ascending `j`,
-    /// one fused multiply-add each ([`update_below`]): `T` columns at a time, whose `y_j` stay in
-    /// registers while the tile walks down its `T` columns (contiguous streams of the block), each
-    /// row below loaded and stored once per tile. (Tiles of `T` rows instead, summing along a
-    /// row, read the block across its columns with stride `ld`; that forward sweep took about
-    /// 1.5 times the backward one's time, at 25k vertices.)
+    /// Column `j` is solved, `y_j = z_j · (1 / L_jj)`, once every earlier column has been taken
+    /// off `z_j`; then every later row `r` of the supernode and every row below it loses
+    /// `L_rj y_j`, one fused multiply-add each, in ascending `j`. A tile's `T` rows `y_j` stay in
+    /// registers while it walks down its `T` columns (contiguous streams of the column-major
+    /// block), and each later row is loaded and stored once per tile. (Tiles of `T` rows instead,
+    /// each summing along its row, read the block across its columns with stride `ld`; that
+    /// forward sweep took about 1.5 times the backward one's time, at 25k vertices.)
     #[inline(always)]
     fn forward<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
         &self,
@@ -1130,33 +1125,20 @@ impl Factor {
             let inv_diag = &self.inv_diag[start..end];
             let (head, tail) = z.split_at_mut(end);
             let x = &mut head[start..];
-            // The dense triangle: tiles of `T` rows gather what the solved rows above them
-            // give, then finish their own small triangle in order.
-            let mut i0 = 0;
-            while i0 < w {
-                if w - i0 >= T {
-                    forward_triangle_tile::<S, W, T, R>(simd, block, ld, i0, inv_diag, x);
-                    i0 += T;
-                } else {
-                    forward_triangle_tile::<S, W, 1, R>(simd, block, ld, i0, inv_diag, x);
-                    i0 += 1;
-                }
-            }
-            // The rows below, `T` columns at a time.
-            let x = &*x;
             let below = Below {
                 block,
                 ld,
                 pattern,
                 end,
+                inv_diag,
             };
             let mut j0 = 0;
             while j0 < w {
                 if w - j0 >= T {
-                    update_below::<S, W, T, R>(simd, &below, j0, x, tail);
+                    forward_columns::<S, W, T, R>(simd, &below, j0, x, tail);
                     j0 += T;
                 } else {
-                    update_below::<S, W, 1, R>(simd, &below, j0, x, tail);
+                    forward_columns::<S, W, 1, R>(simd, &below, j0, x, tail);
                     j0 += 1;
                 }
             }
@@ -1269,25 +1251,28 @@ fn vectors<S: pulp::Simd, const W: usize, R: PanelRow<W>>(row: &R) -> &[S::f64s]
     S::as_simd_f64s(row.values()).0
 }
 
-/// What the forward sweep's update of the rows below a supernode reads: the column-major block
-/// of leading dimension `ld` and the rows below (`pattern`, rows of the panel past `end`).
+/// What the forward sweep reads of a supernode: the column-major block of leading dimension
+/// `ld`, the rows below it (`pattern`, rows of the panel past `end`) and the reciprocal
+/// diagonal.
 struct Below<'a> {
     block: &'a [f64],
     ld: usize,
     pattern: &'a [usize],
     end: usize,
+    inv_diag: &'a [f64],
 }
 
-/// `z_r −= L_rj x_j` for the `T` solved columns `j0..j0 + T` of a supernode and every row `r`
-/// below it (`tail[pattern[k] − end]`), in ascending `j`, one fused multiply-add with `−L_rj`
-/// each: the `T` rows `x_j` stay in registers, the tile reads its `T` columns below the
-/// supernode's rows as contiguous streams, and each row below is loaded and stored once.
+/// Forward sweep over the `T` columns `j0..j0 + T` of a supernode (`x` its rows, `tail` the
+/// panel's rows past the supernode), whose earlier columns are done: the tile's own small
+/// triangle column by column, then `z_r −= L_rj y_j` for every later row `r` of the supernode
+/// and every row below it, in ascending `j`, one fused multiply-add with `−L_rj` each, with the
+/// `T` rows `y_j` in registers and the tile's columns read as contiguous streams.
 #[inline(always)]
-fn update_below<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
+fn forward_columns<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
     simd: S,
     below: &Below<'_>,
     j0: usize,
-    x: &[R],
+    x: &mut [R],
     tail: &mut [R],
 ) {
     let Below {
@@ -1295,25 +1280,64 @@ fn update_below<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
         ld,
         pattern,
         end,
+        inv_diag,
     } = *below;
     let w = x.len();
-    let columns: [&[f64]; T] =
-        std::array::from_fn(|t| &block[(j0 + t) * ld + w..(j0 + t + 1) * ld]);
-    let n = pattern.len();
-    assert!(columns.iter().all(|c| c.len() == n));
-    let mut xs = [[simd.splat_f64s(0.0); W]; T];
-    for (t, xs) in xs.iter_mut().enumerate() {
-        for (k, v) in vectors::<S, W, R>(&x[j0 + t]).iter().enumerate() {
-            xs[k] = *v;
+    let lanes = W / S::F64_LANES;
+    let (done, later) = x.split_at_mut(j0 + T);
+    let tile = &mut done[j0..];
+    for t in 0..T {
+        let j = j0 + t;
+        let (solved, rest) = tile.split_at_mut(t + 1);
+        let y = S::as_mut_simd_f64s(solved[t].values_mut()).0;
+        let inv = simd.splat_f64s(inv_diag[j]);
+        for v in y.iter_mut().take(lanes) {
+            *v = simd.mul_f64s(*v, inv);
+        }
+        let y = vectors::<S, W, R>(&solved[t]);
+        for (s, row) in rest.iter_mut().enumerate() {
+            let l = simd.splat_f64s(-block[j * ld + j + 1 + s]);
+            let z = S::as_mut_simd_f64s(row.values_mut()).0;
+            for k in 0..lanes {
+                z[k] = simd.mul_add_f64s(l, y[k], z[k]);
+            }
         }
     }
+    let mut ys = [[simd.splat_f64s(0.0); W]; T];
+    for (t, ys) in ys.iter_mut().enumerate() {
+        for (k, v) in vectors::<S, W, R>(&tile[t]).iter().enumerate() {
+            ys[k] = *v;
+        }
+    }
+    // The tile's columns from the first later row down: the supernode's rows, then the pattern.
+    let columns: [&[f64]; T] =
+        std::array::from_fn(|t| &block[(j0 + t) * ld + j0 + T..(j0 + t + 1) * ld]);
+    let (inside, outside) = (w - j0 - T, pattern.len());
+    assert!(columns.iter().all(|c| c.len() == inside + outside) && later.len() == inside);
+    for (r, row) in later.iter_mut().enumerate() {
+        subtract_columns::<S, W, T, R>(simd, &columns, r, &ys, row);
+    }
     for (r, &row) in pattern.iter().enumerate() {
-        let y = S::as_mut_simd_f64s(tail[row - end].values_mut()).0;
-        for t in 0..T {
-            let l = simd.splat_f64s(-columns[t][r]);
-            for k in 0..W / S::F64_LANES {
-                y[k] = simd.mul_add_f64s(l, xs[t][k], y[k]);
-            }
+        subtract_columns::<S, W, T, R>(simd, &columns, inside + r, &ys, &mut tail[row - end]);
+    }
+}
+
+/// `z −= Σ_t columns[t][r] y_t`, one fused multiply-add per term in ascending `t`. (A function,
+/// not a closure: as a closure the compiler left it out of line, compiled without FMA, and the
+/// forward sweep took ten times as long.)
+#[inline(always)]
+fn subtract_columns<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
+    simd: S,
+    columns: &[&[f64]; T],
+    r: usize,
+    ys: &[Acc<S, W>; T],
+    row: &mut R,
+) {
+    let z = S::as_mut_simd_f64s(row.values_mut()).0;
+    for t in 0..T {
+        let l = simd.splat_f64s(-columns[t][r]);
+        for k in 0..W / S::F64_LANES {
+            z[k] = simd.mul_add_f64s(l, ys[t][k], z[k]);
         }
     }
 }
@@ -1348,51 +1372,6 @@ fn finish<S: pulp::Simd, const W: usize, R: PanelRow<W>>(
     let x = S::as_mut_simd_f64s(x.values_mut()).0;
     for k in 0..W / S::F64_LANES {
         x[k] = simd.mul_f64s(simd.sub_f64s(x[k], sum[k]), inv);
-    }
-}
-
-/// For the `T` rows `r0..r0 + T` of a supernode's block (of leading dimension `ld`), the sums
-/// `Σ_j L_rj x_j` over the columns `j < x.len()`, accumulated from zero in ascending `j` with one
-/// fused multiply-add per entry.
-#[inline(always)]
-fn gather_rows<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
-    simd: S,
-    block: &[f64],
-    ld: usize,
-    r0: usize,
-    x: &[R],
-) -> [Acc<S, W>; T] {
-    let mut acc = [[simd.splat_f64s(0.0); W]; T];
-    assert!(r0 + T <= ld, "a tile of rows inside the block");
-    for (column, xj) in block.chunks_exact(ld).zip(x) {
-        let l = &column[r0..r0 + T];
-        for t in 0..T {
-            accumulate(simd, &mut acc[t], l[t], xj);
-        }
-    }
-    acc
-}
-
-/// Forward sweep over the `T` triangle rows `i0..i0 + T` of a supernode: the sums over the
-/// solved rows `j < i0` side by side ([`gather_rows`]), then, row by row, the rest of each sum
-/// (`i0 ≤ j < i`, still ascending) and the division by the diagonal.
-#[inline(always)]
-fn forward_triangle_tile<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
-    simd: S,
-    block: &[f64],
-    ld: usize,
-    i0: usize,
-    inv_diag: &[f64],
-    x: &mut [R],
-) {
-    let sums = gather_rows::<S, W, T, R>(simd, block, ld, i0, &x[..i0]);
-    for (t, sum) in sums.iter().enumerate() {
-        let i = i0 + t;
-        let mut acc = *sum;
-        for j in i0..i {
-            accumulate(simd, &mut acc, block[j * ld + i], &x[j]);
-        }
-        finish(simd, &mut x[i], &acc, inv_diag[i]);
     }
 }
 
