@@ -162,6 +162,10 @@ impl FrameSpec {
     }
 }
 
+/// Vertices per block when a panel's solution is unpacked into its frames' positions (48 KiB of
+/// lanes, well inside the L2 cache).
+const UNPACK_BLOCK: usize = 256;
+
 /// Solved frames: per frame its positions, expected normals (none unless asked for) and
 /// statistics.
 type Solved = (Vec<Vec<DVec3>>, Vec<Vec<DVec3>>, Vec<SolveStats>);
@@ -684,17 +688,22 @@ impl Interpolator {
                 p
             })
             .collect();
+        // Frame by frame over blocks of vertices, so that a block's lanes are read from the cache
+        // by all frames (one frame at a time over all the vertices read the whole panel each).
         let mut finite = true;
-        for (&g, x) in self.barycenters.group.iter().zip(&x) {
-            let shift = &shifts[g as usize];
+        let groups = &self.barycenters.group;
+        for (x, groups) in x.chunks(UNPACK_BLOCK).zip(groups.chunks(UNPACK_BLOCK)) {
             for (f, p) in positions.iter_mut().enumerate() {
-                let position = DVec3::new(
-                    x[0][f] + shift[0][f],
-                    x[1][f] + shift[1][f],
-                    x[2][f] + shift[2][f],
-                );
-                finite &= position.is_finite();
-                p.push(position);
+                p.extend(x.iter().zip(groups).map(|(x, &g)| {
+                    let shift = &shifts[g as usize];
+                    let position = DVec3::new(
+                        x[0][f] + shift[0][f],
+                        x[1][f] + shift[1][f],
+                        x[2][f] + shift[2][f],
+                    );
+                    finite &= position.is_finite();
+                    position
+                }));
             }
         }
         self.scratch.give(x);
