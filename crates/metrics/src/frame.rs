@@ -168,8 +168,8 @@ impl Metrics {
     /// The numbers are exactly those of [`crate::signed_volume`], [`crate::surface_area`],
     /// [`crate::distortion`] and [`crate::flipped_faces`] (with the normals [`Expected`]
     /// names), added up in the same face order, but in one pass over the
-    /// faces. It runs with the widest SIMD the processor has (AVX2 on x86-64, through `pulp`, as
-    /// psi-ops' solver does); every operation is the same per lane and none is fused, so the
+    /// faces. It runs with the widest SIMD the processor has (AVX-512 or AVX2 on x86-64,
+    /// through `pulp`); every operation is the same per lane and none is fused, so the
     /// bits do not depend on the vector width.
     ///
     /// # Panics
@@ -199,7 +199,7 @@ impl Metrics {
     /// A chunk of faces goes in three loops: the corners are copied from the positions, by
     /// coordinate; everything per face is computed, entry by entry, in a loop without branches
     /// that runs on vector registers, square roots and divisions included (four faces at a time
-    /// with AVX2, where a loop of whole faces would wait for each face's square roots); the
+    /// with AVX2, eight with AVX-512, where a loop of whole faces would wait for each face's square roots); the
     /// results are added up in face order, so the sums are those of the public functions. The
     /// copy is about a third of the instructions (callgrind, 25k vertices: 145 per face in
     /// all), the vector loop less than half.

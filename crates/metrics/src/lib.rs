@@ -32,7 +32,7 @@
 //! frame's edges); [`Metrics::frame`] is then one pass over the faces, a chunk of them at a
 //! time, that computes each face's edges once for the volume, the area, the distortion and the
 //! flip test against the expected normals (which the interpolator computes with the field), on
-//! vector registers (AVX2 where the processor has it). `benches/metrics.rs` measures it. On the
+//! vector registers (AVX-512 or AVX2 where the processor has them). `benches/metrics.rs` measures it. On the
 //! two-core development machine, shared with another engineer's builds (load 2.1–2.6), at 25k
 //! vertices (50k faces) a frame's metrics against the field's normals took 0.77–1.25 ms (median
 //! of 9, five runs, when this crate still derived those normals from the field's matrices),

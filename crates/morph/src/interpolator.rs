@@ -595,7 +595,13 @@ impl Interpolator {
                 [linear] => {
                     self.solve_alone(solver, &chunk[0], linear, frames.last(), keep_normals)?
                 }
-                _ => self.solve_side_by_side(solver, chunk, &linear, keep_normals)?,
+                _ => pulp::Arch::new().dispatch(SideBySide {
+                    interpolator: self,
+                    solver,
+                    specs: chunk,
+                    linear: &linear,
+                    keep_normals,
+                })?,
             };
             let mut normals = normals.into_iter();
             for ((positions, linear), stats) in positions.into_iter().zip(linear).zip(stats) {
@@ -650,7 +656,10 @@ impl Interpolator {
     }
 
     /// The frames of a panel (two or more, with Cholesky), assembled and solved side by side
-    /// and translated: their positions, expected normals (when asked) and statistics.
+    /// and translated: their positions, expected normals (when asked) and statistics. Run
+    /// through [`SideBySide`], so that its passes over the vertices are compiled for the CPU's
+    /// SIMD level.
+    #[inline(always)]
     fn solve_side_by_side(
         &self,
         solver: &PoissonSolver,
@@ -1041,6 +1050,34 @@ impl Interpolator {
     }
 }
 
+/// [`Interpolator::solve_side_by_side`] as a [`pulp::WithSimd`]: pulp calls it from a function
+/// compiled for the CPU's SIMD level, into which it and its passes over the vertices (packing the
+/// linear blends side by side, the barycenter sums, unpacking the frames) are inlined (compiled
+/// for the baseline, packing and unpacking took about a tenth longer at 25k vertices).
+struct SideBySide<'a> {
+    interpolator: &'a Interpolator,
+    solver: &'a PoissonSolver,
+    specs: &'a [FrameSpec],
+    linear: &'a [Vec<DVec3>],
+    keep_normals: bool,
+}
+
+impl pulp::WithSimd for SideBySide<'_> {
+    type Output = Result<Solved, MorphError>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        let Self {
+            interpolator,
+            solver,
+            specs,
+            linear,
+            keep_normals,
+        } = self;
+        interpolator.solve_side_by_side(solver, specs, linear, keep_normals)
+    }
+}
+
 /// The barycenter rule, set up once per solver: each component without an anchor is shifted so
 /// that the mean of its used vertices is that of the linear blend. The shift of every vertex of
 /// a component is the difference of two sums over the component in vertex order, the linear
@@ -1104,6 +1141,7 @@ impl Barycenters {
     }
 
     /// Adds every vertex's values to its group's sums, lane by lane.
+    #[inline(always)]
     fn add_lanes(&self, sums: &mut [Lanes], values: &[Lanes]) {
         for (&g, value) in self.group.iter().zip(values) {
             let sum = &mut sums[g as usize];

@@ -971,13 +971,15 @@ struct Supernode {
 /// 20 on a shared 2-core machine), [`PoissonSolver::solve`] with its gather, residual and
 /// scatter: 6.2 → 2.0 ms for one frame, 2.5 → 0.96 ms per frame of a batch of 16, against the
 /// previous untiled sweeps (compiled for baseline x86-64 through a closure, see [`Sweeps`]);
-/// 27.5 → 16.9 and 12.4 → 6.9 ms at 100k vertices.
+/// 27.5 → 16.9 and 12.4 → 6.9 ms at 100k vertices. Later the forward sweep became
+/// right-looking, column tiles instead of row tiles (about 17 % faster within the interpolator's
+/// batches, same bench, alternating with the previous build).
 ///
 /// **Bits.** Every column of a panel is computed with the same operations in the same order,
-/// whatever the panel's width and the column's place in it: each sum runs in a fixed order of
-/// the factor's entries (ascending for the forward sweep, descending for the backward one), with
-/// one fused multiply-add per entry, and the tile sizes only decide which sums run side by side.
-/// A frame therefore gets the same bits alone and in any batch.
+/// whatever the panel's width, the column's place in it and the SIMD level: the forward sweep
+/// takes each product off its row in ascending column order, the backward one sums in
+/// descending row order, one fused multiply-add per entry, and the tile sizes only decide which
+/// of these run side by side. A frame therefore gets the same bits alone and in any batch.
 #[derive(Debug)]
 struct Factor {
     symbolic: SymbolicCholesky<usize>,
@@ -1357,10 +1359,10 @@ fn accumulate<S: pulp::Simd, const W: usize, R: PanelRow<W>>(
     }
 }
 
-/// `x = (x − sum) · (1 / d)`: one row of either sweep solved against its diagonal entry, with
-/// the reciprocal `inv = 1 / d` computed once at factorization. (A division per column did not
-/// vectorise, 12 scalar divisions per row of a 12-column panel, and sat on the dependency chain
-/// of the dense triangle.)
+/// `x = (x − sum) · (1 / d)`: one row of the backward sweep solved against its diagonal entry,
+/// with the reciprocal `inv = 1 / d` computed once at factorization. (A division per column did
+/// not vectorise, 12 scalar divisions per row of a 12-column panel, and sat on the dependency
+/// chain of the dense triangle.)
 #[inline(always)]
 fn finish<S: pulp::Simd, const W: usize, R: PanelRow<W>>(
     simd: S,
