@@ -9,11 +9,11 @@
 //! Columns: vertices; set-up (per-face transforms, Jacobians and the factorization); factor
 //! non-zeros; one frame alone (blend + right-hand side + solve + translation, the frame's
 //! buffers given back with `Interpolator::recycle` as the pipeline does); per frame in a
-//! batch of 16 frames (the factor is passed once per `FRAMES_PER_PANEL` frames); of these, the
+//! batch of 16 frames (solved `FRAMES_PER_PANEL` at a time, side by side); of these, the
 //! time in the solver alone ([`psi_ops::PoissonSolver::solve`] for one frame,
 //! [`psi_ops::PoissonSolver::solve_lanes`] per frame of the batch of 16: the calls the
-//! interpolator makes), the rest being the frame's blend, right-hand side and translation; the linear baseline
-//! per frame; and the peak resident memory of the process during that size's set-up and frames
+//! interpolator makes), the rest being the frame's blend, right-hand side and translation; the
+//! linear baseline per frame; and the peak resident memory of the process during that size's set-up and frames
 //! (VmHWM, reset before each size, read before the solve-alone runs).
 //!
 //! Timings are the median of several runs with the best run in parentheses: on a shared

@@ -540,7 +540,7 @@ impl Interpolator {
         Ok(frames.remove(0))
     }
 
-    /// Computes several frames. With Cholesky, frames go through the factor
+    /// Computes several frames. With Cholesky, frames are assembled and solved side by side,
     /// [`FRAMES_PER_PANEL`](psi_ops::FRAMES_PER_PANEL) at a time, and each frame's result is the
     /// same bits however the frames are grouped; with conjugate gradient each frame is
     /// warm-started from the previous one in the slice (so CG's result depends on the grouping).

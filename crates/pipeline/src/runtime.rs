@@ -30,7 +30,7 @@ use crate::regions::memberships;
 use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
 use crate::{PipelineError, Reporter};
 
-/// Frames computed together on one worker (one pass over the factor for all of them).
+/// Frames computed together on one worker (assembled and solved side by side in one call).
 const GROUP: usize = psi_morph::FRAMES_PER_PANEL;
 
 /// Which frames a run computes.
