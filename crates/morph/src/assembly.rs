@@ -9,12 +9,12 @@
 //! a rotated vector rather than a product of matrices. The corner terms of a face sum to zero
 //! (the hat gradients do), so the third corner's value is minus the sum of the other two, and
 //! the part that does not depend on `h`, `S_T c − c`, is computed once per pair ([`PairFace`]).
-//! [`PairPanel`] computes that for up to
-//! [`FRAMES_PER_PANEL`] frames at once, face by face: every value of a frame lives in one lane
-//! of a [`Simd8`] vector (an AVX-512 register, or two AVX2 ones, where the CPU has them), the lanes go through the same
-//! operations, and the results land in the [`Lanes`] layout the solver reads. The sine and
-//! cosine come from [`sin_cos`], a lane-wise port of musl's kernels. No lane reads another lane's
-//! values, so a frame gets the same bits in any lane and next to any other frames.
+//! [`PairPanel`] computes that for up to [`FRAMES_PER_PANEL`] frames at once, face by face:
+//! every value of a frame lives in one lane of a [`Simd8`] vector (an AVX-512 register, or two
+//! AVX2 ones, where the CPU has them), the lanes go through the same operations, and the results
+//! land in the [`Lanes`] layout the solver reads. The sine and cosine come from [`sin_cos`], a
+//! lane-wise port of musl's kernels. No lane reads another lane's values, so a frame gets the
+//! same bits in any lane and next to any other frames.
 
 use glam::{DMat3, DVec3};
 use psi_mesh::TriMesh;

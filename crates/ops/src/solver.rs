@@ -310,8 +310,8 @@ impl PoissonSolver {
     /// hold the solution; fixed and unused vertices are left as given. Returns what each frame's
     /// solve achieved.
     ///
-    /// The frames go through the factor [`FRAMES_PER_PANEL`] at a time, as the panels of
-    /// [`PoissonSolver::solve_lanes`] do (read straight from these arrays); with Cholesky each
+    /// The frames are solved [`FRAMES_PER_PANEL`] at a time, as by
+    /// [`PoissonSolver::solve_lanes`] (read straight from these arrays); with Cholesky each
     /// frame's result is the same bits whether it is solved alone, with others, or side by side.
     ///
     /// # Panics
@@ -346,9 +346,11 @@ impl PoissonSolver {
     /// lane, and for conjugate gradient the starting guess of the free ones of the first frame
     /// (every later frame starts from the previous frame's solution). On return the free
     /// vertices hold the solution; the lanes of fixed and unused vertices are left as given.
-    /// With Cholesky the frames go through the factor in one pass, and each frame's result is the
-    /// same bits in any lane, with any number of frames, and as from [`PoissonSolver::solve`];
-    /// so are the statistics.
+    /// With Cholesky the frames go through the factor in one pass (in two with AVX2 only, see
+    /// [`FRAMES_PER_PANEL`]), and each frame's result is the same bits in any lane, with any
+    /// number of frames, and as from [`PoissonSolver::solve`]; so are the statistics. With
+    /// conjugate gradient the frames are solved one after another as by
+    /// [`PoissonSolver::solve`].
     ///
     /// # Panics
     /// If `b` or `x` does not have one entry per vertex, or `frames` is not between 1 and
@@ -872,9 +874,10 @@ impl Panels<'_> {
 
 impl PoissonSolver {
     /// For the `F` frames from `first` on, the largest Jacobi-scaled residual
-    /// `|b_v − Σ_u L_vu x_u| / L_vv` over the free vertices `v` and the three coordinates, computed from the frames' values in vertex order
-    /// (cache-friendly on a mesh, and without a copy of the right-hand side), in either layout:
-    /// side by side, the frames of a coordinate are one SIMD vector. Each frame's value depends
+    /// `|b_v − Σ_u L_vu x_u| / L_vv` over the free vertices `v` and the three coordinates,
+    /// computed from the frames' values in vertex order (cache-friendly on a mesh, and without a
+    /// copy of the right-hand side), in either layout: side by side, the frames of a coordinate
+    /// are one SIMD vector. Each frame's value depends
     /// on that frame only, with the same operations in either layout. Compiled for the CPU's
     /// SIMD level ([`Residuals`]).
     fn scaled_residuals<const F: usize, B: Rhs + ?Sized, X: Rhs + ?Sized>(
@@ -972,8 +975,8 @@ struct Supernode {
 /// scatter: 6.2 → 2.0 ms for one frame, 2.5 → 0.96 ms per frame of a batch of 16, against the
 /// previous untiled sweeps (compiled for baseline x86-64 through a closure, see [`Sweeps`]);
 /// 27.5 → 16.9 and 12.4 → 6.9 ms at 100k vertices. Later the forward sweep became
-/// right-looking, column tiles instead of row tiles (about 17 % faster within the interpolator's
-/// batches, same bench, alternating with the previous build).
+/// right-looking, column tiles instead of row tiles: about 17 % faster at 25k vertices, timed
+/// inside the interpolator's batches of 16 frames, next to the previous build.
 ///
 /// **Bits.** Every column of a panel is computed with the same operations in the same order,
 /// whatever the panel's width, the column's place in it and the SIMD level: the forward sweep

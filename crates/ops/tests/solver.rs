@@ -79,6 +79,44 @@ fn conjugate_gradient_reaches_its_tolerance() {
 }
 
 #[test]
+fn conjugate_gradient_side_by_side_matches_frame_arrays() {
+    let domain = shapes::icosphere(3);
+    let g = FaceGeometry::new(&domain);
+    let kind = SolverKind::ConjugateGradient {
+        tolerance: 1e-9,
+        max_iterations: 10_000,
+    };
+    let solver = PoissonSolver::new(&domain, &g, &[], kind).unwrap();
+    let n = domain.vertex_count();
+    let target = warped(&domain);
+    let b = g.divergence(domain.faces(), &g.jacobians(domain.faces(), &target), n);
+    let frames = 3;
+    // Frame f's right-hand side is the warped embedding's, scaled by f + 1.
+    let bs: Vec<Vec<DVec3>> = (0..frames)
+        .map(|f| b.iter().map(|v| *v * (f + 1) as f64).collect())
+        .collect();
+    let mut xs = vec![vec![DVec3::ZERO; n]; frames];
+    let stats = solver.solve(&bs, &mut xs).unwrap();
+    let lanes = |v: &[Vec<DVec3>]| -> Vec<Lanes> {
+        (0..n)
+            .map(|i| {
+                let mut l = [[0.0; FRAMES_PER_PANEL]; 3];
+                for (f, vf) in v.iter().enumerate() {
+                    for c in 0..3 {
+                        l[c][f] = vf[i][c];
+                    }
+                }
+                l
+            })
+            .collect()
+    };
+    let mut x = lanes(&vec![vec![DVec3::ZERO; n]; frames]);
+    let side_stats = solver.solve_lanes(&lanes(&bs), &mut x, frames).unwrap();
+    assert_eq!(side_stats, stats);
+    assert!(x.iter().zip(lanes(&xs)).all(|(a, b)| *a == b));
+}
+
+#[test]
 fn conjugate_gradient_reports_non_convergence() {
     let domain = shapes::icosphere(3);
     let g = FaceGeometry::new(&domain);
