@@ -112,25 +112,33 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
             mut normals,
         } = self;
         let panel = Panel::new(simd, &lanes);
-        for (f, &tri) in faces.iter().enumerate() {
-            let face = Face::new(simd, &panel, f, tri);
-            let live = face.mask;
-            let h = face.h;
-            let (sin, cos) = sin_cos(simd, simd.mul(h, face.half));
-            let rotation = Rotation {
-                q: each(face.axis, |a| simd.mul(a, sin)),
-                w: cos,
-            };
-            // (1 − h) c + h S c = c + h (S c − c), for two corners; the third is minus their sum.
-            let first = rotation.apply(simd, blend(simd, h, face.term[0], face.delta[0]));
-            let second = rotation.apply(simd, blend(simd, h, face.term[1], face.delta[1]));
-            let mut third = first;
-            for k in 0..3 {
-                third[k] = simd.neg(simd.add(first[k], second[k]));
+        // Without expected normals and faces without a transform, faces go four at a time: their
+        // values do not depend on each other, so the four chains of sine, cosine and rotation
+        // overlap (a quarter less time than face by face, at 25k vertices); the sums are still
+        // added in face order. (Four explicit calls: `array::from_fn` would leave them out of
+        // line.)
+        let mut done = 0;
+        if normals.is_none() && !panel.singular {
+            for (k, quad) in faces.chunks_exact(4).enumerate() {
+                let f = 4 * k;
+                let quad = [quad[0], quad[1], quad[2], quad[3]];
+                let values = [
+                    FaceValues::new(simd, &panel, f, quad[0]),
+                    FaceValues::new(simd, &panel, f + 1, quad[1]),
+                    FaceValues::new(simd, &panel, f + 2, quad[2]),
+                    FaceValues::new(simd, &panel, f + 3, quad[3]),
+                ];
+                for (tri, values) in quad.iter().zip(&values) {
+                    values.add_to(simd, *tri, b);
+                }
             }
-            b.add(simd, tri[0] as usize, live, first);
-            b.add(simd, tri[1] as usize, live, second);
-            b.add(simd, tri[2] as usize, live, third);
+            done = faces.len() / 4 * 4;
+        }
+        for (f, &tri) in faces.iter().enumerate().skip(done) {
+            let values = FaceValues::new(simd, &panel, f, tri);
+            values.add_to(simd, tri, b);
+            let FaceValues { face, rotation, .. } = values;
+            let h = face.h;
             // Faces without a transform (degenerate in the source) blend their Jacobians.
             for (l, lane) in lanes.iter().enumerate().filter(|_| panel.singular) {
                 if let Some(lane) = lane.filter(|lane| lane.transforms.is_singular(f)) {
@@ -461,6 +469,49 @@ pub(crate) fn normal_terms(n: DVec3, s: DMat3) -> [DVec3; 3] {
 /// `t1 × t2 = n`). The columns of `cof(G)` are `g2 × g3, g3 × g1, g1 × g2`.
 pub(crate) fn cofactor_times(g: DMat3, n: DVec3) -> DVec3 {
     n.x * g.y_axis.cross(g.z_axis) + n.y * g.z_axis.cross(g.x_axis) + n.z * g.x_axis.cross(g.y_axis)
+}
+
+/// A face's values in every lane: what it adds to each corner, and the face and rotation they
+/// come from.
+struct FaceValues<S: Simd8> {
+    face: Face<S>,
+    rotation: Rotation<S>,
+    /// Per corner, the value added to its vertex.
+    corners: [[S::V; 3]; 3],
+}
+
+impl<S: Simd8> FaceValues<S> {
+    /// Face `f` (corners `tri`) of `panel`: `R(hω)(c + h (S c − c))` for two corners, minus
+    /// their sum for the third.
+    #[inline(always)]
+    fn new(simd: S, panel: &Panel<'_, S>, f: usize, tri: [u32; 3]) -> Self {
+        let face = Face::new(simd, panel, f, tri);
+        let h = face.h;
+        let (sin, cos) = sin_cos(simd, simd.mul(h, face.half));
+        let rotation = Rotation {
+            q: each(face.axis, |a| simd.mul(a, sin)),
+            w: cos,
+        };
+        let first = rotation.apply(simd, blend(simd, h, face.term[0], face.delta[0]));
+        let second = rotation.apply(simd, blend(simd, h, face.term[1], face.delta[1]));
+        let mut third = first;
+        for k in 0..3 {
+            third[k] = simd.neg(simd.add(first[k], second[k]));
+        }
+        Self {
+            face,
+            rotation,
+            corners: [first, second, third],
+        }
+    }
+
+    /// Adds the corners' values to their vertices' sums, in the face's live lanes.
+    #[inline(always)]
+    fn add_to<B: Sums + ?Sized>(&self, simd: S, tri: [u32; 3], b: &mut B) {
+        for (&v, value) in tri.iter().zip(&self.corners) {
+            b.add(simd, v as usize, self.face.mask, *value);
+        }
+    }
 }
 
 /// `c + h d`. (Written out: as a closure or with `<[T; 3]>::map` the compiler left it out of
