@@ -112,13 +112,12 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
             mut normals,
         } = self;
         let panel = Panel::new(simd, &lanes);
-        // Without expected normals and faces without a transform, faces go four at a time: their
-        // values do not depend on each other, so the four chains of sine, cosine and rotation
-        // overlap (a quarter less time than face by face, at 25k vertices); the sums are still
-        // added in face order. (Four explicit calls: `array::from_fn` would leave them out of
-        // line.)
+        // When every face has a transform, faces go four at a time: their values do not depend on
+        // each other, so the four chains of sine, cosine and rotation overlap (a quarter less time
+        // than face by face, at 25k vertices); the sums are still added in face order. (Four
+        // explicit calls: `array::from_fn` would leave them out of line.)
         let mut done = 0;
-        if normals.is_none() && !panel.singular {
+        if !panel.singular {
             for (k, quad) in faces.chunks_exact(4).enumerate() {
                 let f = 4 * k;
                 let quad = [quad[0], quad[1], quad[2], quad[3]];
@@ -128,8 +127,11 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
                     FaceValues::new(simd, &panel, f + 2, quad[2]),
                     FaceValues::new(simd, &panel, f + 3, quad[3]),
                 ];
-                for (tri, values) in quad.iter().zip(&values) {
+                for (i, (tri, values)) in quad.iter().zip(&values).enumerate() {
                     values.add_to(simd, *tri, b);
+                    if let Some(normals) = normals.as_deref_mut() {
+                        values.expected_normals(simd, geometry, &panel, f + i, *tri, normals);
+                    }
                 }
             }
             done = faces.len() / 4 * 4;
@@ -137,8 +139,6 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
         for (f, &tri) in faces.iter().enumerate().skip(done) {
             let values = FaceValues::new(simd, &panel, f, tri);
             values.add_to(simd, tri, b);
-            let FaceValues { face, rotation, .. } = values;
-            let h = face.h;
             // Faces without a transform (degenerate in the source) blend their Jacobians.
             for (l, lane) in lanes.iter().enumerate().filter(|_| panel.singular) {
                 if let Some(lane) = lane.filter(|lane| lane.transforms.is_singular(f)) {
@@ -151,18 +151,7 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
                 }
             }
             if let Some(normals) = normals.as_deref_mut() {
-                let cut = Cut {
-                    f,
-                    tri,
-                    face: &face,
-                    h,
-                    rotation: &rotation,
-                    shared: panel
-                        .shared
-                        .as_ref()
-                        .filter(|_| face.live.iter().any(|&l| l)),
-                };
-                expected_normals(simd, geometry, &lanes, &cut, normals);
+                values.expected_normals(simd, geometry, &panel, f, tri, normals);
             }
         }
     }
@@ -511,6 +500,32 @@ impl<S: Simd8> FaceValues<S> {
         for (&v, value) in tri.iter().zip(&self.corners) {
             b.add(simd, v as usize, self.face.mask, *value);
         }
+    }
+
+    /// Writes the expected normals of this face, face `f` (corners `tri`) of `panel`.
+    #[inline(always)]
+    fn expected_normals(
+        &self,
+        simd: S,
+        geometry: &FaceGeometry,
+        panel: &Panel<'_, S>,
+        f: usize,
+        tri: [u32; 3],
+        normals: &mut [Vec<DVec3>],
+    ) {
+        let face = &self.face;
+        let cut = Cut {
+            f,
+            tri,
+            face,
+            h: face.h,
+            rotation: &self.rotation,
+            shared: panel
+                .shared
+                .as_ref()
+                .filter(|_| face.live.iter().any(|&l| l)),
+        };
+        expected_normals(simd, geometry, panel.lanes, &cut, normals);
     }
 }
 
