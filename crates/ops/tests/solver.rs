@@ -25,6 +25,21 @@ fn reconstruct(
     x.remove(0)
 }
 
+/// The frames' values side by side, frame `f` in lane `f` (the other lanes zero).
+fn side_by_side(frames: &[Vec<DVec3>]) -> Vec<Lanes> {
+    (0..frames[0].len())
+        .map(|i| {
+            let mut l = [[0.0; FRAMES_PER_PANEL]; 3];
+            for (f, frame) in frames.iter().enumerate() {
+                for c in 0..3 {
+                    l[c][f] = frame[i][c];
+                }
+            }
+            l
+        })
+        .collect()
+}
+
 fn max_error(a: &[DVec3], b: &[DVec3]) -> f64 {
     a.iter()
         .zip(b)
@@ -97,23 +112,12 @@ fn conjugate_gradient_side_by_side_matches_frame_arrays() {
         .collect();
     let mut xs = vec![vec![DVec3::ZERO; n]; frames];
     let stats = solver.solve(&bs, &mut xs).unwrap();
-    let lanes = |v: &[Vec<DVec3>]| -> Vec<Lanes> {
-        (0..n)
-            .map(|i| {
-                let mut l = [[0.0; FRAMES_PER_PANEL]; 3];
-                for (f, vf) in v.iter().enumerate() {
-                    for c in 0..3 {
-                        l[c][f] = vf[i][c];
-                    }
-                }
-                l
-            })
-            .collect()
-    };
-    let mut x = lanes(&vec![vec![DVec3::ZERO; n]; frames]);
-    let side_stats = solver.solve_lanes(&lanes(&bs), &mut x, frames).unwrap();
+    let mut x = side_by_side(&vec![vec![DVec3::ZERO; n]; frames]);
+    let side_stats = solver
+        .solve_lanes(&side_by_side(&bs), &mut x, frames)
+        .unwrap();
     assert_eq!(side_stats, stats);
-    assert!(x.iter().zip(lanes(&xs)).all(|(a, b)| *a == b));
+    assert!(x.iter().zip(side_by_side(&xs)).all(|(a, b)| *a == b));
 }
 
 #[test]
@@ -200,21 +204,9 @@ fn batched_and_side_by_side_frames_match_single_solves_bit_for_bit() {
     // Side by side, in panels of every size and in every lane: the same bits and statistics.
     for frames in 1..=FRAMES_PER_PANEL {
         for first in [0, b_all.len() - frames] {
-            let lanes = |v: &[Vec<DVec3>]| -> Vec<Lanes> {
-                (0..n)
-                    .map(|i| {
-                        let mut l = [[0.0; FRAMES_PER_PANEL]; 3];
-                        for f in 0..frames {
-                            for c in 0..3 {
-                                l[c][f] = v[first + f][i][c];
-                            }
-                        }
-                        l
-                    })
-                    .collect()
-            };
-            let mut x = lanes(&vec![vec![DVec3::ZERO; n]; b_all.len()]);
-            let panel_stats = solver.solve_lanes(&lanes(&b_all), &mut x, frames).unwrap();
+            let mut x = side_by_side(&vec![vec![DVec3::ZERO; n]; frames]);
+            let b = side_by_side(&b_all[first..first + frames]);
+            let panel_stats = solver.solve_lanes(&b, &mut x, frames).unwrap();
             assert_eq!(panel_stats, stats[first..first + frames]);
             for f in 0..frames {
                 let solved: Vec<DVec3> = x
