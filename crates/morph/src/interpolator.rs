@@ -397,13 +397,9 @@ impl Interpolator {
             })
             .collect();
         Ok(Self {
-            barycenters: solver.as_deref().map_or(
-                Barycenters {
-                    group: Vec::new(),
-                    sizes: Vec::new(),
-                },
-                Barycenters::new,
-            ),
+            barycenters: solver
+                .as_deref()
+                .map_or_else(Barycenters::default, Barycenters::new),
             corners,
             normal_terms: (0..k * k).map(|_| OnceLock::new()).collect(),
             pair_faces: (0..k * k).map(|_| OnceLock::new()).collect(),
@@ -1083,7 +1079,7 @@ impl pulp::WithSimd for SideBySide<'_> {
 /// a component is the difference of two sums over the component in vertex order, the linear
 /// blend's and the solution's, divided once by the count; a frame alone and a frame side by side
 /// with others get the same bits.
-#[derive(Debug)]
+#[derive(Debug, Default)]
 struct Barycenters {
     /// Per vertex, the component whose shift it takes: its own when it is used and its
     /// component has no anchor, else `sizes.len()` (a group whose shift stays zero).

@@ -363,7 +363,7 @@ const REDUCTION_LIMIT: f64 = 1e6;
 /// `n` of `π/2` (in two parts, with fused multiply-adds: an error of about one unit in the last
 /// place of `r`), then musl's polynomial kernels `__sin` and `__cos` (the ones `libm::sincos`
 /// uses) and the quadrant `n mod 4`, all branch-free. Within `4 ε` (absolute) of
-/// `libm::sincos` on the tested arguments (up to `|x| ≈ 27`), and exact at 0: `sin 0 = 0`,
+/// `libm::sincos` on the tested arguments (up to `|x| ≈ 40`), and exact at 0: `sin 0 = 0`,
 /// `cos 0 = 1`.
 #[inline(always)]
 pub(crate) fn sin_cos<S: Simd8>(simd: S, x: S::V) -> (S::V, S::V) {

@@ -93,18 +93,29 @@ fn conjugate_gradient_reaches_its_tolerance() {
     assert!(max_error(&x, &target) < 1e-5 * domain.bbox_diagonal());
 }
 
-#[test]
-fn conjugate_gradient_side_by_side_matches_frame_arrays() {
+/// A conjugate-gradient solver on an icosphere and the right-hand side of its warped embedding
+/// ([`warped`]).
+fn warped_sphere_cg(tolerance: f64, max_iterations: usize) -> (PoissonSolver, Vec<DVec3>) {
     let domain = shapes::icosphere(3);
     let g = FaceGeometry::new(&domain);
     let kind = SolverKind::ConjugateGradient {
-        tolerance: 1e-9,
-        max_iterations: 10_000,
+        tolerance,
+        max_iterations,
     };
     let solver = PoissonSolver::new(&domain, &g, &[], kind).unwrap();
-    let n = domain.vertex_count();
     let target = warped(&domain);
-    let b = g.divergence(domain.faces(), &g.jacobians(domain.faces(), &target), n);
+    let b = g.divergence(
+        domain.faces(),
+        &g.jacobians(domain.faces(), &target),
+        domain.vertex_count(),
+    );
+    (solver, b)
+}
+
+#[test]
+fn conjugate_gradient_side_by_side_matches_frame_arrays() {
+    let (solver, b) = warped_sphere_cg(1e-9, 10_000);
+    let n = solver.vertex_count();
     let frames = 3;
     // Frame f's right-hand side is the warped embedding's, scaled by f + 1.
     let bs: Vec<Vec<DVec3>> = (0..frames)
@@ -122,20 +133,9 @@ fn conjugate_gradient_side_by_side_matches_frame_arrays() {
 
 #[test]
 fn conjugate_gradient_reports_non_convergence() {
-    let domain = shapes::icosphere(3);
-    let g = FaceGeometry::new(&domain);
-    let kind = SolverKind::ConjugateGradient {
-        tolerance: 1e-14,
-        max_iterations: 3,
-    };
-    let solver = PoissonSolver::new(&domain, &g, &[], kind).unwrap();
-    let target = warped(&domain);
-    let b = vec![g.divergence(
-        domain.faces(),
-        &g.jacobians(domain.faces(), &target),
-        domain.vertex_count(),
-    )];
-    let mut x = vec![vec![DVec3::ZERO; domain.vertex_count()]];
+    let (solver, b) = warped_sphere_cg(1e-14, 3);
+    let b = vec![b];
+    let mut x = vec![vec![DVec3::ZERO; solver.vertex_count()]];
     assert!(matches!(
         solver.solve(&b, &mut x),
         Err(SolveError::NotConverged { iterations: 3, .. })
