@@ -130,7 +130,7 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
                 for (i, (tri, values)) in quad.iter().zip(&values).enumerate() {
                     values.add_to(simd, *tri, b);
                     if let Some(normals) = normals.as_deref_mut() {
-                        values.expected_normals(simd, geometry, &panel, f + i, *tri, normals);
+                        expected_normals(simd, geometry, &panel, values, (f + i, *tri), normals);
                     }
                 }
             }
@@ -151,7 +151,7 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
                 }
             }
             if let Some(normals) = normals.as_deref_mut() {
-                values.expected_normals(simd, geometry, &panel, f, tri, normals);
+                expected_normals(simd, geometry, &panel, &values, (f, tri), normals);
             }
         }
     }
@@ -362,17 +362,6 @@ impl<S: Simd8> Rotation<S> {
     }
 }
 
-/// One face of a panel, as [`expected_normals`] needs it.
-struct Cut<'a, S: Simd8> {
-    f: usize,
-    tri: [u32; 3],
-    face: &'a Face<S>,
-    h: S::V,
-    rotation: &'a Rotation<S>,
-    /// The pair of every lane, when they share one (see [`Panel`]) and the face is live.
-    shared: Option<&'a PairLane<'a>>,
-}
-
 /// The expected normals of face `f` for every `Some` lane: the direction `G t1 × G t2` of the
 /// image of the face plane under the target field (not of unit length; zero on an inactive
 /// domain face).
@@ -386,18 +375,18 @@ struct Cut<'a, S: Simd8> {
 fn expected_normals<S: Simd8>(
     simd: S,
     geometry: &FaceGeometry,
-    lanes: &[Option<PairLane<'_>>; N],
-    cut: &Cut<'_, S>,
+    panel: &Panel<'_, S>,
+    values: &FaceValues<S>,
+    (f, tri): (usize, [u32; 3]),
     normals: &mut [Vec<DVec3>],
 ) {
-    let Cut {
-        f,
-        tri,
-        face,
-        h,
-        rotation,
-        shared,
-    } = *cut;
+    let FaceValues { face, rotation, .. } = values;
+    let (lanes, h) = (panel.lanes, face.h);
+    // The pair of every lane, when they share one and the face is live.
+    let shared = panel
+        .shared
+        .as_ref()
+        .filter(|_| face.live.iter().any(|&l| l));
     if !geometry.is_active(f) {
         for (l, lane) in lanes.iter().enumerate() {
             if lane.is_some() {
@@ -500,32 +489,6 @@ impl<S: Simd8> FaceValues<S> {
         for (&v, value) in tri.iter().zip(&self.corners) {
             b.add(simd, v as usize, self.face.mask, *value);
         }
-    }
-
-    /// Writes the expected normals of this face, face `f` (corners `tri`) of `panel`.
-    #[inline(always)]
-    fn expected_normals(
-        &self,
-        simd: S,
-        geometry: &FaceGeometry,
-        panel: &Panel<'_, S>,
-        f: usize,
-        tri: [u32; 3],
-        normals: &mut [Vec<DVec3>],
-    ) {
-        let face = &self.face;
-        let cut = Cut {
-            f,
-            tri,
-            face,
-            h: face.h,
-            rotation: &self.rotation,
-            shared: panel
-                .shared
-                .as_ref()
-                .filter(|_| face.live.iter().any(|&l| l)),
-        };
-        expected_normals(simd, geometry, panel.lanes, &cut, normals);
     }
 }
 
