@@ -310,9 +310,10 @@ impl PoissonSolver {
     /// hold the solution; fixed and unused vertices are left as given. Returns what each frame's
     /// solve achieved.
     ///
-    /// The frames are solved [`FRAMES_PER_PANEL`] at a time, as by
-    /// [`PoissonSolver::solve_lanes`] (read straight from these arrays); with Cholesky each
-    /// frame's result is the same bits whether it is solved alone, with others, or side by side.
+    /// With Cholesky the frames go through the factor as many at a time as one pass takes (see
+    /// [`FRAMES_PER_PANEL`]), read straight from these arrays, and each frame's result is the
+    /// same bits whether it is solved alone, with others, or side by side
+    /// ([`PoissonSolver::solve_lanes`]).
     ///
     /// # Panics
     /// If `b` and `x` differ in length or a frame does not have one value per vertex.
@@ -325,16 +326,7 @@ impl PoissonSolver {
         for bf in b {
             assert_eq!(bf.len(), self.n, "b must have one value per vertex");
         }
-        let mut stats = Vec::with_capacity(b.len());
-        for start in (0..b.len()).step_by(FRAMES_PER_PANEL) {
-            let end = b.len().min(start + FRAMES_PER_PANEL);
-            if start > 0 && matches!(self.backend, Backend::Cg { .. }) {
-                let (done, rest) = x.split_at_mut(start);
-                self.warm_start(&done[start - 1], &mut rest[0]);
-            }
-            stats.extend(self.solve_frames(&b[start..end], &mut x[start..end])?);
-        }
-        Ok(stats)
+        self.solve_frames(b, x)
     }
 
     /// Solves `L X = B` for the frames of one panel (at most [`FRAMES_PER_PANEL`]) side by side:
@@ -398,16 +390,12 @@ impl PoissonSolver {
         }
     }
 
-    /// Solves the frames of one panel, whose right-hand sides come in any [`Rhs`] layout.
+    /// Solves the frames of `x`, whose right-hand sides come in any [`Rhs`] layout.
     fn solve_frames<B: Rhs + ?Sized>(
         &self,
         b: &B,
         x: &mut [Vec<DVec3>],
     ) -> Result<Vec<SolveStats>, SolveError> {
-        assert!(
-            (1..=FRAMES_PER_PANEL).contains(&x.len()),
-            "one to FRAMES_PER_PANEL frames per panel"
-        );
         for xf in x.iter() {
             assert_eq!(xf.len(), self.n, "x must have one value per vertex");
         }
