@@ -48,8 +48,9 @@
 //! read and written again is identical bit for bit; an ascii one reads back to the same values
 //! (numbers are written with the shortest digits that read back exactly).
 //!
-//! Every file psi writes goes through [`write_atomic`]: a temporary file in the destination
-//! folder, renamed into place once complete, so a reader never sees half a file.
+//! Every file psi writes goes through [`write_atomic`] (or [`AtomicFile`], for files written
+//! piece by piece over a run): a temporary file in the destination folder, renamed into place
+//! once complete, so a reader never sees half a file.
 //!
 //! # Images
 //!
@@ -97,7 +98,7 @@ mod off;
 mod ply;
 mod text;
 
-pub use atomic::{write_atomic, write_atomic_bytes};
+pub use atomic::{AtomicFile, write_atomic, write_atomic_bytes};
 pub use attributes::{
     Attributes, Column, NormalCorners, ObjStatement, Property, ScalarType, TexCoords,
 };
