@@ -362,12 +362,8 @@ impl GlbWriter {
             w.attributes.push(("TEXCOORD_0", accessor));
         }
         if let Some(colors) = &header.colors {
-            let values: Vec<[f32; 3]> = w
-                .split
-                .source
-                .iter()
-                .map(|&v| colors[v as usize])
-                .collect();
+            let values: Vec<[f32; 3]> =
+                w.split.source.iter().map(|&v| colors[v as usize]).collect();
             let accessor = w.put_floats(&values, "VEC3", false, Some(ARRAY_BUFFER))?;
             w.attributes.push(("COLOR_0", accessor));
         }
@@ -682,10 +678,19 @@ mod tests {
 
     #[test]
     fn a_plan_names_the_frames_left_out() {
-        let h = Header::new("p", vec![DVec3::ZERO, DVec3::X, DVec3::Y], vec![[0, 1, 2]], 300);
+        let h = Header::new(
+            "p",
+            vec![DVec3::ZERO, DVec3::X, DVec3::Y],
+            vec![[0, 1, 2]],
+            300,
+        );
         let plan = GltfPlan::new(&h, &GltfOptions::default()).unwrap();
         assert_eq!(plan.frames.len(), 256);
-        assert!(plan.notes[0].starts_with("holds 256 of the 300 frames"), "{:?}", plan.notes);
+        assert!(
+            plan.notes[0].starts_with("holds 256 of the 300 frames"),
+            "{:?}",
+            plan.notes
+        );
         let plan = GltfPlan::new(&h, &GltfOptions { max_targets: 300 }).unwrap();
         assert!(plan.notes.is_empty());
     }

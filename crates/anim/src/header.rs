@@ -191,7 +191,10 @@ impl Header {
             ));
         }
         if !(self.fps.is_finite() && self.fps > 0.0) {
-            return bad(format!("{} frames per second is not a positive number", self.fps));
+            return bad(format!(
+                "{} frames per second is not a positive number",
+                self.fps
+            ));
         }
         if !(self.meters_per_unit.is_finite() && self.meters_per_unit > 0.0) {
             return bad(format!(
@@ -211,7 +214,11 @@ impl Header {
                         self.faces.len()
                     ));
                 }
-                if let Some(i) = corners.iter().flatten().find(|&&i| i as usize >= values.len()) {
+                if let Some(i) = corners
+                    .iter()
+                    .flatten()
+                    .find(|&&i| i as usize >= values.len())
+                {
                     return bad(format!(
                         "UV corner index {i} out of range ({} entries)",
                         values.len()

@@ -85,7 +85,11 @@ mod tests {
             let mut s = Vec::new();
             push_f32(&mut s, x);
             let text = String::from_utf8(s).unwrap();
-            assert_eq!(text.parse::<f32>().unwrap().to_bits(), x.to_bits(), "{text}");
+            assert_eq!(
+                text.parse::<f32>().unwrap().to_bits(),
+                x.to_bits(),
+                "{text}"
+            );
         }
         let mut s = Vec::new();
         push_tuple(&mut s, &[1.0, 0.5, 1e-7]);

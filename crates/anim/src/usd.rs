@@ -277,8 +277,12 @@ mod tests {
         header.uvs = Some(Uvs::PerVertex(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]));
         let mut w = UsdWriter::create(&path, &header).unwrap();
         w.push(&header.reference).unwrap();
-        w.push(&[DVec3::ZERO, DVec3::new(2.0, 0.0, 0.0), DVec3::new(0.0, 0.1, 1e-7)])
-            .unwrap();
+        w.push(&[
+            DVec3::ZERO,
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(0.0, 0.1, 1e-7),
+        ])
+        .unwrap();
         let written = w.finish().unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(written.bytes, text.len() as u64);
@@ -297,6 +301,8 @@ mod tests {
         ] {
             assert!(text.contains(line), "{line} missing from\n{text}");
         }
-        assert!(text.find("points.timeSamples").unwrap() < text.find("extent.timeSamples").unwrap());
+        assert!(
+            text.find("points.timeSamples").unwrap() < text.find("extent.timeSamples").unwrap()
+        );
     }
 }

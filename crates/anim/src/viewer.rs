@@ -111,7 +111,9 @@ fn fill(template: &str, slots: &[(&str, &str)]) -> String {
     while let Some(start) = rest.find("{{") {
         out.push_str(&rest[..start]);
         let after = &rest[start + 2..];
-        let end = after.find("}}").expect("every {{ of the template is closed");
+        let end = after
+            .find("}}")
+            .expect("every {{ of the template is closed");
         let name = &after[..end];
         let value = slots
             .iter()
@@ -232,6 +234,9 @@ mod tests {
         let value = json!({ "name": "</script><b>" });
         assert_eq!(script_json(&value), r#"{"name":"\u003c/script>\u003cb>"}"#);
         assert_eq!(html_text("a<b>&\""), "a&lt;b&gt;&amp;&quot;");
-        assert_eq!(fill("<{{A}}|{{B}}>", &[("A", "{{B}}"), ("B", "b")]), "<{{B}}|b>");
+        assert_eq!(
+            fill("<{{A}}|{{B}}>", &[("A", "{{B}}"), ("B", "b")]),
+            "<{{B}}|b>"
+        );
     }
 }
