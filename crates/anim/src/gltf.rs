@@ -16,9 +16,9 @@
 //! other than the meter a node scale.
 //!
 //! Vertices: with per-corner UVs, glTF needs one vertex per distinct (vertex, UV) pair, in
-//! order of first use by the triangles; otherwise the vertices are the input's, in input
-//! order. Normals are per input vertex (smooth across UV seams), area-weighted, recomputed for
-//! every frame.
+//! order of first use by the triangles; otherwise the vertices are the input's that some
+//! triangle uses, in input order (a vertex no face uses would only widen the bounds). Normals
+//! are per input vertex (smooth across UV seams), area-weighted, recomputed for every frame.
 //!
 //! # How many frames
 //!
@@ -126,11 +126,29 @@ impl Split {
                     indices,
                 }
             }
-            _ => Self {
-                source: (0..header.vertex_count() as u32).collect(),
-                uv: None,
-                indices: header.faces.clone(),
-            },
+            _ => {
+                // The vertices some triangle uses, in input order.
+                let mut used = vec![false; header.vertex_count()];
+                for &v in header.faces.iter().flatten() {
+                    used[v as usize] = true;
+                }
+                let mut id = vec![u32::MAX; used.len()];
+                let mut source = Vec::new();
+                for v in (0..used.len()).filter(|&v| used[v]) {
+                    id[v] = source.len() as u32;
+                    source.push(v as u32);
+                }
+                let indices = header
+                    .faces
+                    .iter()
+                    .map(|t| t.map(|v| id[v as usize]))
+                    .collect();
+                Self {
+                    source,
+                    uv: None,
+                    indices,
+                }
+            }
         }
     }
 
@@ -355,7 +373,13 @@ impl GlbWriter {
                     .map(|&e| values[e as usize])
                     .map(|[u, v]| [u, 1.0 - v])
                     .collect(),
-                (Uvs::PerVertex(values), _) => values.iter().map(|&[u, v]| [u, 1.0 - v]).collect(),
+                (Uvs::PerVertex(values), _) => w
+                    .split
+                    .source
+                    .iter()
+                    .map(|&v| values[v as usize])
+                    .map(|[u, v]| [u, 1.0 - v])
+                    .collect(),
                 (Uvs::PerCorner { .. }, None) => unreachable!("per-corner UVs always split"),
             };
             let accessor = w.put_floats(&values, "VEC2", false, Some(ARRAY_BUFFER))?;
@@ -674,6 +698,19 @@ mod tests {
         assert_eq!(s.source, vec![0, 1, 2, 2, 3]);
         assert_eq!(s.uv, Some(vec![0, 1, 2, 3, 4]));
         assert_eq!(s.indices, vec![[0, 1, 2], [3, 1, 4]]);
+    }
+
+    #[test]
+    fn vertices_no_face_uses_are_left_out() {
+        let h = Header::new(
+            "u",
+            vec![DVec3::Z, DVec3::ZERO, DVec3::X, DVec3::Z, DVec3::Y],
+            vec![[1, 2, 4]],
+            1,
+        );
+        let s = Split::new(&h);
+        assert_eq!(s.source, vec![1, 2, 4]);
+        assert_eq!(s.indices, vec![[0, 1, 2]]);
     }
 
     #[test]

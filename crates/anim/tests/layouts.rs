@@ -78,7 +78,7 @@ fn glb_targets_rebuild_every_frame_and_the_weights_are_one_hot() {
         (names[0].as_str(), names[8].as_str()),
         (Some("frame_100"), Some("frame_108"))
     );
-    // Per-vertex UVs keep the input's vertices: the indices are the input's triangles.
+    // Every vertex of the bar is used and per-vertex UVs split none: the input's triangles.
     let indices = glb.u32s(prim["indices"].as_u64().unwrap() as usize);
     let faces: Vec<u32> = header.faces.iter().flatten().copied().collect();
     assert_eq!(indices, faces);

@@ -38,9 +38,11 @@ const controls = new OrbitControls(camera, renderer.domElement);
 controls.enableDamping = true;
 
 let mixer = null;
+let action = null;
 let time = 0;
 let playing = false;
-const clock = new THREE.Clock();
+const timer = new THREE.Timer();
+timer.connect(document);
 
 function fail(what) {
   ui.message.textContent = what;
@@ -81,7 +83,7 @@ function showLabel() {
 function setPlaying(on) {
   playing = on && last > 0;
   if (playing && frameIndex() === last) time = 0;
-  clock.getDelta();
+  timer.update();
   showLabel();
 }
 
@@ -97,14 +99,21 @@ function hashFrame() {
 }
 
 let drawnFrame = null;
-function tick() {
-  const dt = clock.getDelta();
+function tick(timestamp) {
+  timer.update(timestamp);
+  const dt = timer.getDelta();
   if (playing) {
     time += dt;
     const end = last / config.fps;
     if (time > end) time = end > 0 ? time % end : 0;
   }
-  if (mixer) mixer.setTime(time);
+  if (mixer) {
+    // The viewer loops by itself: the clip plays once and holds its ends, so the last frame
+    // (whose key time is rounded to f32) never wraps round to the first.
+    action.paused = false;
+    action.enabled = true;
+    mixer.setTime(Math.min(time, action.getClip().duration));
+  }
   controls.update();
   renderer.render(scene, camera);
   if (playing) {
@@ -118,8 +127,25 @@ function tick() {
   }
 }
 
-function frameCamera(object) {
-  const box = new THREE.Box3().setFromObject(object);
+// The bounds of every frame: for each morph target, the reference's bounds moved by the
+// target's bounds (both stated by the glTF accessors), in world space.
+function animationBox(gltf) {
+  const json = gltf.parser.json;
+  const primitive = json.meshes[0].primitives[0];
+  const base = json.accessors[primitive.attributes.POSITION];
+  const at = (a, b) => new THREE.Vector3(a[0] + b[0], a[1] + b[1], a[2] + b[2]);
+  const box = new THREE.Box3(at(base.min, [0, 0, 0]), at(base.max, [0, 0, 0]));
+  for (const target of primitive.targets || []) {
+    const delta = json.accessors[target.POSITION];
+    box.union(new THREE.Box3(at(base.min, delta.min), at(base.max, delta.max)));
+  }
+  gltf.scene.updateMatrixWorld(true);
+  let mesh = null;
+  gltf.scene.traverse((o) => { if (o.isMesh && mesh === null) mesh = o; });
+  return mesh ? box.applyMatrix4(mesh.matrixWorld) : box;
+}
+
+function frameCamera(box) {
   if (box.isEmpty()) return;
   const center = box.getCenter(new THREE.Vector3());
   const radius = Math.max(box.getSize(new THREE.Vector3()).length() / 2, 1e-6);
@@ -134,10 +160,13 @@ function frameCamera(object) {
 
 function loaded(gltf) {
   scene.add(gltf.scene);
-  frameCamera(gltf.scene);
+  frameCamera(animationBox(gltf));
   if (gltf.animations.length > 0) {
     mixer = new THREE.AnimationMixer(gltf.scene);
-    mixer.clipAction(gltf.animations[0]).play();
+    action = mixer.clipAction(gltf.animations[0]);
+    action.setLoop(THREE.LoopOnce, 1);
+    action.clampWhenFinished = true;
+    action.play();
   }
   ui.play.addEventListener('click', () => setPlaying(!playing));
   ui.frame.addEventListener('input', () => goTo(Number(ui.frame.value)));
