@@ -1,7 +1,9 @@
 //! The animation files read by the libraries their users' tools use: pxr (PyPI `usd-core`)
 //! opens and validates the USD, the Khronos glTF-Validator (npm `gltf-validator`) checks the
-//! glb, Debian's Chromium plays `viewer.html` from disk (driven by npm `playwright-core`), and
-//! the point caches are read by the layout readers of `common`.
+//! glb, Debian's Chromium plays `viewer.html` from disk (driven by npm `playwright-core`),
+//! three.js's `MDDLoader` reads the MDD, Blender (Debian's) plays the point caches through its
+//! Mesh Cache modifier and imports the glb, and both point caches are read by the layout
+//! readers of `common`.
 //!
 //! The clients come from `.ci/install-clients.sh` (into `.clients/` at the workspace root, or
 //! `PSI_CLIENTS`). Without them each test passes with a message saying what is missing, unless
@@ -21,6 +23,7 @@ struct Clients {
     python: PathBuf,
     node_modules: PathBuf,
     chromium: PathBuf,
+    blender: PathBuf,
 }
 
 fn clients() -> Option<Clients> {
@@ -33,12 +36,16 @@ fn clients() -> Option<Clients> {
         chromium: std::env::var_os("PSI_CHROMIUM")
             .map(PathBuf::from)
             .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium")),
+        blender: std::env::var_os("PSI_BLENDER")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("/usr/bin/blender")),
     };
     let missing: Vec<String> = [
         found.python.clone(),
         found.node_modules.join("gltf-validator"),
         found.node_modules.join("playwright-core"),
         found.chromium.clone(),
+        found.blender.clone(),
     ]
     .into_iter()
     .filter(|p| !p.exists())
@@ -117,7 +124,6 @@ fn coverage(png: &Path) -> (f64, Vec<u8>) {
 /// Writes every format for `run` into `target/tmp/anim-clients/CASE` and checks each file with
 /// its client.
 fn check_with_clients(case: &str, run: &Run) {
-    let Some(clients) = clients() else { return };
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join("anim-clients")
         .join(case);
@@ -148,6 +154,25 @@ fn check_with_clients(case: &str, run: &Run) {
         .collect();
     std::fs::write(&expected, bytes).unwrap();
     let (n, frames) = (header.vertex_count(), run.frames.len());
+
+    // PC2 and MDD, by their layouts.
+    for (name, cache) in [
+        (
+            "animation.pc2",
+            read_pc2(&std::fs::read(dir.join("animation.pc2")).unwrap()),
+        ),
+        (
+            "animation.mdd",
+            read_mdd(&std::fs::read(dir.join("animation.mdd")).unwrap()),
+        ),
+    ] {
+        assert_eq!(cache.frames.len(), frames, "{name}");
+        for (k, f) in run.frames.iter().enumerate() {
+            assert!(cache.frames[k] == f32s(f), "{name}: frame {k}");
+        }
+    }
+
+    let Some(clients) = clients() else { return };
 
     // USD, read by pxr.
     let mut c = Command::new(&clients.python);
@@ -206,22 +231,85 @@ fn check_with_clients(case: &str, run: &Run) {
         "UsdValidation reports nothing"
     );
 
-    // PC2 and MDD, by their layouts.
-    for (name, cache) in [
-        (
-            "animation.pc2",
-            read_pc2(&std::fs::read(dir.join("animation.pc2")).unwrap()),
-        ),
-        (
-            "animation.mdd",
-            read_mdd(&std::fs::read(dir.join("animation.mdd")).unwrap()),
-        ),
-    ] {
-        assert_eq!(cache.frames.len(), frames, "{name}");
-        for (k, f) in run.frames.iter().enumerate() {
-            assert!(cache.frames[k] == f32s(f), "{name}: frame {k}");
-        }
+    // MDD, by three.js's MDDLoader: every frame, at k / fps.
+    let mut c = Command::new("node");
+    c.arg(script("mdd_three.mjs"))
+        .arg(dir.join("animation.mdd"))
+        .arg(&expected)
+        .env("PSI_NODE_MODULES", &clients.node_modules);
+    let mdd = run_json(c, "mdd_three.mjs");
+    assert_eq!(mdd["frames"], frames);
+    assert_eq!(mdd["vertices"], n);
+    assert_eq!(mdd["mismatched"], serde_json::json!([]));
+    let times: Vec<f32> = (0..frames)
+        .map(|k| (k as f64 / header.fps) as f32)
+        .collect();
+    // The times are f32 values; serde_json's parser may miss the double by an ulp.
+    let read: Vec<f32> = mdd["times"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap() as f32)
+        .collect();
+    assert_eq!(read, times);
+
+    // Blender: PC2 and MDD through the Mesh Cache modifier, the glb through its glTF importer
+    // (and the USD through its importer where Blender was built with USD).
+    let out = Command::new(&clients.blender)
+        .args([
+            "-b",
+            "--factory-startup",
+            "--python-exit-code",
+            "1",
+            "--python",
+        ])
+        .arg(script("blender_check.py"))
+        .arg("--")
+        .arg(&dir)
+        .arg(header.first_frame.to_string())
+        .arg(frames.to_string())
+        .arg(header.fps.to_string())
+        .output()
+        .expect("blender starts");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().find_map(|l| l.strip_prefix("PSI-RESULT "));
+    let Some(line) = line.filter(|_| out.status.success()) else {
+        panic!(
+            "blender_check.py failed ({}):\n{text}\n{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let blender: Value = serde_json::from_str(line).unwrap();
+    eprintln!("{case}: blender: {blender}");
+    for cache in ["PC2", "MDD"] {
+        assert_eq!(
+            blender[cache]["wrongFrames"],
+            serde_json::json!([]),
+            "{blender}"
+        );
     }
+    if !blender["USD"].is_null() {
+        assert_eq!(blender["USD"]["meshes"], 1, "{blender}");
+        assert_eq!(
+            blender["USD"]["wrongFrames"],
+            serde_json::json!([]),
+            "{blender}"
+        );
+    }
+    let kept = frames.min(psi_anim::MAX_MORPH_TARGETS);
+    let gltf = &blender["glTF"];
+    assert_eq!(gltf["meshes"], 1, "{blender}");
+    assert_eq!(gltf["shapeKeys"], kept, "{blender}");
+    assert_eq!(
+        gltf["names"][0],
+        format!("frame_{a}", a = header.first_frame)
+    );
+    assert_eq!(
+        gltf["actionRange"],
+        serde_json::json!([0.0, (frames - 1) as f64])
+    );
+    assert_eq!(gltf["notOneHot"], serde_json::json!([]), "{blender}");
 
     // glTF, by the Khronos validator.
     let mut c = node(&clients, "validate_gltf.cjs");
@@ -276,6 +364,39 @@ fn check_with_clients(case: &str, run: &Run) {
     let share = differing as f64 / (pixels_a.len() / 4) as f64;
     eprintln!("{case}: the two frames differ in {share:.4} of the pixels");
     assert!(share > 0.002, "{share}");
+}
+
+/// The vendored three.js is the npm package's, byte for byte.
+#[test]
+fn vendored_three_is_the_published_package() {
+    let Some(clients) = clients() else { return };
+    let vendor = Path::new(env!("CARGO_MANIFEST_DIR")).join("vendor/three");
+    let package = clients.node_modules.join("three");
+    let published: Value =
+        serde_json::from_slice(&std::fs::read(package.join("package.json")).unwrap()).unwrap();
+    assert_eq!(published["version"], "0.187.0");
+    let mut files = vec![];
+    let mut stack = vec![vendor.clone()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.file_name().unwrap() != "VENDORED.md" {
+                files.push(path.strip_prefix(&vendor).unwrap().to_owned());
+            }
+        }
+    }
+    assert!(files.len() >= 7, "{files:?}");
+    for file in files {
+        let ours = std::fs::read(vendor.join(&file)).unwrap();
+        let theirs = std::fs::read(package.join(&file)).unwrap();
+        assert!(
+            ours == theirs,
+            "vendor/three/{} differs from three@0.187.0",
+            file.display()
+        );
+    }
 }
 
 /// The bundled head (ICT-FaceKit, triangulated, one component), neutral to jaw open, frames
