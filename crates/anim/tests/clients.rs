@@ -123,7 +123,7 @@ fn coverage(png: &Path) -> (f64, Vec<u8>) {
 
 /// Writes every format for `run` into `target/tmp/anim-clients/CASE` and checks each file with
 /// its client.
-fn check_with_clients(case: &str, run: &Run) {
+fn check_with_clients(case: &str, run: &Run, reference_obj: Option<&Path>) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join("anim-clients")
         .join(case);
@@ -269,6 +269,7 @@ fn check_with_clients(case: &str, run: &Run) {
         .arg(header.first_frame.to_string())
         .arg(frames.to_string())
         .arg(header.fps.to_string())
+        .args(reference_obj)
         .output()
         .expect("blender starts");
     let text = String::from_utf8_lossy(&out.stdout);
@@ -282,6 +283,7 @@ fn check_with_clients(case: &str, run: &Run) {
     };
     let blender: Value = serde_json::from_str(line).unwrap();
     eprintln!("{case}: blender: {blender}");
+    assert_eq!(blender["objectVertices"], n, "{blender}");
     for cache in ["PC2", "MDD"] {
         assert_eq!(
             blender[cache]["wrongFrames"],
@@ -411,7 +413,8 @@ fn bundled_head_in_every_client() {
         12,
     );
     run.header.first_frame = 1001;
-    check_with_clients("bundled-head", &run);
+    let reference = meshes.join("generic_neutral_mesh.obj");
+    check_with_clients("bundled-head", &run, Some(&reference));
 }
 
 /// A bar bending by 150°, Z-up, 300 frames at 30 fps (the glb keeps 256), per-vertex UVs and
@@ -421,7 +424,7 @@ fn procedural_bar_past_the_morph_target_limit() {
     let mut run = bending_bar(300);
     run.header.fps = 30.0;
     run.header.up_axis = UpAxis::Z;
-    check_with_clients("bar-300", &run);
+    check_with_clients("bar-300", &run, None);
 }
 
 /// ICT-FaceKit as published: quads with per-corner UVs, 56 components (eyes, teeth, …).
@@ -439,7 +442,8 @@ fn facekit_quads_with_uvs_and_many_components() {
         run.header.uvs,
         Some(psi_anim::Uvs::PerCorner { .. })
     ));
-    check_with_clients("facekit-quads", &run);
+    let reference = set.join("generic_neutral_mesh.obj");
+    check_with_clients("facekit-quads", &run, Some(&reference));
 }
 
 /// TOSCA's gorilla: 38 components and 1,328 vertices that no face uses.
@@ -453,5 +457,5 @@ fn gorilla_with_unreferenced_vertices() {
         &set.join("gorilla5.off"),
         6,
     );
-    check_with_clients("gorilla", &run);
+    check_with_clients("gorilla", &run, None);
 }

@@ -1,13 +1,15 @@
 """Plays psi's animation files in Blender (run in the background) and prints what it saw.
 
 usage: blender -b --factory-startup --python-exit-code 1 --python blender_check.py -- \
-           DIR FIRST_FRAME FRAMES FPS
+           DIR FIRST_FRAME FRAMES FPS [REFERENCE.obj]
 
 DIR holds animation.{pc2,mdd,usda,glb} and expected.f32 (the frames, little-endian f32 x y z
 per vertex). Checked the way a user works:
 
-- PC2 and MDD: a mesh with the animation's vertex count gets a Mesh Cache modifier (defaults,
-  but Frame Start = FIRST_FRAME); at scene frame FIRST_FRAME + k its evaluated vertices must be
+- PC2 and MDD: the reference model imported with File > Import > Wavefront (.obj) (defaults:
+  the importer keeps the file's vertices and turns Y-up to Z-up with the object's rotation), or
+  without REFERENCE a mesh of as many loose vertices, gets a Mesh Cache modifier (defaults, but
+  Frame Start = FIRST_FRAME); at scene frame FIRST_FRAME + k its evaluated vertices must be
   frame k, bit for bit.
 - USD (when Blender was built with it; Debian's is not: then "USD" is null): File > Import >
   Universal Scene Description (bpy.ops.wm.usd_import, defaults); the mesh
@@ -34,7 +36,21 @@ def evaluated(obj):
     return coords
 
 
-def main(directory, first, frames, fps):
+def cache_target(name, reference, first_frame):
+    """The object a Mesh Cache modifier goes on."""
+    if reference:
+        before = set(bpy.data.objects)
+        bpy.ops.wm.obj_import(filepath=reference)
+        return [o for o in bpy.data.objects if o not in before][0]
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(first_frame) // 3)
+    mesh.vertices.foreach_set("co", first_frame)
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def main(directory, first, frames, fps, reference):
     scene = bpy.context.scene
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
@@ -47,11 +63,9 @@ def main(directory, first, frames, fps):
 
     # Point caches through the Mesh Cache modifier.
     for fmt in ["PC2", "MDD"]:
-        mesh = bpy.data.meshes.new(fmt)
-        mesh.vertices.add(n)
-        mesh.vertices.foreach_set("co", frame(0))
-        obj = bpy.data.objects.new(fmt, mesh)
-        scene.collection.objects.link(obj)
+        obj = cache_target(fmt, reference, frame(0))
+        report["cacheOn"] = "the imported OBJ" if reference else "loose vertices"
+        report["objectVertices"] = len(obj.data.vertices)
         mod = obj.modifiers.new("cache", "MESH_CACHE")
         mod.cache_format = fmt
         mod.filepath = f"{directory}/animation.{fmt.lower()}"
@@ -134,4 +148,4 @@ def check_gltf(directory, fps, report):
 
 
 argv = sys.argv[sys.argv.index("--") + 1:]
-main(argv[0], int(argv[1]), int(argv[2]), float(argv[3]))
+main(argv[0], int(argv[1]), int(argv[2]), float(argv[3]), argv[4] if len(argv) > 4 else None)
