@@ -4,13 +4,14 @@
 //!
 //! The frames are psi's Poisson interpolation between the first two dt-elephant poses
 //! (42,321 vertices, 84,638 triangles; from `$PSI_DATA` or `../shared/data`), computed once
-//! and kept in memory. Each format is then written alone into a folder beside the workspace's
-//! `target/` (the same disk as a run's output), from `create` to `finish`; the viewer is timed
-//! with the glb it embeds. Reported per frame: bytes, wall-clock milliseconds (median and best
-//! of the runs) and CPU milliseconds (user + system, of the best run, from `/proc/self/stat`),
-//! and, for comparison, the interpolation's own time per frame.
+//! and kept in memory. Each format is then written alone into a folder under the workspace's
+//! `target/` (the same disk as a run's output), from `create` to `finish`; glTF alone
+//! (`GlbWriter`) and with the viewer that embeds it (`Animations`). Reported per frame: bytes,
+//! wall-clock milliseconds (median and best of the runs) and CPU milliseconds (user + system,
+//! of the best run, from `/proc/self/stat`), and, for comparison, the interpolation's own time
+//! per frame.
 
-use psi_anim::{Animations, DVec3, Format, GltfOptions, Header};
+use psi_anim::{Animations, DVec3, Format, GlbWriter, GltfOptions, Header};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -107,24 +108,45 @@ fn main() {
         "{:<16} {:>12} {:>14} {:>12} {:>12}",
         "format", "bytes/frame", "file MB", "ms/frame", "CPU ms/frame"
     );
-    for format in Format::ALL {
+    // Each format alone; glTF also without its viewer.
+    let cases: [(&str, Option<Format>); 5] = [
+        ("usd", Some(Format::Usd)),
+        ("pc2", Some(Format::Pc2)),
+        ("mdd", Some(Format::Mdd)),
+        ("glb alone", None),
+        ("gltf + viewer", Some(Format::Gltf)),
+    ];
+    for (label, format) in cases {
         let mut walls = Vec::new();
         let mut best = (Duration::MAX, Duration::ZERO);
         let mut written = Vec::new();
         for _ in 0..runs {
             let dir = tempfile::tempdir_in(&root).unwrap();
             let (t, c) = (Instant::now(), cpu_time());
-            let mut all = Animations::create(
-                dir.path(),
-                header.clone(),
-                &[format],
-                &GltfOptions::default(),
-            )
-            .unwrap();
-            for p in &positions {
-                all.push(p).unwrap();
-            }
-            written = all.finish().unwrap();
+            written = match format {
+                Some(format) => {
+                    let mut all = Animations::create(
+                        dir.path(),
+                        header.clone(),
+                        &[format],
+                        &GltfOptions::default(),
+                    )
+                    .unwrap();
+                    for p in &positions {
+                        all.push(p).unwrap();
+                    }
+                    all.finish().unwrap()
+                }
+                None => {
+                    let path = dir.path().join("animation.glb");
+                    let mut glb =
+                        GlbWriter::create(&path, &header, &GltfOptions::default()).unwrap();
+                    for p in &positions {
+                        glb.push(p).unwrap();
+                    }
+                    vec![glb.finish().unwrap()]
+                }
+            };
             let (wall, cpu) = (t.elapsed(), cpu_time() - c);
             walls.push(wall);
             if wall < best.0 {
@@ -136,7 +158,7 @@ fn main() {
         let bytes: u64 = written.iter().map(|w| w.bytes).sum();
         println!(
             "{:<16} {:>12} {:>14.1} {:>7.2} ({:.2}) {:>12.2}",
-            format.name(),
+            label,
             bytes / frames as u64,
             bytes as f64 / 1e6,
             per(walls[walls.len() / 2]),

@@ -474,7 +474,7 @@ impl GlbWriter {
             .into_inner()
             .map_err(|e| IoError::from_io(&path, "cannot write", e.into_error()))?;
         let mut json = serde_json::to_vec(&json).expect("a JSON value serializes");
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
         let total = 12 + 8 + json.len() as u64 + 8 + self.bin_len;

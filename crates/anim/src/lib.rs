@@ -118,7 +118,7 @@ pub struct PlannedFile {
 enum Writer {
     Usd(UsdWriter),
     Cache(PointCacheWriter),
-    Glb(GlbWriter),
+    Glb(Box<GlbWriter>),
 }
 
 /// Several animation files written together from one stream of frames.
@@ -195,7 +195,7 @@ impl Animations {
                     &header,
                     cache_kind(format),
                 )?),
-                Format::Gltf => Writer::Glb(GlbWriter::create(&path, &header, gltf)?),
+                Format::Gltf => Writer::Glb(Box::new(GlbWriter::create(&path, &header, gltf)?)),
             });
         }
         Ok(Self {

@@ -26,32 +26,42 @@ pub const VIEWER_GLB_LIMIT: u64 = 256 << 20;
 const TEMPLATE: &str = include_str!("../viewer/viewer.html");
 const PLAYER: &str = include_str!("../viewer/viewer.js");
 
-/// The vendored modules: import-map name, source, and the relative imports rewritten to names.
-const MODULES: [(&str, &str, &[(&str, &str)]); 6] = [
-    (
-        "three/core",
-        include_str!("../vendor/three/build/three.core.js"),
-        &[],
-    ),
-    (
-        "three",
-        include_str!("../vendor/three/build/three.module.js"),
-        &[("'./three.core.js'", "'three/core'")],
-    ),
-    (
-        "three/addons/utils/BufferGeometryUtils.js",
-        include_str!("../vendor/three/examples/jsm/utils/BufferGeometryUtils.js"),
-        &[],
-    ),
-    (
-        "three/addons/utils/SkeletonUtils.js",
-        include_str!("../vendor/three/examples/jsm/utils/SkeletonUtils.js"),
-        &[],
-    ),
-    (
-        "three/addons/loaders/GLTFLoader.js",
-        include_str!("../vendor/three/examples/jsm/loaders/GLTFLoader.js"),
-        &[
+/// A vendored module as the page's import map names it.
+struct Module {
+    /// Its name in the import map.
+    name: &'static str,
+    /// The file as published.
+    source: &'static str,
+    /// Relative import specifiers (quoted) and the names they become.
+    rewrites: &'static [(&'static str, &'static str)],
+}
+
+/// The vendored modules.
+const MODULES: [Module; 6] = [
+    Module {
+        name: "three/core",
+        source: include_str!("../vendor/three/build/three.core.js"),
+        rewrites: &[],
+    },
+    Module {
+        name: "three",
+        source: include_str!("../vendor/three/build/three.module.js"),
+        rewrites: &[("'./three.core.js'", "'three/core'")],
+    },
+    Module {
+        name: "three/addons/utils/BufferGeometryUtils.js",
+        source: include_str!("../vendor/three/examples/jsm/utils/BufferGeometryUtils.js"),
+        rewrites: &[],
+    },
+    Module {
+        name: "three/addons/utils/SkeletonUtils.js",
+        source: include_str!("../vendor/three/examples/jsm/utils/SkeletonUtils.js"),
+        rewrites: &[],
+    },
+    Module {
+        name: "three/addons/loaders/GLTFLoader.js",
+        source: include_str!("../vendor/three/examples/jsm/loaders/GLTFLoader.js"),
+        rewrites: &[
             (
                 "'../utils/BufferGeometryUtils.js'",
                 "'three/addons/utils/BufferGeometryUtils.js'",
@@ -61,12 +71,12 @@ const MODULES: [(&str, &str, &[(&str, &str)]); 6] = [
                 "'three/addons/utils/SkeletonUtils.js'",
             ),
         ],
-    ),
-    (
-        "three/addons/controls/OrbitControls.js",
-        include_str!("../vendor/three/examples/jsm/controls/OrbitControls.js"),
-        &[],
-    ),
+    },
+    Module {
+        name: "three/addons/controls/OrbitControls.js",
+        source: include_str!("../vendor/three/examples/jsm/controls/OrbitControls.js"),
+        rewrites: &[],
+    },
 ];
 
 /// The module sources as the page embeds them: `(name, source)` with relative imports
@@ -74,12 +84,12 @@ const MODULES: [(&str, &str, &[(&str, &str)]); 6] = [
 pub(crate) fn modules() -> Vec<(&'static str, String)> {
     MODULES
         .iter()
-        .map(|&(name, source, rewrites)| {
-            let mut text = source.to_owned();
-            for &(from, to) in rewrites {
+        .map(|m| {
+            let mut text = m.source.to_owned();
+            for &(from, to) in m.rewrites {
                 text = text.replace(&format!("from {from}"), &format!("from {to}"));
             }
-            (name, text)
+            (m.name, text)
         })
         .collect()
 }
@@ -222,9 +232,13 @@ mod tests {
             }
         }
         // Every rewrite applied somewhere (a new three.js with other paths fails here).
-        for (name, source, rewrites) in MODULES {
-            for (from, _) in rewrites {
-                assert!(source.contains(&format!("from {from}")), "{name}: {from}");
+        for m in MODULES {
+            for (from, _) in m.rewrites {
+                assert!(
+                    m.source.contains(&format!("from {from}")),
+                    "{}: {from}",
+                    m.name
+                );
             }
         }
     }

@@ -143,7 +143,11 @@ mod tests {
         let temporary = file.temporary_path().to_owned();
         assert!(temporary.starts_with(dir.path()));
         assert_eq!(std::fs::read(&temporary).unwrap(), b"headnew data");
-        assert_eq!(std::fs::read(&path).unwrap(), b"old", "not replaced before the commit");
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            b"old",
+            "not replaced before the commit"
+        );
         file.commit().unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"headnew data");
         assert!(!temporary.exists());
