@@ -213,17 +213,16 @@ fn per_corner_uvs_split_vertices_at_seams_and_keep_positions() {
     );
 }
 
+/// Every format started in `dir`.
+fn every_format(dir: &Path, header: &Header) -> Animations {
+    Animations::create(dir, header.clone(), &Format::ALL, &GltfOptions::default()).unwrap()
+}
+
 #[test]
 fn a_run_that_stops_early_leaves_nothing() {
     let run = bending_bar(4);
     let dir = tempfile::tempdir().unwrap();
-    let mut all = Animations::create(
-        dir.path(),
-        run.header.clone(),
-        &Format::ALL,
-        &GltfOptions::default(),
-    )
-    .unwrap();
+    let mut all = every_format(dir.path(), &run.header);
     for f in &run.frames[..3] {
         all.push(f).unwrap();
     }
@@ -239,13 +238,7 @@ fn a_run_that_stops_early_leaves_nothing() {
     );
 
     // Dropped half-way (a failed run): nothing either.
-    let mut all = Animations::create(
-        dir.path(),
-        run.header.clone(),
-        &Format::ALL,
-        &GltfOptions::default(),
-    )
-    .unwrap();
+    let mut all = every_format(dir.path(), &run.header);
     all.push(&run.frames[0]).unwrap();
     drop(all);
     assert!(names_in(dir.path()).is_empty());
@@ -275,13 +268,7 @@ fn a_run_that_stops_early_leaves_nothing() {
 fn animations_write_every_format_and_the_viewer_deterministically() {
     let run = bending_bar(5);
     let write = |dir: &Path| {
-        let mut all = Animations::create(
-            dir,
-            run.header.clone(),
-            &Format::ALL,
-            &GltfOptions::default(),
-        )
-        .unwrap();
+        let mut all = every_format(dir, &run.header);
         for f in &run.frames {
             all.push(f).unwrap();
         }
