@@ -23,6 +23,9 @@ pub enum Command {
     Check(CheckArgs),
     /// Morph between meshes without a config: `psi morph a.ply b.ply --frames 30 --out out`.
     Morph(MorphArgs),
+    /// Fit a source onto a target of other connectivity: `psi fit a.ply b.obj --landmarks
+    /// marks.txt --out b-fitted.ply` writes b's shape with a's vertices and faces.
+    Fit(crate::fit::FitArgs),
     /// Run a config, then regenerate the frames that depend on every saved change until Ctrl-C.
     Watch(WatchArgs),
 }

@@ -7,6 +7,7 @@
 
 mod args;
 mod check;
+mod fit;
 mod morph;
 mod report;
 mod run;
@@ -39,6 +40,7 @@ fn main() -> ExitCode {
         args::Command::Run(a) => run::run(&a),
         args::Command::Check(a) => check::check(&a),
         args::Command::Morph(a) => morph::morph(&a),
+        args::Command::Fit(a) => fit::fit(&a),
         args::Command::Watch(a) => watch::watch(&a),
     };
     match outcome {
