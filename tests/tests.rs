@@ -2,5 +2,6 @@
 //! on real meshes from `../shared/data` (skipped when that folder is absent).
 
 mod cli;
+mod fit;
 mod real_data;
 mod util;

@@ -67,6 +67,8 @@ pub(crate) struct Deformation {
     identity_rhs: Vec<DVec3>,
     symbolic: SymbolicCholesky<usize>,
     factor: Vec<f64>,
+    /// The diagonal weights `factor` was computed with, if any.
+    factored: Option<Vec<f64>>,
     values: Vec<f64>,
     par: Par,
 }
@@ -189,6 +191,7 @@ impl Deformation {
             identity_rhs,
             symbolic,
             factor,
+            factored: None,
             par,
         })
     }
@@ -232,16 +235,11 @@ impl Deformation {
 
     /// Solves one round: `K` plus `weights[u]` on each unknown's diagonal, with right-hand side
     /// the identity term plus `targets[u]` (already multiplied by the weight). Returns the
-    /// positions of all unknowns.
+    /// positions of all unknowns. The numeric factorization is redone only when `weights`
+    /// differ from the previous round's (a round that repeats the weight and matches the same
+    /// vertices costs one solve).
     pub fn solve(&mut self, weights: &[f64], targets: &[DVec3]) -> Result<Vec<DVec3>, SystemError> {
         let n = self.unknowns;
-        self.values.copy_from_slice(&self.base);
-        for (u, &w) in weights.iter().enumerate() {
-            self.values[self.diagonal[u]] += w;
-        }
-        let structure =
-            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
-        let matrix = SparseColMatRef::new(structure, &self.values);
         let scratch = StackReq::any_of(&[
             self.symbolic
                 .factorize_numeric_llt_scratch::<f64>(self.par, Default::default()),
@@ -250,19 +248,32 @@ impl Deformation {
         let mut buffer =
             MemBuffer::try_new(scratch).map_err(|e| SystemError::OutOfMemory(format!("{e:?}")))?;
         let stack = MemStack::new(&mut buffer);
-        self.symbolic
-            .factorize_numeric_llt(
-                &mut self.factor,
-                matrix,
-                Side::Lower,
-                LltRegularization::default(),
-                self.par,
-                stack,
-                Default::default(),
-            )
-            .map_err(|e| match e {
-                LltError::NonPositivePivot { index } => SystemError::NotPositiveDefinite(index),
-            })?;
+        if self.factored.as_deref() != Some(weights) {
+            self.factored = None;
+            self.values.copy_from_slice(&self.base);
+            for (u, &w) in weights.iter().enumerate() {
+                self.values[self.diagonal[u]] += w;
+            }
+            let structure =
+                SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+            let matrix = SparseColMatRef::new(structure, &self.values);
+            self.symbolic
+                .factorize_numeric_llt(
+                    &mut self.factor,
+                    matrix,
+                    Side::Lower,
+                    LltRegularization::default(),
+                    self.par,
+                    stack,
+                    Default::default(),
+                )
+                .map_err(|e| match e {
+                    LltError::NonPositivePivot { index } => {
+                        SystemError::NotPositiveDefinite(index)
+                    }
+                })?;
+            self.factored = Some(weights.to_vec());
+        }
         let mut rhs = Mat::<f64>::from_fn(n, 3, |u, a| {
             (self.identity_rhs[u] + targets[u]).to_array()[a]
         });

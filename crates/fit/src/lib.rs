@@ -94,7 +94,9 @@ pub struct FitOptions {
     pub smoothness: f64,
     /// `w_I`, the weight that keeps each face's map near the identity.
     pub identity: f64,
-    /// `w_C` of the rounds after the first (landmarks-only) one, in order.
+    /// `w_C` of the rounds after the first (landmarks-only) one, in order. The default is the
+    /// paper's rise from 1 to 5000 in four steps, then two more rounds at 5000 (which reuse the
+    /// factorization when the same vertices find closest points).
     pub closest_weights: Vec<f64>,
     /// Closest points farther than this fraction of the target's diagonal are ignored.
     pub max_distance: f64,
@@ -109,7 +111,7 @@ impl Default for FitOptions {
         Self {
             smoothness: 1.0,
             identity: 0.001,
-            closest_weights: vec![1.0, 20.0, 300.0, 5000.0, 5000.0],
+            closest_weights: vec![1.0, 20.0, 300.0, 5000.0, 5000.0, 5000.0],
             max_distance: 0.1,
             bounds: Bounds::default(),
             threads: 1,

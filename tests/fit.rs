@@ -1,0 +1,271 @@
+//! `psi fit` end to end: a quad OBJ target of another tessellation, scale and position; a real
+//! pair of different connectivity (TOSCA horse and centaur, with the landmarks of
+//! `tests/landmarks/`) fitted and then morphed; broken inputs that fail with a message and
+//! write nothing.
+
+use std::f64::consts::TAU;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use psi_mesh::{DVec3, shapes};
+
+use crate::util::{data, psi, root, stderr};
+
+/// The target's shape: a torus point `(u, v)` stretched along z, scaled by 10, turned about y
+/// and moved.
+fn place(u: f64, v: f64) -> DVec3 {
+    let (major, minor) = (2.0, 0.6);
+    let r = major + minor * v.cos();
+    let p = DVec3::new(r * u.cos(), r * u.sin(), 1.3 * minor * v.sin());
+    let (s, c) = 0.7f64.sin_cos();
+    10.0 * DVec3::new(c * p.x + s * p.z, p.y, -s * p.x + c * p.z) + DVec3::new(50.0, -20.0, 5.0)
+}
+
+/// A quad-mesh OBJ of the placed torus, `nu × nv` quads.
+fn quad_torus_obj(nu: u32, nv: u32) -> String {
+    let mut text = String::from("# a quad torus\n");
+    for i in 0..nu {
+        for j in 0..nv {
+            let p = place(TAU * f64::from(i) / f64::from(nu), TAU * f64::from(j) / f64::from(nv));
+            writeln!(text, "v {} {} {}", p.x, p.y, p.z).unwrap();
+        }
+    }
+    let at = |i: u32, j: u32| (i % nu) * nv + j % nv + 1;
+    for i in 0..nu {
+        for j in 0..nv {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            writeln!(text, "f {a} {b} {c} {d}").unwrap();
+        }
+    }
+    text
+}
+
+/// The source: a 48 × 16 torus as an ascii PLY with a per-vertex `quality` that the fit
+/// must carry.
+fn source_ply() -> String {
+    let mesh = shapes::torus(2.0, 0.6, 48, 16);
+    let mut text = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nproperty float quality\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        mesh.vertex_count(),
+        mesh.face_count()
+    );
+    for (i, p) in mesh.positions().iter().enumerate() {
+        writeln!(text, "{} {} {} {}", p.x, p.y, p.z, i % 7).unwrap();
+    }
+    for [a, b, c] in mesh.faces() {
+        writeln!(text, "3 {a} {b} {c}").unwrap();
+    }
+    text
+}
+
+/// Landmarks of the source's vertices `(i, j)` at their places on the target.
+fn landmarks() -> String {
+    let mut text = String::from("# source_vertex x y z\n");
+    for i in [0u32, 12, 24, 36] {
+        for j in [0u32, 8] {
+            let p = place(TAU * f64::from(i) / 48.0, TAU * f64::from(j) / 16.0);
+            writeln!(text, "{} {} {} {}", i * 16 + j, p.x, p.y, p.z).unwrap();
+        }
+    }
+    text
+}
+
+/// Writes the procedural inputs into `dir`.
+fn inputs(dir: &Path) {
+    std::fs::write(dir.join("source.ply"), source_ply()).unwrap();
+    std::fs::write(dir.join("target.obj"), quad_torus_obj(60, 20)).unwrap();
+    std::fs::write(dir.join("marks.txt"), landmarks()).unwrap();
+}
+
+#[test]
+fn fit_onto_a_quad_obj_keeps_the_source_connectivity_and_attributes() {
+    let dir = tempfile::tempdir().unwrap();
+    inputs(dir.path());
+    let out = psi(
+        dir.path(),
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "marks.txt",
+            "--out",
+            "fitted.ply",
+        ],
+    );
+    assert!(out.status.success(), "{}", stderr(&out, dir.path()));
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(report.contains("distance to the target: max"), "{report}");
+    assert!(report.contains("flipped faces: 0 of 1536"), "{report}");
+    assert!(
+        stderr(&out, dir.path()).contains("note: target.obj: 1200 polygons with more than 3 corners fan-triangulated"),
+        "{}",
+        stderr(&out, dir.path())
+    );
+    let source = psi_io::read_mesh(dir.path().join("source.ply")).unwrap();
+    let fitted = psi_io::read_mesh(dir.path().join("fitted.ply")).unwrap();
+    assert_eq!(fitted.mesh.faces(), source.mesh.faces());
+    assert_eq!(fitted.attributes, source.attributes);
+    // Every fitted vertex lies on the target's shape (the exact torus, up to its facets), and
+    // the landmarks' vertices are where the landmarks put them.
+    let target = psi_io::read_mesh(dir.path().join("target.obj")).unwrap().mesh;
+    let diag = target.bbox_diagonal();
+    let surface = psi_fit::TargetSurface::new(&target).unwrap();
+    for p in fitted.mesh.positions() {
+        let d = surface.closest(*p).distance;
+        assert!(d < 0.01 * diag, "{p} is {d} from the target (diagonal {diag})");
+    }
+    let v = 12 * 16 + 8;
+    let expected = place(TAU * 12.0 / 48.0, TAU * 8.0 / 16.0);
+    assert!(fitted.mesh.positions()[v].distance(expected) < 1e-3 * diag);
+}
+
+#[test]
+fn bad_landmarks_fail_with_every_line_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    inputs(dir.path());
+    std::fs::write(
+        dir.path().join("bad.txt"),
+        "0 1 2 3\n5000 1\n1 2\n2 x 0 0\n0 7\n3 1\n",
+    )
+    .unwrap();
+    let out = psi(
+        dir.path(),
+        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out, dir.path()),
+        "note: target.obj: 1200 polygons with more than 3 corners fan-triangulated ((a,b,c),(a,c,d),…): 2400 triangles in all\n\
+         psi failed\n\
+         Cause: bad.txt: line 4: \"x\" is not a finite number\n"
+    );
+    std::fs::write(dir.path().join("bad.txt"), "0 1 2 3\n5000 1\n1 2\n0 7\n3 2\n").unwrap();
+    let out = psi(
+        dir.path(),
+        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply", "-q"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out, dir.path()),
+        "psi failed\n\
+         Cause: bad.txt: line 2: source vertex 5000 does not exist (the source has 768 vertices, numbered from 0)\n\
+         bad.txt: line 4: source vertex 0 already has a landmark on line 1\n\
+         bad.txt: line 5: target vertex 2 is already the landmark of line 3\n"
+    );
+    std::fs::write(dir.path().join("bad.txt"), "0 1\n1 2\n").unwrap();
+    let out = psi(
+        dir.path(),
+        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply", "-q"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out, dir.path()).contains(
+        "bad.txt: 2 landmarks given; the initial similarity needs at least 3, not all on one line"
+    ));
+    // Vertices 0, 384 and 8 lie on the x axis.
+    std::fs::write(dir.path().join("bad.txt"), "0 1\n384 2\n8 3\n").unwrap();
+    let out = psi(
+        dir.path(),
+        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply", "-q"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out, dir.path()),
+        "psi failed\nCause: bad.txt\nCause: the source landmarks lie on one line (or coincide): a similarity needs at least 3 not on one line\n"
+    );
+    let out = psi(
+        dir.path(),
+        &["fit", "source.ply", "missing.obj", "--landmarks", "marks.txt", "--out", "fitted.ply", "-q"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out, dir.path()).contains("missing.obj"));
+    let out = psi(
+        dir.path(),
+        &["fit", "source.ply", "target.obj", "--landmarks", "marks.txt", "--out", "fitted.stl", "-q"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out, dir.path()).contains("--out fitted.stl: cannot tell the mesh format"));
+    assert!(!dir.path().join("fitted.ply").exists());
+    assert!(!dir.path().join("fitted.stl").exists());
+}
+
+#[test]
+fn a_fit_beyond_its_bounds_says_where_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    inputs(dir.path());
+    let out = psi(
+        dir.path(),
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "marks.txt",
+            "--out",
+            "fitted.ply",
+            "--max-distance",
+            "1e-6",
+            "-q",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let text = stderr(&out, dir.path());
+    assert!(text.starts_with("psi failed\nCause: the fit fails its bounds:\n  distance to the target "), "{text}");
+    assert!(text.contains("exceeds 1.000e-6; worst at source vertex "), "{text}");
+    assert!(text.contains("; region: vertices "), "{text}");
+    assert!(text.ends_with("nothing was written\n"), "{text}");
+    assert!(!dir.path().join("fitted.ply").exists());
+}
+
+#[test]
+fn a_horse_fitted_onto_a_centaur_morphs_into_it() {
+    let Some(data) = data() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (horse, centaur) = (
+        data.join("tosca-horse/horse0.off"),
+        data.join("tosca-centaur/centaur0.off"),
+    );
+    let marks = root().join("tests/landmarks/horse-centaur.txt");
+    let fitted = dir.path().join("centaur-as-horse.ply");
+    let out = psi(
+        dir.path(),
+        &[
+            "fit",
+            horse.to_str().unwrap(),
+            centaur.to_str().unwrap(),
+            "--landmarks",
+            marks.to_str().unwrap(),
+            "--out",
+            fitted.to_str().unwrap(),
+        ],
+    );
+    let report = String::from_utf8_lossy(&out.stdout).into_owned();
+    eprintln!("{report}{}", stderr(&out, dir.path()));
+    assert!(out.status.success(), "{report}{}", stderr(&out, dir.path()));
+    let source = psi_io::read_mesh(&horse).unwrap().mesh;
+    let result = psi_io::read_mesh(&fitted).unwrap().mesh;
+    assert_eq!(result.faces(), source.faces());
+    let out = psi(
+        dir.path(),
+        &[
+            "morph",
+            horse.to_str().unwrap(),
+            fitted.to_str().unwrap(),
+            "--frames",
+            "3",
+            "--out",
+            "morph",
+            "-q",
+        ],
+    );
+    assert!(out.status.success(), "{}", stderr(&out, dir.path()));
+    let last = psi_io::read_mesh(dir.path().join("morph/frames/0002.ply")).unwrap().mesh;
+    let diag = result.bbox_diagonal();
+    let off = last
+        .positions()
+        .iter()
+        .zip(result.positions())
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f64::max);
+    assert!(off < 1e-5 * diag, "the last frame is the fitted centaur, off by {off}");
+}
