@@ -26,7 +26,10 @@ fn quad_torus_obj(nu: u32, nv: u32) -> String {
     let mut text = String::from("# a quad torus\n");
     for i in 0..nu {
         for j in 0..nv {
-            let p = place(TAU * f64::from(i) / f64::from(nu), TAU * f64::from(j) / f64::from(nv));
+            let p = place(
+                TAU * f64::from(i) / f64::from(nu),
+                TAU * f64::from(j) / f64::from(nv),
+            );
             writeln!(text, "v {} {} {}", p.x, p.y, p.z).unwrap();
         }
     }
@@ -98,7 +101,8 @@ fn fit_onto_a_quad_obj_keeps_the_source_connectivity_and_attributes() {
     assert!(report.contains("distance to the target: max"), "{report}");
     assert!(report.contains("flipped faces: 0 of 1536"), "{report}");
     assert!(
-        stderr(&out, dir.path()).contains("note: target.obj: 1200 polygons with more than 3 corners fan-triangulated"),
+        stderr(&out, dir.path())
+            .contains("note: target.obj: 1200 polygons with more than 3 corners fan-triangulated"),
         "{}",
         stderr(&out, dir.path())
     );
@@ -108,12 +112,17 @@ fn fit_onto_a_quad_obj_keeps_the_source_connectivity_and_attributes() {
     assert_eq!(fitted.attributes, source.attributes);
     // Every fitted vertex lies on the target's shape (the exact torus, up to its facets), and
     // the landmarks' vertices are where the landmarks put them.
-    let target = psi_io::read_mesh(dir.path().join("target.obj")).unwrap().mesh;
+    let target = psi_io::read_mesh(dir.path().join("target.obj"))
+        .unwrap()
+        .mesh;
     let diag = target.bbox_diagonal();
     let surface = psi_fit::TargetSurface::new(&target).unwrap();
     for p in fitted.mesh.positions() {
         let d = surface.closest(*p).distance;
-        assert!(d < 0.01 * diag, "{p} is {d} from the target (diagonal {diag})");
+        assert!(
+            d < 0.01 * diag,
+            "{p} is {d} from the target (diagonal {diag})"
+        );
     }
     let v = 12 * 16 + 8;
     let expected = place(TAU * 12.0 / 48.0, TAU * 8.0 / 16.0);
@@ -131,7 +140,15 @@ fn bad_landmarks_fail_with_every_line_and_write_nothing() {
     .unwrap();
     let out = psi(
         dir.path(),
-        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply"],
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "bad.txt",
+            "--out",
+            "fitted.ply",
+        ],
     );
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
@@ -140,10 +157,23 @@ fn bad_landmarks_fail_with_every_line_and_write_nothing() {
          psi failed\n\
          Cause: bad.txt: line 4: \"x\" is not a finite number\n"
     );
-    std::fs::write(dir.path().join("bad.txt"), "0 1 2 3\n5000 1\n1 2\n0 7\n3 2\n").unwrap();
+    std::fs::write(
+        dir.path().join("bad.txt"),
+        "0 1 2 3\n5000 1\n1 2\n0 7\n3 2\n",
+    )
+    .unwrap();
     let out = psi(
         dir.path(),
-        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply", "-q"],
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "bad.txt",
+            "--out",
+            "fitted.ply",
+            "-q",
+        ],
     );
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
@@ -156,7 +186,16 @@ fn bad_landmarks_fail_with_every_line_and_write_nothing() {
     std::fs::write(dir.path().join("bad.txt"), "0 1\n1 2\n").unwrap();
     let out = psi(
         dir.path(),
-        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply", "-q"],
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "bad.txt",
+            "--out",
+            "fitted.ply",
+            "-q",
+        ],
     );
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out, dir.path()).contains(
@@ -166,7 +205,16 @@ fn bad_landmarks_fail_with_every_line_and_write_nothing() {
     std::fs::write(dir.path().join("bad.txt"), "0 1\n384 2\n8 3\n").unwrap();
     let out = psi(
         dir.path(),
-        &["fit", "source.ply", "target.obj", "--landmarks", "bad.txt", "--out", "fitted.ply", "-q"],
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "bad.txt",
+            "--out",
+            "fitted.ply",
+            "-q",
+        ],
     );
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
@@ -175,13 +223,31 @@ fn bad_landmarks_fail_with_every_line_and_write_nothing() {
     );
     let out = psi(
         dir.path(),
-        &["fit", "source.ply", "missing.obj", "--landmarks", "marks.txt", "--out", "fitted.ply", "-q"],
+        &[
+            "fit",
+            "source.ply",
+            "missing.obj",
+            "--landmarks",
+            "marks.txt",
+            "--out",
+            "fitted.ply",
+            "-q",
+        ],
     );
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out, dir.path()).contains("missing.obj"));
     let out = psi(
         dir.path(),
-        &["fit", "source.ply", "target.obj", "--landmarks", "marks.txt", "--out", "fitted.stl", "-q"],
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "marks.txt",
+            "--out",
+            "fitted.stl",
+            "-q",
+        ],
     );
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out, dir.path()).contains("--out fitted.stl: cannot tell the mesh format"));
@@ -210,8 +276,14 @@ fn a_fit_beyond_its_bounds_says_where_and_writes_nothing() {
     );
     assert_eq!(out.status.code(), Some(1));
     let text = stderr(&out, dir.path());
-    assert!(text.starts_with("psi failed\nCause: the fit fails its bounds:\n  distance to the target "), "{text}");
-    assert!(text.contains("exceeds 1.000e-6; worst at source vertex "), "{text}");
+    assert!(
+        text.starts_with("psi failed\nCause: the fit fails its bounds:\n  distance to the target "),
+        "{text}"
+    );
+    assert!(
+        text.contains("exceeds 1.000e-6; worst at source vertex "),
+        "{text}"
+    );
     assert!(text.contains("; region: vertices "), "{text}");
     assert!(text.ends_with("nothing was written\n"), "{text}");
     assert!(!dir.path().join("fitted.ply").exists());
@@ -259,7 +331,9 @@ fn a_horse_fitted_onto_a_centaur_morphs_into_it() {
         ],
     );
     assert!(out.status.success(), "{}", stderr(&out, dir.path()));
-    let last = psi_io::read_mesh(dir.path().join("morph/frames/0002.ply")).unwrap().mesh;
+    let last = psi_io::read_mesh(dir.path().join("morph/frames/0002.ply"))
+        .unwrap()
+        .mesh;
     let diag = result.bbox_diagonal();
     let off = last
         .positions()
@@ -267,5 +341,8 @@ fn a_horse_fitted_onto_a_centaur_morphs_into_it() {
         .zip(result.positions())
         .map(|(a, b)| a.distance(*b))
         .fold(0.0, f64::max);
-    assert!(off < 1e-5 * diag, "the last frame is the fitted centaur, off by {off}");
+    assert!(
+        off < 1e-5 * diag,
+        "the last frame is the fitted centaur, off by {off}"
+    );
 }

@@ -156,7 +156,10 @@ fn in_file(path: &Path, e: impl std::error::Error + 'static) -> Failure {
 }
 
 fn input_error(message: String) -> Failure {
-    Failure::from(std::io::Error::new(std::io::ErrorKind::InvalidInput, message))
+    Failure::from(std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        message,
+    ))
 }
 
 fn positive(s: &str) -> Result<f64, String> {

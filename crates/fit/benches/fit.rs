@@ -32,7 +32,12 @@ fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
     let fields: Vec<&str> = after.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
+    let ticks = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|s| s.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
     // Fields 14 and 15 of the file (utime, stime) are 12 and 13 after the command name.
     (ticks(11) + ticks(12)) / 100.0
 }
@@ -41,7 +46,10 @@ fn cpu_seconds() -> f64 {
 fn pair(thousands: f64) -> (TriMesh, Vec<DVec3>, TriMesh) {
     let side = (thousands * 1000.0).sqrt().round().max(6.0) as u32;
     let place = |m: &TriMesh| -> Vec<DVec3> {
-        let q = DMat3::from_quat(DQuat::from_axis_angle(DVec3::new(1.0, 2.0, -0.5).normalize(), 0.8));
+        let q = DMat3::from_quat(DQuat::from_axis_angle(
+            DVec3::new(1.0, 2.0, -0.5).normalize(),
+            0.8,
+        ));
         let twisted = shapes::twist_bar(m, 2.0, 2.0);
         twisted
             .positions()
@@ -63,7 +71,9 @@ fn spread(mesh: &TriMesh, count: usize) -> Vec<u32> {
     let mut chosen = vec![0u32];
     let mut nearest: Vec<f64> = p.iter().map(|q| q.distance(p[0])).collect();
     while chosen.len() < count {
-        let far = (0..p.len()).max_by(|&a, &b| nearest[a].total_cmp(&nearest[b])).unwrap();
+        let far = (0..p.len())
+            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]))
+            .unwrap();
         chosen.push(far as u32);
         for (d, q) in nearest.iter_mut().zip(p) {
             *d = d.min(q.distance(p[far]));

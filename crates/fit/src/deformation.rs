@@ -155,7 +155,10 @@ impl Deformation {
         let diagonal: Vec<usize> = (0..unknowns)
             .map(|c| {
                 let column = &row_idx[col_ptr[c]..col_ptr[c + 1]];
-                col_ptr[c] + column.binary_search(&c).expect("every unknown is on a term")
+                col_ptr[c]
+                    + column
+                        .binary_search(&c)
+                        .expect("every unknown is on a term")
             })
             .collect();
         let mut identity_rhs = vec![DVec3::ZERO; unknowns];
@@ -268,9 +271,7 @@ impl Deformation {
                     Default::default(),
                 )
                 .map_err(|e| match e {
-                    LltError::NonPositivePivot { index } => {
-                        SystemError::NotPositiveDefinite(index)
-                    }
+                    LltError::NonPositivePivot { index } => SystemError::NotPositiveDefinite(index),
                 })?;
             self.factored = Some(weights.to_vec());
         }

@@ -118,7 +118,10 @@ impl fmt::Display for LandmarkProblem {
             ),
             Self::SourceUnused(v) => write!(f, "source vertex {v} is on no face"),
             Self::DuplicateSource { vertex, first } => {
-                write!(f, "source vertex {vertex} already has a landmark on line {first}")
+                write!(
+                    f,
+                    "source vertex {vertex} already has a landmark on line {first}"
+                )
             }
             Self::DuplicateTarget { vertex, first } => write!(
                 f,
@@ -219,7 +222,11 @@ impl LandmarkFile {
     /// Checks every id against `source` and `target` and turns the entries into [`Landmark`]s
     /// (a target vertex becomes its position). Reports ids out of range, source vertices on
     /// no face, and source or target vertices named twice.
-    pub fn resolve(&self, source: &TriMesh, target: &TriMesh) -> Result<Vec<Landmark>, LandmarkError> {
+    pub fn resolve(
+        &self,
+        source: &TriMesh,
+        target: &TriMesh,
+    ) -> Result<Vec<Landmark>, LandmarkError> {
         let components = Components::new(source.vertex_count(), source.faces());
         let mut problems = Vec::new();
         let mut landmarks = Vec::with_capacity(self.entries.len());
@@ -378,7 +385,10 @@ mod tests {
             ]
         );
         let e = parse("").unwrap_err();
-        assert_eq!(e.problems, vec![(None, LandmarkProblem::TooFew { found: 0 })]);
+        assert_eq!(
+            e.problems,
+            vec![(None, LandmarkProblem::TooFew { found: 0 })]
+        );
     }
 
     #[test]
@@ -413,6 +423,9 @@ mod tests {
     #[test]
     fn an_unreadable_file_names_itself() {
         let e = LandmarkFile::read("/nonexistent/marks.txt").unwrap_err();
-        assert!(e.to_string().starts_with("/nonexistent/marks.txt: cannot read the landmarks:"));
+        assert!(
+            e.to_string()
+                .starts_with("/nonexistent/marks.txt: cannot read the landmarks:")
+        );
     }
 }

@@ -272,7 +272,10 @@ pub fn fit(
 
     // Coordinates in which the target's diagonal is 1, centred on its box.
     let diagonal = target.diagonal();
-    let (lo, hi) = target.mesh().bounds().expect("a target surface has vertices");
+    let (lo, hi) = target
+        .mesh()
+        .bounds()
+        .expect("a target surface has vertices");
     let center = 0.5 * (lo + hi);
     let unit = |p: DVec3| (p - center) / diagonal;
     let back = |p: DVec3| p * diagonal + center;
@@ -299,12 +302,8 @@ pub fn fit(
     let vertex_vars: Vec<(usize, usize)> = (0..source.vertex_count())
         .filter_map(|v| system.vertex_var(v).map(|u| (v, u)))
         .collect();
-    let landmark_weight = LANDMARK_WEIGHT
-        * options
-            .closest_weights
-            .iter()
-            .copied()
-            .fold(1.0, f64::max);
+    let landmark_weight =
+        LANDMARK_WEIGHT * options.closest_weights.iter().copied().fold(1.0, f64::max);
     let landmark_at: Vec<(usize, DVec3)> = landmarks
         .iter()
         .map(|l| {
@@ -438,7 +437,10 @@ pub fn fit(
     if violations.is_empty() {
         Ok(fit)
     } else {
-        Err(FitError::OutOfBounds(Box::new(Rejected { fit, violations })))
+        Err(FitError::OutOfBounds(Box::new(Rejected {
+            fit,
+            violations,
+        })))
     }
 }
 
@@ -498,7 +500,13 @@ pub(crate) fn parallel_map<T: Send>(
     std::thread::scope(|scope| {
         let f = &f;
         let handles: Vec<_> = (0..threads)
-            .map(|t| scope.spawn(move || (t * chunk..((t + 1) * chunk).min(n)).map(f).collect::<Vec<T>>()))
+            .map(|t| {
+                scope.spawn(move || {
+                    (t * chunk..((t + 1) * chunk).min(n))
+                        .map(f)
+                        .collect::<Vec<T>>()
+                })
+            })
             .collect();
         handles
             .into_iter()

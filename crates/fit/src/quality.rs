@@ -51,7 +51,10 @@ pub struct LandmarkResidual {
 impl Quality {
     /// The largest landmark residual (0 without landmarks).
     pub fn landmark_max(&self) -> f64 {
-        self.landmarks.iter().map(|l| l.residual).fold(0.0, f64::max)
+        self.landmarks
+            .iter()
+            .map(|l| l.residual)
+            .fold(0.0, f64::max)
     }
 
     /// The mean landmark residual (0 without landmarks).
@@ -173,7 +176,12 @@ impl fmt::Display for Violation {
             "{what} {:.3e}{unit} exceeds {:.3e}; worst at source vertex {}; region: ",
             self.value, self.bound, self.worst_vertex
         )?;
-        let listed: Vec<String> = self.region.iter().take(LISTED).map(u32::to_string).collect();
+        let listed: Vec<String> = self
+            .region
+            .iter()
+            .take(LISTED)
+            .map(u32::to_string)
+            .collect();
         write!(f, "vertices {}", listed.join(", "))?;
         if self.region.len() > LISTED {
             write!(f, ", … ({} vertices in all)", self.region.len())?;
@@ -507,6 +515,9 @@ mod tests {
         assert_eq!(v[0].worst_vertex, 9);
         assert_eq!(v[0].region, vec![4, 9]);
         assert_eq!(v[1].measure, Measure::MeanDistance);
-        assert!(v[0].to_string().contains("worst at source vertex 9; region: vertices 4, 9"));
+        assert!(
+            v[0].to_string()
+                .contains("worst at source vertex 9; region: vertices 4, 9")
+        );
     }
 }

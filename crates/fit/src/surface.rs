@@ -117,7 +117,10 @@ impl TargetSurface {
             .filter(|&f| !is_degenerate[f])
             .map(|f| {
                 let [a, b, c] = mesh.corners(f);
-                (f, Aabb::new(to_parry(a.min(b).min(c)), to_parry(a.max(b).max(c))))
+                (
+                    f,
+                    Aabb::new(to_parry(a.min(b).min(c)), to_parry(a.max(b).max(c))),
+                )
             });
         let bvh = Bvh::from_iter(BvhBuildStrategy::Binned, leaves);
         Ok(Self {
@@ -169,17 +172,14 @@ impl TargetSurface {
         normal: DVec3,
         max_distance: f64,
     ) -> Option<SurfacePoint> {
-        self.search(p, max_distance, |f| self.normals[f as usize].dot(normal) > 0.0)
-            .filter(|hit| !hit.on_boundary)
+        self.search(p, max_distance, |f| {
+            self.normals[f as usize].dot(normal) > 0.0
+        })
+        .filter(|hit| !hit.on_boundary)
     }
 
     /// Best-first search for the nearest point on a face that `accept`s, closer than `max`.
-    fn search(
-        &self,
-        p: DVec3,
-        max: f64,
-        accept: impl Fn(u32) -> bool,
-    ) -> Option<SurfacePoint> {
+    fn search(&self, p: DVec3, max: f64, accept: impl Fn(u32) -> bool) -> Option<SurfacePoint> {
         let query = to_parry(p);
         let box_distance = |node: &BvhNode, _best: f64| {
             let (lo, hi) = (from_parry(node.mins()), from_parry(node.maxs()));
@@ -191,7 +191,8 @@ impl TargetSurface {
             }
             let [a, b, c] = self.mesh.corners(f as usize);
             let triangle = Triangle::new(to_parry(a), to_parry(b), to_parry(c));
-            let (projection, location) = triangle.project_local_point_and_get_location(query, false);
+            let (projection, location) =
+                triangle.project_local_point_and_get_location(query, false);
             let point = from_parry(projection.point);
             let bits = self.boundary[f as usize];
             let on_boundary = match location {
@@ -342,8 +343,11 @@ mod tests {
 
     #[test]
     fn a_target_without_area_is_refused() {
-        let flat = TriMesh::try_new(vec![DVec3::ZERO, DVec3::X, DVec3::X * 2.0], vec![[0, 1, 2]])
-            .unwrap();
-        assert_eq!(TargetSurface::new(&flat).unwrap_err(), NoSurface { faces: 1 });
+        let flat =
+            TriMesh::try_new(vec![DVec3::ZERO, DVec3::X, DVec3::X * 2.0], vec![[0, 1, 2]]).unwrap();
+        assert_eq!(
+            TargetSurface::new(&flat).unwrap_err(),
+            NoSurface { faces: 1 }
+        );
     }
 }

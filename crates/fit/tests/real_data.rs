@@ -15,14 +15,21 @@ fn data() -> Option<PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!("skipped: no shared data at {} (set PSI_DATA)", dir.display());
+        eprintln!(
+            "skipped: no shared data at {} (set PSI_DATA)",
+            dir.display()
+        );
         None
     }
 }
 
 fn load(rel: &str) -> Option<TriMesh> {
     let path = data()?.join(rel);
-    Some(psi_io::read_mesh(&path).unwrap_or_else(|e| panic!("{e}")).mesh)
+    Some(
+        psi_io::read_mesh(&path)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .mesh,
+    )
 }
 
 /// The dual of a closed triangle mesh, fan-triangulated: one vertex per face (its centroid) and
@@ -82,10 +89,11 @@ fn spread_vertices(mesh: &TriMesh, count: usize) -> Vec<u32> {
     let mut chosen = vec![0u32];
     let mut nearest: Vec<f64> = p.iter().map(|q| q.distance(p[0])).collect();
     while chosen.len() < count {
-        let (far, _) = nearest
-            .iter()
-            .enumerate()
-            .fold((0, -1.0), |best, (i, &d)| if d > best.1 { (i, d) } else { best });
+        let (far, _) =
+            nearest.iter().enumerate().fold(
+                (0, -1.0),
+                |best, (i, &d)| if d > best.1 { (i, d) } else { best },
+            );
         chosen.push(far as u32);
         for (d, q) in nearest.iter_mut().zip(p) {
             *d = d.min(q.distance(p[far]));
@@ -99,7 +107,10 @@ fn mean_distance(a: &[DVec3], b: &[DVec3]) -> f64 {
 }
 
 fn max_distance(a: &[DVec3], b: &[DVec3]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f64::max)
 }
 
 /// The middle frame of the Poisson morph from `a` to `b`.
@@ -147,8 +158,13 @@ fn cat() -> Option<Case> {
 /// error below `max_error` of the diagonal, no flipped face.
 fn fit_against_truth(case: &Case, target: &TriMesh, max_error: f64) {
     let surface = TargetSurface::new(target).unwrap();
-    let result = fit(&case.reference, &surface, &case.landmarks, &FitOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
+    let result = fit(
+        &case.reference,
+        &surface,
+        &case.landmarks,
+        &FitOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let diag = case.truth.bbox_diagonal();
     let error = mean_distance(&result.positions, case.truth.positions()) / diag;
     eprintln!(
@@ -176,8 +192,13 @@ fn a_remeshed_pose_is_fitted_like_the_truth_and_morphs_like_it() {
         .map(|&p| surface.closest(p).distance)
         .sum::<f64>()
         / (case.truth.vertex_count() as f64 * diag);
-    let result = fit(&case.reference, &surface, &case.landmarks, &FitOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"));
+    let result = fit(
+        &case.reference,
+        &surface,
+        &case.landmarks,
+        &FitOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let q = &result.quality;
     let error = mean_distance(&result.positions, case.truth.positions()) / diag;
     eprintln!(
@@ -225,7 +246,11 @@ fn holes_components_non_manifold_edges_scale_and_position_change_little() {
     let ball = psi_mesh::shapes::icosphere(2);
     let offset = positions.len() as u32;
     let (lo, hi) = case.truth.bounds().unwrap();
-    positions.extend(ball.positions().iter().map(|&p| p * 0.03 + DVec3::new(hi.x + 0.1, lo.y, lo.z)));
+    positions.extend(
+        ball.positions()
+            .iter()
+            .map(|&p| p * 0.03 + DVec3::new(hi.x + 0.1, lo.y, lo.z)),
+    );
     faces.extend(ball.faces().iter().map(|t| t.map(|v| v + offset)));
     let [a, b, _] = faces[0];
     positions.push(positions[a as usize] + DVec3::new(0.0, 0.01, 0.0));
@@ -233,13 +258,22 @@ fn holes_components_non_manifold_edges_scale_and_position_change_little() {
     let positions: Vec<DVec3> = positions.iter().map(|&p| p * scale + shift).collect();
     let target = TriMesh::try_new(positions, faces).unwrap();
     let report = psi_mesh::ValidationReport::new(&target);
-    assert!(report.components >= 2 && report.boundary_loops > 10, "{report}");
+    assert!(
+        report.components >= 2 && report.boundary_loops > 10,
+        "{report}"
+    );
     assert_eq!(report.non_manifold_edges.len(), 1);
     let moved = Case {
         reference: case.reference.clone(),
         truth: case
             .truth
-            .with_positions(case.truth.positions().iter().map(|&p| p * scale + shift).collect())
+            .with_positions(
+                case.truth
+                    .positions()
+                    .iter()
+                    .map(|&p| p * scale + shift)
+                    .collect(),
+            )
             .unwrap(),
         landmarks: case
             .landmarks
