@@ -1,5 +1,5 @@
 //! `psi fit` end to end: a quad OBJ target of another tessellation, scale and position; a real
-//! pair of different connectivity (TOSCA horse and centaur, with the landmarks of
+//! pair of different connectivity (TOSCA wolf and dog, with the landmarks of
 //! `tests/landmarks/`) fitted and then morphed; broken inputs that fail with a message and
 //! write nothing.
 
@@ -153,7 +153,8 @@ fn bad_landmarks_fail_with_every_line_and_write_nothing() {
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
         stderr(&out, dir.path()),
-        "note: target.obj: 1200 polygons with more than 3 corners fan-triangulated ((a,b,c),(a,c,d),…): 2400 triangles in all\n\
+        "note: source.ply: positions stored as double\n\
+         note: target.obj: 1200 polygons with more than 3 corners fan-triangulated ((a,b,c),(a,c,d),…): 2400 triangles in all\n\
          psi failed\n\
          Cause: bad.txt: line 4: \"x\" is not a finite number\n"
     );
@@ -290,21 +291,21 @@ fn a_fit_beyond_its_bounds_says_where_and_writes_nothing() {
 }
 
 #[test]
-fn a_horse_fitted_onto_a_centaur_morphs_into_it() {
+fn a_wolf_fitted_onto_a_dog_morphs_into_it() {
     let Some(data) = data() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let (horse, centaur) = (
-        data.join("tosca-horse/horse0.off"),
-        data.join("tosca-centaur/centaur0.off"),
+    let (wolf, dog) = (
+        data.join("tosca-wolf/wolf0.off"),
+        data.join("tosca-dog/dog0.off"),
     );
-    let marks = root().join("tests/landmarks/horse-centaur.txt");
-    let fitted = dir.path().join("centaur-as-horse.ply");
+    let marks = root().join("tests/landmarks/wolf-dog.txt");
+    let fitted = dir.path().join("dog-as-wolf.ply");
     let out = psi(
         dir.path(),
         &[
             "fit",
-            horse.to_str().unwrap(),
-            centaur.to_str().unwrap(),
+            wolf.to_str().unwrap(),
+            dog.to_str().unwrap(),
             "--landmarks",
             marks.to_str().unwrap(),
             "--out",
@@ -314,14 +315,14 @@ fn a_horse_fitted_onto_a_centaur_morphs_into_it() {
     let report = String::from_utf8_lossy(&out.stdout).into_owned();
     eprintln!("{report}{}", stderr(&out, dir.path()));
     assert!(out.status.success(), "{report}{}", stderr(&out, dir.path()));
-    let source = psi_io::read_mesh(&horse).unwrap().mesh;
+    let source = psi_io::read_mesh(&wolf).unwrap().mesh;
     let result = psi_io::read_mesh(&fitted).unwrap().mesh;
     assert_eq!(result.faces(), source.faces());
     let out = psi(
         dir.path(),
         &[
             "morph",
-            horse.to_str().unwrap(),
+            wolf.to_str().unwrap(),
             fitted.to_str().unwrap(),
             "--frames",
             "3",
@@ -343,6 +344,6 @@ fn a_horse_fitted_onto_a_centaur_morphs_into_it() {
         .fold(0.0, f64::max);
     assert!(
         off < 1e-5 * diag,
-        "the last frame is the fitted centaur, off by {off}"
+        "the last frame is the fitted dog, off by {off}"
     );
 }

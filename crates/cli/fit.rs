@@ -39,9 +39,13 @@ pub struct FitArgs {
     /// Bound on the share of faces whose orientation flipped.
     #[arg(long, value_name = "F", default_value_t = Bounds::default().max_flipped, value_parser = non_negative)]
     pub max_flipped: f64,
-    /// Bound on the stretch of a face against the source, max(σ1, 1/σ2).
+    /// The stretch of a face against the source, max(σ1, 1/σ2), beyond which it counts as
+    /// overstretched.
     #[arg(long, value_name = "F", default_value_t = Bounds::default().max_stretch, value_parser = positive)]
     pub max_stretch: f64,
+    /// Bound on the share of overstretched faces.
+    #[arg(long, value_name = "F", default_value_t = Bounds::default().max_stretched, value_parser = non_negative)]
+    pub max_stretched: f64,
     /// Thread and output options.
     #[command(flatten)]
     pub common: Common,
@@ -68,6 +72,7 @@ pub fn fit(args: &FitArgs) -> Result<ExitCode, Failure> {
             max_landmark: args.max_landmark,
             max_flipped: args.max_flipped,
             max_stretch: args.max_stretch,
+            max_stretched: args.max_stretched,
         },
         threads: args.common.thread_count(),
         ..FitOptions::default()

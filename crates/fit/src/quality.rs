@@ -107,8 +107,11 @@ pub struct Bounds {
     pub max_landmark: f64,
     /// Largest share of flipped faces.
     pub max_flipped: f64,
-    /// Largest stretch of a face.
+    /// The stretch beyond which a face counts as overstretched.
     pub max_stretch: f64,
+    /// Largest share of overstretched faces (a sliver squashed somewhere is a blemish; a patch
+    /// of them is a failed fit).
+    pub max_stretched: f64,
 }
 
 impl Default for Bounds {
@@ -119,6 +122,7 @@ impl Default for Bounds {
             max_landmark: 0.01,
             max_flipped: 0.001,
             max_stretch: 25.0,
+            max_stretched: 0.001,
         }
     }
 }
@@ -151,7 +155,7 @@ pub enum Measure {
     Landmark,
     /// [`Bounds::max_flipped`].
     Flipped,
-    /// [`Bounds::max_stretch`].
+    /// [`Bounds::max_stretched`]: the share of faces beyond [`Bounds::max_stretch`].
     Stretch,
 }
 
@@ -165,7 +169,7 @@ impl fmt::Display for Violation {
             Measure::MeanDistance => "mean distance to the target",
             Measure::Landmark => "landmark residual",
             Measure::Flipped => "share of flipped faces",
-            Measure::Stretch => "stretch of a face",
+            Measure::Stretch => "share of overstretched faces",
         };
         let unit = match self.measure {
             Measure::MaxDistance | Measure::MeanDistance | Measure::Landmark => " of the diagonal",
@@ -269,19 +273,19 @@ impl Measures<'_> {
                 region,
             });
         }
-        if quality.stretch_max > bounds.max_stretch {
-            let bad: Vec<bool> = self
-                .stretch
-                .iter()
-                .map(|s| s.is_some_and(|s| s > bounds.max_stretch))
-                .collect();
+        let bad: Vec<bool> = self
+            .stretch
+            .iter()
+            .map(|s| s.is_some_and(|s| s > bounds.max_stretch))
+            .collect();
+        let share = bad.iter().filter(|&&b| b).count() as f64 / quality.faces.max(1) as f64;
+        if share > bounds.max_stretched {
             let face = quality.stretch_worst_face as usize;
-            let worst = self.faces[face][0];
             out.push(Violation {
                 measure: Measure::Stretch,
-                value: quality.stretch_max,
-                bound: bounds.max_stretch,
-                worst_vertex: worst,
+                value: share,
+                bound: bounds.max_stretched,
+                worst_vertex: self.faces[face][0],
                 region: self.face_region(&bad, face),
             });
         }
