@@ -18,6 +18,9 @@
 //! compatible queries (a point per source vertex) on one thread, per query, against parry's
 //! own unfiltered `TriMesh` projection of the same points.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use std::time::Instant;
 
 use glam::{DMat3, DQuat};
@@ -65,23 +68,6 @@ fn pair(thousands: f64) -> (TriMesh, Vec<DVec3>, TriMesh) {
     (source, truth, target)
 }
 
-/// `count` vertices far apart (farthest-point sampling from vertex 0).
-fn spread(mesh: &TriMesh, count: usize) -> Vec<u32> {
-    let p = mesh.positions();
-    let mut chosen = vec![0u32];
-    let mut nearest: Vec<f64> = p.iter().map(|q| q.distance(p[0])).collect();
-    while chosen.len() < count {
-        let far = (0..p.len())
-            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]))
-            .unwrap();
-        chosen.push(far as u32);
-        for (d, q) in nearest.iter_mut().zip(p) {
-            *d = d.min(q.distance(p[far]));
-        }
-    }
-    chosen
-}
-
 fn main() {
     let mut sizes: Vec<f64> = Vec::new();
     let mut threads = 2;
@@ -104,7 +90,7 @@ fn main() {
         let start = Instant::now();
         let surface = TargetSurface::new(&target).unwrap();
         let hierarchy = start.elapsed().as_secs_f64();
-        let landmarks: Vec<Landmark> = spread(&source, 12)
+        let landmarks: Vec<Landmark> = common::spread_vertices(&source, 12)
             .into_iter()
             .map(|s| Landmark {
                 source: s,

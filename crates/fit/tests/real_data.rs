@@ -2,11 +2,15 @@
 //! of a set whose poses share connectivity is remeshed by the test into a different
 //! tessellation; the reference pose is fitted onto it and compared with the true pose.
 
+mod common;
+
 use std::path::PathBuf;
 
 use psi_fit::{FitOptions, Landmark, TargetSurface, fit};
 use psi_mesh::{DVec3, EdgeTopology, TriMesh};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
+
+use common::spread_vertices;
 
 fn data() -> Option<PathBuf> {
     let dir = std::env::var_os("PSI_DATA")
@@ -81,25 +85,6 @@ fn dual(mesh: &TriMesh) -> TriMesh {
         }
     }
     TriMesh::try_new(centroids, faces).expect("a valid dual")
-}
-
-/// `count` source vertices far apart (farthest-point sampling from vertex 0): the extremities.
-fn spread_vertices(mesh: &TriMesh, count: usize) -> Vec<u32> {
-    let p = mesh.positions();
-    let mut chosen = vec![0u32];
-    let mut nearest: Vec<f64> = p.iter().map(|q| q.distance(p[0])).collect();
-    while chosen.len() < count {
-        let (far, _) =
-            nearest.iter().enumerate().fold(
-                (0, -1.0),
-                |best, (i, &d)| if d > best.1 { (i, d) } else { best },
-            );
-        chosen.push(far as u32);
-        for (d, q) in nearest.iter_mut().zip(p) {
-            *d = d.min(q.distance(p[far]));
-        }
-    }
-    chosen
 }
 
 fn mean_distance(a: &[DVec3], b: &[DVec3]) -> f64 {
