@@ -129,131 +129,77 @@ fn fit_onto_a_quad_obj_keeps_the_source_connectivity_and_attributes() {
     assert!(fitted.mesh.positions()[v].distance(expected) < 1e-3 * diag);
 }
 
+/// `psi fit SOURCE TARGET --landmarks MARKS --out OUT -q` in `dir`, after writing `marks`
+/// (when given) to `bad.txt`; returns the exit code and stderr.
+fn fit_failure(dir: &Path, files: [&str; 4], marks: Option<&str>) -> (Option<i32>, String) {
+    if let Some(text) = marks {
+        std::fs::write(dir.join("bad.txt"), text).unwrap();
+    }
+    let [source, target, landmarks, out] = files;
+    let args = [
+        "fit",
+        source,
+        target,
+        "--landmarks",
+        landmarks,
+        "--out",
+        out,
+        "-q",
+    ];
+    let output = psi(dir, &args);
+    (output.status.code(), stderr(&output, dir))
+}
+
 #[test]
 fn bad_landmarks_fail_with_every_line_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    inputs(dir.path());
-    std::fs::write(
-        dir.path().join("bad.txt"),
-        "0 1 2 3\n5000 1\n1 2\n2 x 0 0\n0 7\n3 1\n",
-    )
-    .unwrap();
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "bad.txt",
-            "--out",
-            "fitted.ply",
-        ],
-    );
-    assert_eq!(out.status.code(), Some(1));
+    let dir = dir.path();
+    inputs(dir);
+    let bad = ["source.ply", "target.obj", "bad.txt", "fitted.ply"];
+    let failed = |text: &str| -> String {
+        let (code, message) = fit_failure(dir, bad, Some(text));
+        assert_eq!(code, Some(1), "{message}");
+        message
+    };
     assert_eq!(
-        stderr(&out, dir.path()),
-        "note: source.ply: positions stored as double\n\
-         note: target.obj: 1200 polygons with more than 3 corners fan-triangulated ((a,b,c),(a,c,d),…): 2400 triangles in all\n\
-         psi failed\n\
-         Cause: bad.txt: line 4: \"x\" is not a finite number\n"
+        failed("0 1 2 3\n5000 1\n1 2\n2 x 0 0\n0 7\n3 1\n"),
+        "psi failed\nCause: bad.txt: line 4: \"x\" is not a finite number\n"
     );
-    std::fs::write(
-        dir.path().join("bad.txt"),
-        "0 1 2 3\n5000 1\n1 2\n0 7\n3 2\n",
-    )
-    .unwrap();
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "bad.txt",
-            "--out",
-            "fitted.ply",
-            "-q",
-        ],
-    );
-    assert_eq!(out.status.code(), Some(1));
     assert_eq!(
-        stderr(&out, dir.path()),
+        failed("0 1 2 3\n5000 1\n1 2\n0 7\n3 2\n"),
         "psi failed\n\
          Cause: bad.txt: line 2: source vertex 5000 does not exist (the source has 768 vertices, numbered from 0)\n\
          bad.txt: line 4: source vertex 0 already has a landmark on line 1\n\
          bad.txt: line 5: target vertex 2 is already the landmark of line 3\n"
     );
-    std::fs::write(dir.path().join("bad.txt"), "0 1\n1 2\n").unwrap();
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "bad.txt",
-            "--out",
-            "fitted.ply",
-            "-q",
-        ],
-    );
-    assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out, dir.path()).contains(
-        "bad.txt: 2 landmarks given; the initial similarity needs at least 3, not all on one line"
-    ));
-    // Vertices 0, 384 and 8 lie on the x axis.
-    std::fs::write(dir.path().join("bad.txt"), "0 1\n384 2\n8 3\n").unwrap();
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "bad.txt",
-            "--out",
-            "fitted.ply",
-            "-q",
-        ],
-    );
-    assert_eq!(out.status.code(), Some(1));
     assert_eq!(
-        stderr(&out, dir.path()),
+        failed("0 1\n1 2\n"),
+        "psi failed\nCause: bad.txt: 2 landmarks given; the initial similarity needs at least 3, not all on one line\n"
+    );
+    // Vertices 0, 384 and 8 lie on the x axis.
+    assert_eq!(
+        failed("0 1\n384 2\n8 3\n"),
         "psi failed\nCause: bad.txt\nCause: the source landmarks lie on one line (or coincide): a similarity needs at least 3 not on one line\n"
     );
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "missing.obj",
-            "--landmarks",
-            "marks.txt",
-            "--out",
-            "fitted.ply",
-            "-q",
-        ],
+    let (code, message) = fit_failure(
+        dir,
+        ["source.ply", "missing.obj", "marks.txt", "fitted.ply"],
+        None,
     );
-    assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out, dir.path()).contains("missing.obj"));
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "marks.txt",
-            "--out",
-            "fitted.stl",
-            "-q",
-        ],
+    assert_eq!(code, Some(1));
+    assert!(message.contains("missing.obj"), "{message}");
+    let (code, message) = fit_failure(
+        dir,
+        ["source.ply", "target.obj", "marks.txt", "fitted.stl"],
+        None,
     );
-    assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out, dir.path()).contains("--out fitted.stl: cannot tell the mesh format"));
-    assert!(!dir.path().join("fitted.ply").exists());
-    assert!(!dir.path().join("fitted.stl").exists());
+    assert_eq!(code, Some(1));
+    assert!(
+        message.contains("--out fitted.stl: cannot tell the mesh format"),
+        "{message}"
+    );
+    assert!(!dir.join("fitted.ply").exists());
+    assert!(!dir.join("fitted.stl").exists());
 }
 
 #[test]

@@ -139,13 +139,12 @@ fn cat() -> Option<Case> {
     })
 }
 
-/// Fits the case's reference onto `target` and checks the result against the truth: mean
+/// Fits the case's reference onto `surface` and checks the result against the truth: mean
 /// error below `max_error` of the diagonal, no flipped face.
-fn fit_against_truth(case: &Case, target: &TriMesh, max_error: f64) {
-    let surface = TargetSurface::new(target).unwrap();
+fn fit_against_truth(case: &Case, surface: &TargetSurface, max_error: f64) -> psi_fit::Fit {
     let result = fit(
         &case.reference,
-        &surface,
+        surface,
         &case.landmarks,
         &FitOptions::default(),
     )
@@ -159,6 +158,7 @@ fn fit_against_truth(case: &Case, target: &TriMesh, max_error: f64) {
     );
     assert!(error < max_error, "mean error {error:e} of the diagonal");
     assert_eq!(result.quality.flipped_faces, 0, "{}", result.quality);
+    result
 }
 
 #[test]
@@ -177,22 +177,11 @@ fn a_remeshed_pose_is_fitted_like_the_truth_and_morphs_like_it() {
         .map(|&p| surface.closest(p).distance)
         .sum::<f64>()
         / (case.truth.vertex_count() as f64 * diag);
-    let result = fit(
-        &case.reference,
-        &surface,
-        &case.landmarks,
-        &FitOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    let q = &result.quality;
-    let error = mean_distance(&result.positions, case.truth.positions()) / diag;
-    eprintln!(
-        "cat: mean error against the truth {error:.2e}, max {:.2e}; truth to the target {truth_mean:.2e}; {q}",
-        max_distance(&result.positions, case.truth.positions()) / diag,
-    );
+    eprintln!("cat: the truth lies {truth_mean:.2e} from the remeshed surface on average");
     // Measured: mean error 1.4e-2 (the fit may slide along the surface where nothing pins it),
     // distance mean 1.3e-3, max 1.6e-2, no flipped face.
-    assert!(error < 0.02, "mean error {error:e} of the diagonal");
+    let result = fit_against_truth(&case, &surface, 0.02);
+    let q = &result.quality;
     assert!(q.distance_mean < 4.0 * truth_mean.max(5e-4), "{q}");
     assert!(q.distance_max < 0.025, "{q}");
     assert_eq!(q.flipped_faces, 0, "{q}");
@@ -269,5 +258,21 @@ fn holes_components_non_manifold_edges_scale_and_position_change_little() {
             })
             .collect(),
     };
-    fit_against_truth(&moved, &target, 0.02);
+    fit_against_truth(&moved, &TargetSurface::new(&target).unwrap(), 0.02);
+}
+
+#[test]
+fn the_fit_is_the_same_bits_for_any_thread_count() {
+    let Some(case) = cat() else { return };
+    let surface = TargetSurface::new(&dual(&case.truth)).unwrap();
+    let run = |threads| {
+        let options = FitOptions {
+            threads,
+            ..FitOptions::default()
+        };
+        fit(&case.reference, &surface, &case.landmarks, &options)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .positions
+    };
+    assert!(run(1) == run(2), "one and two threads differ");
 }
