@@ -1,0 +1,573 @@
+//! `psi.Interpolator`: psi-morph's interpolator, built once, asked for frames many times.
+
+use std::sync::Mutex;
+
+use psi_mesh::{DVec3, Mismatch, TriMesh};
+use psi_morph::branches::RotationBranch;
+use psi_morph::{
+    FRAMES_PER_PANEL, FrameSpec, Interpolator as Morph, Method, Mix, Model, MorphError,
+    MorphOptions, SolverKind, Transition, Translation,
+};
+use pyo3::exceptions::PyUserWarning;
+use pyo3::prelude::*;
+use pyo3::types::{PySequence, PyString};
+
+use crate::arrays;
+use crate::errors::{input, morph, no_panic, panicked};
+use crate::mesh::Mesh;
+
+/// Poisson Shape Interpolation of models that share one connectivity.
+///
+/// ``Interpolator(models, faces=None, *, domain=0, method="poisson", rotation="shortest",
+/// translation="barycenter", solver="cholesky", tolerance=1e-6, max_iterations=20000)``
+///
+/// ``models`` is a sequence of ``(n, 3)`` vertex arrays (any array-like) or ``psi.Mesh``
+/// objects; ``faces`` ``(m, 3)`` are the shared triangles (taken from the first model when it is
+/// a ``Mesh``; a ``Mesh`` model must have exactly these faces). Building checks that the
+/// models correspond, computes the per-face transforms between consecutive models and factors
+/// the Laplacian of the domain model once; frames are then cheap. The factorization is kept as
+/// long as the object lives.
+///
+/// - ``domain``: index of the model whose metric the Poisson solve uses.
+/// - ``method``: ``"poisson"`` (the paper's method) or ``"linear"`` (the vertex-wise blend,
+///   for comparison).
+/// - ``rotation``: ``"shortest"`` (each face's rotation the shortest way round, the paper's
+///   choice) or ``"consistent"`` (branches continuous across neighbouring faces and from key to
+///   key, for parts that turn by about 180° or more).
+/// - ``translation``: ``"barycenter"`` (each connected component follows the barycenter of the
+///   linear blend) or an array of vertex ids held at their linearly blended positions.
+/// - ``solver``: ``"cholesky"`` or ``"cg"`` (conjugate gradient, for meshes whose factor would not
+///   fit in memory; ``tolerance`` is relative to the bounding-box diagonal).
+///
+/// Bad input raises ``InputError`` with the message of the ``psi`` command line; a failed
+/// solve raises ``SolverError``. Frames are computed without the GIL, on ``threads`` worker
+/// threads (default: every core); results are the same for any number of threads. Warnings
+/// (degenerate faces left out of the energy, …) are issued as ``UserWarning`` and kept in
+/// ``warnings``.
+#[pyclass(frozen, module = "psi", name = "Interpolator")]
+pub struct Interpolator {
+    inner: Morph,
+    warnings: Vec<String>,
+}
+
+/// A model as given: its name, positions and faces.
+struct Given {
+    name: String,
+    positions: Vec<DVec3>,
+    faces: Option<Vec<[u32; 3]>>,
+}
+
+/// Reads one entry of `models`.
+fn given(obj: &Bound<'_, PyAny>, k: usize) -> PyResult<Given> {
+    match obj.cast::<Mesh>() {
+        Ok(mesh) => {
+            let mesh = mesh.get();
+            let name = mesh.name();
+            let positions = arrays::positions(mesh.vertices(obj.py()), &name)?;
+            let faces = arrays::faces(mesh.faces(obj.py()).as_any(), positions.len())
+                .map_err(|e| input(format!("{name}: {e}")))?;
+            Ok(Given {
+                name,
+                positions,
+                faces: Some(faces),
+            })
+        }
+        Err(_) => Ok(Given {
+            name: format!("model {k}"),
+            positions: arrays::positions(obj, &format!("model {k}"))?,
+            faces: None,
+        }),
+    }
+}
+
+/// The options named by the constructor's arguments.
+fn options(
+    domain: usize,
+    method: &str,
+    rotation: &str,
+    translation: Option<&Bound<'_, PyAny>>,
+    solver: &str,
+    tolerance: f64,
+    max_iterations: usize,
+) -> PyResult<MorphOptions> {
+    let method = match method {
+        "poisson" => Method::Poisson,
+        "linear" => Method::Linear,
+        other => {
+            return Err(input(format!(
+                "method: {other:?} is not \"poisson\" or \"linear\""
+            )));
+        }
+    };
+    let rotation = match rotation {
+        "shortest" => RotationBranch::Shortest,
+        "consistent" => RotationBranch::Consistent,
+        other => {
+            return Err(input(format!(
+                "rotation: {other:?} is not \"shortest\" or \"consistent\""
+            )));
+        }
+    };
+    let translation = match translation {
+        None => Translation::Barycenter,
+        Some(t) if t.is_instance_of::<PyString>() => match t.extract::<String>()?.as_str() {
+            "barycenter" => Translation::Barycenter,
+            other => {
+                return Err(input(format!(
+                    "translation: {other:?} is not \"barycenter\" or an array of vertex ids"
+                )));
+            }
+        },
+        Some(ids) => Translation::Anchor(arrays::vertex_ids(ids, "translation")?),
+    };
+    let solver = match solver {
+        "cholesky" => SolverKind::Cholesky,
+        "cg" if tolerance.is_finite() && tolerance > 0.0 && max_iterations > 0 => {
+            SolverKind::ConjugateGradient {
+                tolerance,
+                max_iterations,
+            }
+        }
+        "cg" => {
+            return Err(input(format!(
+                "solver \"cg\": tolerance must be positive and max_iterations at least 1, got {tolerance} and {max_iterations}"
+            )));
+        }
+        other => {
+            return Err(input(format!(
+                "solver: {other:?} is not \"cholesky\" or \"cg\""
+            )));
+        }
+    };
+    Ok(MorphOptions {
+        domain,
+        method,
+        translation,
+        solver,
+        rotation,
+        turns: Vec::new(),
+    })
+}
+
+/// The psi models of what was given: every vertex count and face checked, then every model's
+/// positions (the correspondence itself is checked by psi-morph).
+fn models(given: Vec<Given>, faces: Option<Vec<[u32; 3]>>) -> PyResult<Vec<Model>> {
+    let Some(first) = given.first() else {
+        return Err(morph(MorphError::NoModels));
+    };
+    let n = first.positions.len();
+    for g in &given[1..] {
+        if g.positions.len() != n {
+            return Err(morph(MorphError::Mismatch {
+                model: g.name.clone(),
+                reference: first.name.clone(),
+                mismatch: Mismatch::VertexCount {
+                    reference: n,
+                    other: g.positions.len(),
+                },
+            }));
+        }
+    }
+    let shared = match faces.or_else(|| first.faces.clone()) {
+        Some(f) => f,
+        None => {
+            return Err(input(
+                "faces: needed when the first model is an array (a psi.Mesh brings its own)",
+            ));
+        }
+    };
+    given
+        .into_iter()
+        .map(|g| {
+            let faces = g.faces.unwrap_or_else(|| shared.clone());
+            let mesh = TriMesh::try_new(g.positions, faces)
+                .map_err(|e| input(format!("{}: {e}", g.name)))?;
+            Ok(Model { name: g.name, mesh })
+        })
+        .collect()
+}
+
+impl Interpolator {
+    fn model_count(&self) -> usize {
+        self.inner.models().len()
+    }
+
+    fn vertex_count(&self) -> usize {
+        self.inner.models()[0].mesh.vertex_count()
+    }
+
+    /// The spec of time `t` in the key sequence through every model, keys evenly spaced
+    /// (frame `t` of `psi morph`); outside 0…1 the first or last segment extrapolates.
+    fn key_spec(&self, t: f64) -> FrameSpec {
+        let last = self.model_count() - 1;
+        if last == 0 {
+            return FrameSpec::pair(0, 0, t);
+        }
+        let times: Vec<f64> = (0..=last).map(|i| i as f64 / last as f64).collect();
+        let segment = times[1..last].partition_point(|&k| k <= t).min(last - 1);
+        let s = (t - times[segment]) / (times[segment + 1] - times[segment]);
+        FrameSpec::pair(segment, segment + 1, s)
+    }
+
+    /// The spec of a local interpolation at `t`: vertex `v` moves from model 0 towards model 1
+    /// with transition value `t · h[v]`.
+    fn local_spec(&self, t: f64, h: &[f64]) -> PyResult<FrameSpec> {
+        if self.model_count() != 2 {
+            return Err(input(format!(
+                "h: local interpolation needs exactly two models, this interpolator has {}",
+                self.model_count()
+            )));
+        }
+        Ok(FrameSpec {
+            mix: Mix::Pair {
+                source: 0,
+                target: 1,
+                h: Transition::PerVertex(h.iter().map(|&m| t * m).collect()),
+            },
+            edit: None,
+        })
+    }
+
+    /// Solves `specs` without the GIL on up to `threads` threads and returns the frames'
+    /// positions, flattened frame by frame. Specs go to the library in fixed panels of
+    /// [`FRAMES_PER_PANEL`] (solved side by side, as in a run), so that the grouping, and with
+    /// it every result, is the same for any number of threads.
+    fn solve(
+        &self,
+        py: Python<'_>,
+        specs: &[FrameSpec],
+        threads: Option<usize>,
+    ) -> PyResult<Vec<f64>> {
+        let threads = thread_count(threads)?;
+        let n = self.vertex_count();
+        py.detach(|| {
+            no_panic(|| {
+                let mut out = vec![0.0; specs.len() * n * 3];
+                let panels: Vec<(usize, &[FrameSpec], &mut [f64])> = specs
+                    .chunks(FRAMES_PER_PANEL)
+                    .zip(out.chunks_mut(FRAMES_PER_PANEL * n * 3))
+                    .enumerate()
+                    .map(|(i, (s, o))| (i, s, o))
+                    .collect();
+                let workers = threads.min(panels.len()).max(1);
+                let queue = Mutex::new(panels.into_iter());
+                let work = || -> Result<(), (usize, MorphError)> {
+                    loop {
+                        let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
+                        let Some((i, specs, out)) = next else {
+                            return Ok(());
+                        };
+                        self.solve_panel(specs, out).map_err(|e| (i, e))?;
+                    }
+                };
+                let results: Vec<Result<(), PyErr>> = if workers == 1 {
+                    vec![work().map_err(|(_, e)| morph(e))]
+                } else {
+                    std::thread::scope(|s| {
+                        let handles: Vec<_> = (0..workers).map(|_| s.spawn(work)).collect();
+                        let mut first: Option<(usize, MorphError)> = None;
+                        let mut results = Vec::new();
+                        for h in handles {
+                            match h.join() {
+                                Ok(Ok(())) => {}
+                                Ok(Err((i, e))) => {
+                                    if first.as_ref().is_none_or(|(j, _)| i < *j) {
+                                        first = Some((i, e));
+                                    }
+                                }
+                                Err(payload) => results.push(Err(panicked(payload.as_ref()))),
+                            }
+                        }
+                        results.extend(first.map(|(_, e)| Err(morph(e))));
+                        results
+                    })
+                };
+                results.into_iter().collect::<Result<Vec<()>, PyErr>>()?;
+                Ok(out)
+            })
+        })
+    }
+
+    /// Solves one panel of specs into `out` (three values per vertex, frame after frame).
+    fn solve_panel(&self, specs: &[FrameSpec], out: &mut [f64]) -> Result<(), MorphError> {
+        let n = self.vertex_count();
+        for (frame, out) in self
+            .inner
+            .frames(specs)?
+            .into_iter()
+            .zip(out.chunks_mut(n * 3))
+        {
+            for (p, o) in frame.positions.iter().zip(out.chunks_exact_mut(3)) {
+                o.copy_from_slice(&p.to_array());
+            }
+            self.inner.recycle(frame);
+        }
+        Ok(())
+    }
+
+    /// One spec, solved, as an `(n, 3)` array.
+    fn one<'py>(
+        &self,
+        py: Python<'py>,
+        spec: FrameSpec,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let values = self.solve(py, std::slice::from_ref(&spec), Some(1))?;
+        let positions: Vec<DVec3> = values
+            .chunks_exact(3)
+            .map(|p| DVec3::new(p[0], p[1], p[2]))
+            .collect();
+        Ok(arrays::positions_array(py, &positions))
+    }
+
+    /// Several specs, solved, as a `(k, n, 3)` array.
+    fn many<'py>(
+        &self,
+        py: Python<'py>,
+        specs: &[FrameSpec],
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let values = self.solve(py, specs, threads)?;
+        Ok(arrays::frames_array(
+            py,
+            specs.len(),
+            self.vertex_count(),
+            values,
+        ))
+    }
+}
+
+/// The number of worker threads: as asked, or one per core.
+fn thread_count(threads: Option<usize>) -> PyResult<usize> {
+    match threads {
+        Some(0) => Err(input("threads: must be at least 1")),
+        Some(t) => Ok(t),
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
+#[pymethods]
+impl Interpolator {
+    #[new]
+    #[pyo3(signature = (models, faces = None, *, domain = 0, method = "poisson", rotation = "shortest", translation = None, solver = "cholesky", tolerance = 1e-6, max_iterations = 20000))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        models: &Bound<'_, PyAny>,
+        faces: Option<&Bound<'_, PyAny>>,
+        domain: usize,
+        method: &str,
+        rotation: &str,
+        translation: Option<&Bound<'_, PyAny>>,
+        solver: &str,
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> PyResult<Self> {
+        let options = options(
+            domain,
+            method,
+            rotation,
+            translation,
+            solver,
+            tolerance,
+            max_iterations,
+        )?;
+        let sequence = models
+            .cast::<PySequence>()
+            .map_err(|_| input("models: expected a sequence of vertex arrays or psi.Mesh"))?;
+        let given: Vec<Given> = (0..sequence.len()?)
+            .map(|k| given(&sequence.get_item(k)?, k))
+            .collect::<PyResult<_>>()?;
+        let n = given.first().map_or(0, |g| g.positions.len());
+        let faces = faces.map(|f| arrays::faces(f, n)).transpose()?;
+        let models = self::models(given, faces)?;
+        let (inner, warnings) = py.detach(|| {
+            no_panic(|| {
+                let inner = Morph::new(models, &options).map_err(morph)?;
+                let pairs: Vec<(usize, usize)> =
+                    (1..inner.models().len()).map(|k| (k - 1, k)).collect();
+                let mut warnings = inner.warnings().to_vec();
+                warnings.extend(inner.prepare(&pairs).map_err(morph)?);
+                Ok((inner, warnings))
+            })
+        })?;
+        for w in &warnings {
+            PyErr::warn(
+                py,
+                &py.get_type::<PyUserWarning>(),
+                &std::ffi::CString::new(w.as_str()).unwrap_or_default(),
+                1,
+            )?;
+        }
+        Ok(Self { inner, warnings })
+    }
+
+    /// ``frame(t, h=None)`` → ``(n, 3)`` float64 array.
+    ///
+    /// Without ``h``: the key sequence through the models in order, keys evenly spaced, at time
+    /// ``t`` (``t = 0`` is the first model, ``t = 1`` the last; with three models ``t = 0.5`` is
+    /// the second; outside 0…1 the end segments extrapolate). This is frame ``t`` of
+    /// ``psi morph``.
+    ///
+    /// With ``h`` (two models only): local interpolation. ``h`` holds one value per vertex, a
+    /// map such as a painted weight in 0…1; vertex ``v`` moves from the first model towards the
+    /// second with transition value ``t · h[v]`` (a face uses the mean of its corners). ``h = 1``
+    /// everywhere is ``frame(t)``; ``t = 1`` makes ``h`` the transition values themselves. To
+    /// keep the part where ``h = 0`` exactly in place, build the interpolator with
+    /// ``translation=numpy.flatnonzero(h == 0)``.
+    #[pyo3(signature = (t, h = None))]
+    fn frame<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        h: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let spec = match h {
+            None => self.key_spec(t),
+            Some(h) => {
+                let h = arrays::vector(h, "h", self.vertex_count())?;
+                self.local_spec(t, &h)?
+            }
+        };
+        self.one(py, spec)
+    }
+
+    /// ``frames(ts, h=None, *, threads=None)`` → ``(k, n, 3)`` float64 array.
+    ///
+    /// ``frame(t, h)`` for every ``t`` of ``ts``, solved as ``psi run`` solves a sequence: eight
+    /// frames at a time side by side, the panels spread over ``threads`` worker threads (default:
+    /// one per core) with the GIL released. Each frame is the same, bit for bit, as
+    /// ``frame(t, h)`` with the Cholesky solver; conjugate gradient warm-starts each frame of a
+    /// panel from the one before.
+    #[pyo3(signature = (ts, h = None, *, threads = None))]
+    fn frames<'py>(
+        &self,
+        py: Python<'py>,
+        ts: &Bound<'py, PyAny>,
+        h: Option<&Bound<'py, PyAny>>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let ts = arrays::sequence(ts, "ts")?;
+        let specs: Vec<FrameSpec> = match h {
+            None => ts.iter().map(|&t| self.key_spec(t)).collect(),
+            Some(h) => {
+                let h = arrays::vector(h, "h", self.vertex_count())?;
+                ts.iter()
+                    .map(|&t| self.local_spec(t, &h))
+                    .collect::<PyResult<_>>()?
+            }
+        };
+        self.many(py, &specs, threads)
+    }
+
+    /// ``blend(weights)`` → ``(n, 3)`` float64 array.
+    ///
+    /// The weighted blend of the models, one weight per model (``w ≥ 0``, summing to 1 for a
+    /// shape between them): per face, relative to the first model, rotations are blended in log
+    /// space and stretches linearly, ``exp(Σ w_k ω_k) · Σ w_k S_k``. A one-hot weight vector gives
+    /// that model; with two models ``blend([1 - t, t])`` is ``frame(t)``.
+    fn blend<'py>(
+        &self,
+        py: Python<'py>,
+        weights: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let weights = arrays::sequence(weights, "weights")?;
+        self.one(
+            py,
+            FrameSpec {
+                mix: Mix::Blend { weights },
+                edit: None,
+            },
+        )
+    }
+
+    /// ``blend_many(W, *, threads=None)`` → ``(k, n, 3)`` float64 array.
+    ///
+    /// ``blend(w)`` for every row ``w`` of ``W`` (``k`` rows, one column per model), solved side
+    /// by side on worker threads as ``frames`` does.
+    #[pyo3(signature = (weights, *, threads = None))]
+    fn blend_many<'py>(
+        &self,
+        py: Python<'py>,
+        weights: &Bound<'py, PyAny>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let rows = arrays::rows(weights, "weights", self.model_count())?;
+        let specs: Vec<FrameSpec> = rows
+            .into_iter()
+            .map(|weights| FrameSpec {
+                mix: Mix::Blend { weights },
+                edit: None,
+            })
+            .collect();
+        self.many(py, &specs, threads)
+    }
+
+    /// Number of models.
+    #[getter(model_count)]
+    fn get_model_count(&self) -> usize {
+        self.model_count()
+    }
+
+    /// Number of vertices of every model.
+    #[getter(vertex_count)]
+    fn get_vertex_count(&self) -> usize {
+        self.vertex_count()
+    }
+
+    /// The shared triangles, ``(m, 3)`` int64.
+    #[getter]
+    fn faces<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<i64>> {
+        arrays::faces_array(py, self.inner.models()[0].mesh.faces())
+    }
+
+    /// The vertex positions of model ``k``, ``(n, 3)`` float64.
+    fn model<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        let model = self.inner.models().get(k).ok_or_else(|| {
+            morph(MorphError::NoSuchModel {
+                what: "model",
+                index: k,
+                count: self.model_count(),
+            })
+        })?;
+        Ok(arrays::positions_array(py, model.mesh.positions()))
+    }
+
+    /// The models' names: file names for ``psi.Mesh`` models, ``"model k"`` for arrays.
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.inner.models().iter().map(|m| m.name.clone()).collect()
+    }
+
+    /// ``"poisson"`` or ``"linear"``.
+    #[getter]
+    fn method(&self) -> &'static str {
+        match self.inner.method() {
+            Method::Poisson => "poisson",
+            Method::Linear => "linear",
+        }
+    }
+
+    /// What building found: degenerate faces left out of the energy, vertices on no usable
+    /// face (they keep their linearly blended position), faces blended linearly.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.warnings.clone()
+    }
+
+    /// Non-zero entries of the Cholesky factor (0 for conjugate gradient and the linear
+    /// method).
+    #[getter]
+    fn factor_nonzeros(&self) -> usize {
+        self.inner.solver().map_or(0, |s| s.factor_nonzeros())
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<psi.Interpolator: {} models, {} vertices, {} faces, {}>",
+            self.model_count(),
+            self.vertex_count(),
+            self.inner.models()[0].mesh.face_count(),
+            self.method()
+        )
+    }
+}
