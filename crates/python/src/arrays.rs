@@ -35,11 +35,21 @@ fn floats<'py>(
         .map_err(|e| input(format!("{what}: not an array of numbers ({e})")))
 }
 
-/// The values of a float64 array in C order, read in place when it is contiguous.
+/// The values of a float64 array, in place when it is C-contiguous (`as_slice` also accepts
+/// Fortran order, whose memory order is not C order).
+fn c_order<'a>(array: &'a PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> Option<&'a [f64]> {
+    if array.is_c_contiguous() {
+        array.as_slice().ok()
+    } else {
+        None
+    }
+}
+
+/// The values of a float64 array in C order.
 fn flat(array: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> Vec<f64> {
-    match array.as_slice() {
-        Ok(values) => values.to_vec(),
-        Err(_) => array.as_array().iter().copied().collect(),
+    match c_order(array) {
+        Some(values) => values.to_vec(),
+        None => array.as_array().iter().copied().collect(),
     }
 }
 
@@ -59,9 +69,9 @@ pub fn positions(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<DVec3>> {
             .map(|p| DVec3::new(p[0], p[1], p[2]))
             .collect()
     };
-    Ok(match array.as_slice() {
-        Ok(values) => to_positions(values),
-        Err(_) => to_positions(&flat(&array)),
+    Ok(match c_order(&array) {
+        Some(values) => to_positions(values),
+        None => to_positions(&flat(&array)),
     })
 }
 

@@ -23,7 +23,7 @@ pyo3::create_exception!(
     pyo3::exceptions::PyValueError,
     "Bad input: an array of the wrong shape or with non-finite values, a face index out of range, \
 models that do not share one connectivity, an invalid config, a mesh file psi cannot read. The \
-message names the element and what is wrong, as the `psi` command line does."
+message names the element and what is wrong, as the ``psi`` command line does."
 );
 
 pyo3::create_exception!(

@@ -377,7 +377,9 @@ impl Interpolator {
         let given: Vec<Given> = (0..sequence.len()?)
             .map(|k| given(&sequence.get_item(k)?, k))
             .collect::<PyResult<_>>()?;
-        let n = given.first().map_or(0, |g| g.positions.len());
+        let Some(n) = given.first().map(|g| g.positions.len()) else {
+            return Err(morph(MorphError::NoModels));
+        };
         let faces = faces.map(|f| arrays::faces(f, n)).transpose()?;
         let models = self::models(given, faces)?;
         let (inner, warnings) = py.detach(|| {
