@@ -2,6 +2,7 @@
 # ones of the compiled objects, so that editors show them.
 
 import os
+import pathlib
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -65,7 +66,7 @@ class Mesh:
         """The format read: ``"ply-ascii"``, ``"ply-binary-le"``, ``"ply-binary-be"``,
         ``"obj"`` or ``"off"``."""
     @property
-    def path(self) -> "os.PathLike[str]":
+    def path(self) -> pathlib.Path:
         """The file the mesh was read from."""
 
 def read_mesh(path: PathLike) -> Mesh:
