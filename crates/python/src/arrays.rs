@@ -204,6 +204,12 @@ pub fn faces_array<'py>(py: Python<'py>, faces: &[[u32; 3]]) -> Bound<'py, PyArr
     PyArray2::from_owned_array(py, array)
 }
 
+/// One frame of `n` positions, flattened, as a new `(n, 3)` array (no copy).
+pub fn frame_array(py: Python<'_>, n: usize, values: Vec<f64>) -> Bound<'_, PyArray2<f64>> {
+    let array = Array2::from_shape_vec((n, 3), values).expect("three values per position");
+    PyArray2::from_owned_array(py, array)
+}
+
 /// `k` frames of `n` positions, flattened in C order, as a new `(k, n, 3)` array (no copy).
 pub fn frames_array(
     py: Python<'_>,

@@ -312,11 +312,7 @@ impl Interpolator {
         spec: FrameSpec,
     ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
         let values = self.solve(py, std::slice::from_ref(&spec), Some(1))?;
-        let positions: Vec<DVec3> = values
-            .chunks_exact(3)
-            .map(|p| DVec3::new(p[0], p[1], p[2]))
-            .collect();
-        Ok(arrays::positions_array(py, &positions))
+        Ok(arrays::frame_array(py, self.vertex_count(), values))
     }
 
     /// Several specs, solved, as a `(k, n, 3)` array.
