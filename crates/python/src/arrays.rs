@@ -5,9 +5,9 @@
 //! first converted by NumPy. Every reader checks the shape and names the argument in its
 //! [`InputError`](crate::errors::InputError). Outputs are new, C-contiguous NumPy arrays.
 
-use numpy::ndarray::{Array2, Array3};
+use numpy::ndarray::Array2;
 use numpy::{
-    AllowTypeChange, PyArray2, PyArray3, PyArrayDescrMethods, PyArrayLikeDyn, PyUntypedArray,
+    AllowTypeChange, PyArray2, PyArrayDescrMethods, PyArrayLikeDyn, PyUntypedArray,
     PyUntypedArrayMethods,
 };
 use psi_mesh::DVec3;
@@ -204,19 +204,12 @@ pub fn faces_array<'py>(py: Python<'py>, faces: &[[u32; 3]]) -> Bound<'py, PyArr
     PyArray2::from_owned_array(py, array)
 }
 
-/// One frame of `n` positions, flattened, as a new `(n, 3)` array (no copy).
-pub fn frame_array(py: Python<'_>, n: usize, values: Vec<f64>) -> Bound<'_, PyArray2<f64>> {
-    let array = Array2::from_shape_vec((n, 3), values).expect("three values per position");
-    PyArray2::from_owned_array(py, array)
-}
-
-/// `k` frames of `n` positions, flattened in C order, as a new `(k, n, 3)` array (no copy).
-pub fn frames_array(
-    py: Python<'_>,
-    k: usize,
-    n: usize,
-    values: Vec<f64>,
-) -> Bound<'_, PyArray3<f64>> {
-    let array = Array3::from_shape_vec((k, n, 3), values).expect("3 n values per frame");
-    PyArray3::from_owned_array(py, array)
+/// A new, uninitialised C-contiguous float64 array of this shape (`numpy.empty`), for results
+/// written once in full.
+pub fn empty<'py, D: numpy::ndarray::Dimension>(
+    py: Python<'py>,
+    shape: impl IntoPyObject<'py>,
+) -> PyResult<Bound<'py, numpy::PyArray<f64, D>>> {
+    let array = numpy::get_array_module(py)?.call_method1("empty", (shape,))?;
+    Ok(array.cast_into::<numpy::PyArray<f64, D>>()?)
 }

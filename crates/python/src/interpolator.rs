@@ -2,13 +2,14 @@
 
 use std::sync::Mutex;
 
+use numpy::PyArrayMethods;
 use psi_mesh::{DVec3, Mismatch, TriMesh};
 use psi_morph::branches::RotationBranch;
 use psi_morph::{
     FRAMES_PER_PANEL, FrameSpec, Interpolator as Morph, Method, Mix, Model, MorphError,
     MorphOptions, SolverKind, Transition, Translation,
 };
-use pyo3::exceptions::PyUserWarning;
+use pyo3::exceptions::{PyRuntimeError, PyUserWarning};
 use pyo3::prelude::*;
 use pyo3::types::{PySequence, PyString};
 
@@ -228,21 +229,20 @@ impl Interpolator {
         })
     }
 
-    /// Solves `specs` without the GIL on up to `threads` threads and returns the frames'
-    /// positions, flattened frame by frame. Specs go to the library in fixed panels of
+    /// Solves `specs` without the GIL on up to `threads` threads into `out`, the frames'
+    /// positions flattened frame by frame. Specs go to the library in fixed panels of
     /// [`FRAMES_PER_PANEL`] (solved side by side, as in a run), so that the grouping, and with
     /// it every result, is the same for any number of threads.
     fn solve(
         &self,
         py: Python<'_>,
         specs: &[FrameSpec],
-        threads: Option<usize>,
-    ) -> PyResult<Vec<f64>> {
-        let threads = thread_count(threads)?;
+        threads: usize,
+        out: &mut [f64],
+    ) -> PyResult<()> {
         let n = self.vertex_count();
         py.detach(|| {
             no_panic(|| {
-                let mut out = vec![0.0; specs.len() * n * 3];
                 let panels: Vec<(usize, &[FrameSpec], &mut [f64])> = specs
                     .chunks(FRAMES_PER_PANEL)
                     .zip(out.chunks_mut(FRAMES_PER_PANEL * n * 3))
@@ -283,7 +283,7 @@ impl Interpolator {
                     })
                 };
                 results.into_iter().collect::<Result<Vec<()>, PyErr>>()?;
-                Ok(out)
+                Ok(())
             })
         })
     }
@@ -311,8 +311,18 @@ impl Interpolator {
         py: Python<'py>,
         spec: FrameSpec,
     ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-        let values = self.solve(py, std::slice::from_ref(&spec), Some(1))?;
-        Ok(arrays::frame_array(py, self.vertex_count(), values))
+        let array = arrays::empty(py, [self.vertex_count(), 3])?;
+        let mut values = array.readwrite();
+        self.solve(
+            py,
+            std::slice::from_ref(&spec),
+            1,
+            values
+                .as_slice_mut()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
+        )?;
+        drop(values);
+        Ok(array)
     }
 
     /// Several specs, solved, as a `(k, n, 3)` array.
@@ -322,13 +332,19 @@ impl Interpolator {
         specs: &[FrameSpec],
         threads: Option<usize>,
     ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
-        let values = self.solve(py, specs, threads)?;
-        Ok(arrays::frames_array(
+        let threads = thread_count(threads)?;
+        let array = arrays::empty(py, [specs.len(), self.vertex_count(), 3])?;
+        let mut values = array.readwrite();
+        self.solve(
             py,
-            specs.len(),
-            self.vertex_count(),
-            values,
-        ))
+            specs,
+            threads,
+            values
+                .as_slice_mut()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
+        )?;
+        drop(values);
+        Ok(array)
     }
 }
 
