@@ -1,6 +1,7 @@
 //! `psi.Interpolator`: psi-morph's interpolator, built once, asked for frames many times.
 
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use numpy::PyArrayMethods;
 use psi_mesh::{DVec3, Mismatch, TriMesh};
@@ -251,39 +252,41 @@ impl Interpolator {
                     .collect();
                 let workers = threads.min(panels.len()).max(1);
                 let queue = Mutex::new(panels.into_iter());
+                let failed = AtomicBool::new(false);
+                // Panels are taken in order and a failure stops the taking, so the failing panel
+                // with the lowest index is the first failure of the sequence.
                 let work = || -> Result<(), (usize, MorphError)> {
-                    loop {
-                        let next = queue.lock().map(|mut q| q.next()).unwrap_or(None);
-                        let Some((i, specs, out)) = next else {
-                            return Ok(());
+                    while !failed.load(Ordering::Relaxed) {
+                        let Some((i, specs, out)) = queue.lock().ok().and_then(|mut q| q.next())
+                        else {
+                            break;
                         };
-                        self.solve_panel(specs, out).map_err(|e| (i, e))?;
+                        if let Err(e) = self.solve_panel(specs, out) {
+                            failed.store(true, Ordering::Relaxed);
+                            return Err((i, e));
+                        }
                     }
+                    Ok(())
                 };
-                let results: Vec<Result<(), PyErr>> = if workers == 1 {
-                    vec![work().map_err(|(_, e)| morph(e))]
+                let outcomes = if workers == 1 {
+                    vec![Ok(work())]
                 } else {
                     std::thread::scope(|s| {
                         let handles: Vec<_> = (0..workers).map(|_| s.spawn(work)).collect();
-                        let mut first: Option<(usize, MorphError)> = None;
-                        let mut results = Vec::new();
-                        for h in handles {
-                            match h.join() {
-                                Ok(Ok(())) => {}
-                                Ok(Err((i, e))) => {
-                                    if first.as_ref().is_none_or(|(j, _)| i < *j) {
-                                        first = Some((i, e));
-                                    }
-                                }
-                                Err(payload) => results.push(Err(panicked(payload.as_ref()))),
-                            }
-                        }
-                        results.extend(first.map(|(_, e)| Err(morph(e))));
-                        results
+                        handles.into_iter().map(|h| h.join()).collect::<Vec<_>>()
                     })
                 };
-                results.into_iter().collect::<Result<Vec<()>, PyErr>>()?;
-                Ok(())
+                let mut first: Option<(usize, MorphError)> = None;
+                for outcome in outcomes {
+                    match outcome {
+                        Err(payload) => return Err(panicked(payload.as_ref())),
+                        Ok(Err((i, e))) if first.as_ref().is_none_or(|(j, _)| i < *j) => {
+                            first = Some((i, e));
+                        }
+                        Ok(_) => {}
+                    }
+                }
+                first.map_or(Ok(()), |(_, e)| Err(morph(e)))
             })
         })
     }
@@ -300,7 +303,11 @@ impl Interpolator {
             for (p, o) in frame.positions.iter().zip(out.chunks_exact_mut(3)) {
                 o.copy_from_slice(&p.to_array());
             }
-            self.inner.recycle(frame);
+            // The Poisson method takes its buffers from the ones given back; the linear method
+            // allocates its frames and would only pile them up.
+            if self.inner.method() == Method::Poisson {
+                self.inner.recycle(frame);
+            }
         }
         Ok(())
     }

@@ -152,6 +152,8 @@ def test_a_failed_solve_is_a_solver_error(pair):
     it = psi.Interpolator([v0, v1], faces, solver="cg", max_iterations=1, tolerance=1e-12)
     with pytest.raises(psi.SolverError, match="conjugate gradient stopped after 1 iterations"):
         it.frame(0.5)
+    with pytest.raises(psi.SolverError, match="conjugate gradient stopped after 1 iterations"):
+        it.frames(np.linspace(0.1, 1, 20), threads=2)
 
 
 def test_a_rust_panic_becomes_a_runtime_error():
