@@ -208,8 +208,9 @@ pub fn faces_array<'py>(py: Python<'py>, faces: &[[u32; 3]]) -> Bound<'py, PyArr
 /// written once in full.
 pub fn empty<'py, D: numpy::ndarray::Dimension>(
     py: Python<'py>,
-    shape: impl IntoPyObject<'py>,
+    shape: Vec<usize>,
 ) -> PyResult<Bound<'py, numpy::PyArray<f64, D>>> {
+    let shape = pyo3::types::PyTuple::new(py, shape)?;
     let array = numpy::get_array_module(py)?.call_method1("empty", (shape,))?;
     Ok(array.cast_into::<numpy::PyArray<f64, D>>()?)
 }

@@ -82,73 +82,49 @@ fn given(obj: &Bound<'_, PyAny>, k: usize) -> PyResult<Given> {
     }
 }
 
-/// The options named by the constructor's arguments.
-fn options(
-    domain: usize,
-    method: &str,
-    rotation: &str,
-    translation: Option<&Bound<'_, PyAny>>,
-    solver: &str,
-    tolerance: f64,
-    max_iterations: usize,
-) -> PyResult<MorphOptions> {
-    let method = match method {
-        "poisson" => Method::Poisson,
-        "linear" => Method::Linear,
-        other => {
-            return Err(input(format!(
-                "method: {other:?} is not \"poisson\" or \"linear\""
-            )));
-        }
-    };
-    let rotation = match rotation {
-        "shortest" => RotationBranch::Shortest,
-        "consistent" => RotationBranch::Consistent,
-        other => {
-            return Err(input(format!(
-                "rotation: {other:?} is not \"shortest\" or \"consistent\""
-            )));
-        }
-    };
-    let translation = match translation {
-        None => Translation::Barycenter,
+/// The value named `given` among `choices`, or an error listing them.
+fn choose<T: Copy>(what: &str, given: &str, choices: &[(&str, T)]) -> PyResult<T> {
+    choices
+        .iter()
+        .find(|(name, _)| *name == given)
+        .map(|(_, value)| *value)
+        .ok_or_else(|| {
+            let names: Vec<String> = choices.iter().map(|(n, _)| format!("{n:?}")).collect();
+            input(format!("{what}: {given:?} is not {}", names.join(" or ")))
+        })
+}
+
+/// The translation rule of `translation=`: `"barycenter"` (or nothing) or anchor vertex ids.
+fn translation(given: Option<&Bound<'_, PyAny>>) -> PyResult<Translation> {
+    match given {
+        None => Ok(Translation::Barycenter),
         Some(t) if t.is_instance_of::<PyString>() => match t.extract::<String>()?.as_str() {
-            "barycenter" => Translation::Barycenter,
-            other => {
-                return Err(input(format!(
-                    "translation: {other:?} is not \"barycenter\" or an array of vertex ids"
-                )));
-            }
+            "barycenter" => Ok(Translation::Barycenter),
+            other => Err(input(format!(
+                "translation: {other:?} is not \"barycenter\" or an array of vertex ids"
+            ))),
         },
-        Some(ids) => Translation::Anchor(arrays::vertex_ids(ids, "translation")?),
+        Some(ids) => Ok(Translation::Anchor(arrays::vertex_ids(ids, "translation")?)),
+    }
+}
+
+/// The solver of `solver=` with its conjugate-gradient settings.
+fn solver(name: &str, tolerance: f64, max_iterations: usize) -> PyResult<SolverKind> {
+    let cg = SolverKind::ConjugateGradient {
+        tolerance,
+        max_iterations,
     };
-    let solver = match solver {
-        "cholesky" => SolverKind::Cholesky,
-        "cg" if tolerance.is_finite() && tolerance > 0.0 && max_iterations > 0 => {
-            SolverKind::ConjugateGradient {
-                tolerance,
-                max_iterations,
-            }
-        }
-        "cg" => {
-            return Err(input(format!(
-                "solver \"cg\": tolerance must be positive and max_iterations at least 1, got {tolerance} and {max_iterations}"
-            )));
-        }
-        other => {
-            return Err(input(format!(
-                "solver: {other:?} is not \"cholesky\" or \"cg\""
-            )));
-        }
-    };
-    Ok(MorphOptions {
-        domain,
-        method,
-        translation,
-        solver,
-        rotation,
-        turns: Vec::new(),
-    })
+    let solver = choose(
+        "solver",
+        name,
+        &[("cholesky", SolverKind::Cholesky), ("cg", cg)],
+    )?;
+    if solver == cg && !(tolerance.is_finite() && tolerance > 0.0 && max_iterations > 0) {
+        return Err(input(format!(
+            "solver \"cg\": tolerance must be positive and max_iterations at least 1, got {tolerance} and {max_iterations}"
+        )));
+    }
+    Ok(solver)
 }
 
 /// The psi models of what was given: every vertex count and face checked, then every model's
@@ -312,24 +288,32 @@ impl Interpolator {
         Ok(())
     }
 
+    /// The frames of `specs` as a new array of `shape` (`(n, 3)` for one, `(k, n, 3)`).
+    fn solved<'py, D: numpy::ndarray::Dimension>(
+        &self,
+        py: Python<'py>,
+        specs: &[FrameSpec],
+        threads: Option<usize>,
+        shape: Vec<usize>,
+    ) -> PyResult<Bound<'py, numpy::PyArray<f64, D>>> {
+        let threads = thread_count(threads)?;
+        let array = arrays::empty::<D>(py, shape)?;
+        let mut values = array.readwrite();
+        let out = values
+            .as_slice_mut()
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        self.solve(py, specs, threads, out)?;
+        drop(values);
+        Ok(array)
+    }
+
     /// One spec, solved, as an `(n, 3)` array.
     fn one<'py>(
         &self,
         py: Python<'py>,
         spec: FrameSpec,
     ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-        let array = arrays::empty(py, [self.vertex_count(), 3])?;
-        let mut values = array.readwrite();
-        self.solve(
-            py,
-            std::slice::from_ref(&spec),
-            1,
-            values
-                .as_slice_mut()
-                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
-        )?;
-        drop(values);
-        Ok(array)
+        self.solved(py, &[spec], Some(1), vec![self.vertex_count(), 3])
     }
 
     /// Several specs, solved, as a `(k, n, 3)` array.
@@ -339,19 +323,8 @@ impl Interpolator {
         specs: &[FrameSpec],
         threads: Option<usize>,
     ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
-        let threads = thread_count(threads)?;
-        let array = arrays::empty(py, [specs.len(), self.vertex_count(), 3])?;
-        let mut values = array.readwrite();
-        self.solve(
-            py,
-            specs,
-            threads,
-            values
-                .as_slice_mut()
-                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?,
-        )?;
-        drop(values);
-        Ok(array)
+        let shape = vec![specs.len(), self.vertex_count(), 3];
+        self.solved(py, specs, threads, shape)
     }
 }
 
@@ -381,15 +354,25 @@ impl Interpolator {
         tolerance: f64,
         max_iterations: usize,
     ) -> PyResult<Self> {
-        let options = options(
+        let options = MorphOptions {
             domain,
-            method,
-            rotation,
-            translation,
-            solver,
-            tolerance,
-            max_iterations,
-        )?;
+            method: choose(
+                "method",
+                method,
+                &[("poisson", Method::Poisson), ("linear", Method::Linear)],
+            )?,
+            rotation: choose(
+                "rotation",
+                rotation,
+                &[
+                    ("shortest", RotationBranch::Shortest),
+                    ("consistent", RotationBranch::Consistent),
+                ],
+            )?,
+            translation: self::translation(translation)?,
+            solver: self::solver(solver, tolerance, max_iterations)?,
+            turns: Vec::new(),
+        };
         let sequence = models
             .cast::<PySequence>()
             .map_err(|_| input("models: expected a sequence of vertex arrays or psi.Mesh"))?;

@@ -157,13 +157,10 @@ pub fn run<'py>(
                     say(summary);
                 }
                 say(&format!(
-                    "wrote frames {}..{} ({} files) to {} in {:.1} s; manifest {}",
-                    report.frames.start,
-                    report.frames.end,
+                    "{} files in {} after {:.1} s",
                     report.files.len(),
                     plan.output.dir.display(),
-                    start.elapsed().as_secs_f64(),
-                    report.manifest.display()
+                    start.elapsed().as_secs_f64()
                 ));
             }
             Ok(plan.output.dir.join(&report.manifest))

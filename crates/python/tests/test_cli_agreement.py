@@ -52,7 +52,7 @@ def test_run_of_some_frames(repo, tmp_path, capsys):
     assert (tmp_path / "manifest.frames-8-12.json").exists()
     stems = sorted(e["path"] for e in manifest["files"] if e["path"].startswith("frames/"))
     assert stems == [f"frames/{i:04}.{ext}" for i in range(8, 12) for ext in ("obj", "ply")]
-    assert "wrote frames 8..12" in capsys.readouterr().err
+    assert f"files in {tmp_path} after" in capsys.readouterr().err
     assert psi.run(config, frames=9, out=tmp_path, quiet=True)["frames"] == [9, 10]
     assert psi.run(config, frames=(0, 2), shard=(2, 2), out=tmp_path)["frames"] == [1, 2]
 
