@@ -20,9 +20,6 @@ use crate::mesh::Mesh;
 
 /// Poisson Shape Interpolation of models that share one connectivity.
 ///
-/// ``Interpolator(models, faces=None, *, domain=0, method="poisson", rotation="shortest",
-/// translation="barycenter", solver="cholesky", tolerance=1e-6, max_iterations=20000)``
-///
 /// ``models`` is a sequence of ``(n, 3)`` vertex arrays (any array-like) or ``psi.Mesh``
 /// objects; ``faces`` ``(m, 3)`` are the shared triangles (taken from the first model when it is
 /// a ``Mesh``; a ``Mesh`` model must have exactly these faces). Building checks that the
@@ -405,7 +402,7 @@ impl Interpolator {
         Ok(Self { inner, warnings })
     }
 
-    /// ``frame(t, h=None)`` → ``(n, 3)`` float64 array.
+    /// The shape at time ``t``, an ``(n, 3)`` float64 array.
     ///
     /// Without ``h``: the key sequence through the models in order, keys evenly spaced, at time
     /// ``t`` (``t = 0`` is the first model, ``t = 1`` the last; with three models ``t = 0.5`` is
@@ -435,13 +432,11 @@ impl Interpolator {
         self.one(py, spec)
     }
 
-    /// ``frames(ts, h=None, *, threads=None)`` → ``(k, n, 3)`` float64 array.
-    ///
-    /// ``frame(t, h)`` for every ``t`` of ``ts``, solved as ``psi run`` solves a sequence: eight
-    /// frames at a time side by side, the panels spread over ``threads`` worker threads (default:
-    /// one per core) with the GIL released. Each frame is the same, bit for bit, as
-    /// ``frame(t, h)`` with the Cholesky solver; conjugate gradient warm-starts each frame of a
-    /// panel from the one before.
+    /// ``frame(t, h)`` for every ``t`` of ``ts``, a ``(k, n, 3)`` float64 array, solved as
+    /// ``psi run`` solves a sequence: eight frames at a time side by side, the panels spread over
+    /// ``threads`` worker threads (default: one per core) with the GIL released. Each frame is
+    /// the same, bit for bit, as ``frame(t, h)`` with the Cholesky solver; conjugate gradient
+    /// warm-starts each frame of a panel from the one before.
     #[pyo3(signature = (ts, h = None, *, threads = None))]
     fn frames<'py>(
         &self,
@@ -463,12 +458,11 @@ impl Interpolator {
         self.many(py, &specs, threads)
     }
 
-    /// ``blend(weights)`` → ``(n, 3)`` float64 array.
-    ///
-    /// The weighted blend of the models, one weight per model (``w ≥ 0``, summing to 1 for a
-    /// shape between them): per face, relative to the first model, rotations are blended in log
-    /// space and stretches linearly, ``exp(Σ w_k ω_k) · Σ w_k S_k``. A one-hot weight vector gives
-    /// that model; with two models ``blend([1 - t, t])`` is ``frame(t)``.
+    /// The weighted blend of the models, an ``(n, 3)`` float64 array, one weight per model
+    /// (``w ≥ 0``, summing to 1 for a shape between them): per face, relative to the first
+    /// model, rotations are blended in log space and stretches linearly,
+    /// ``exp(Σ w_k ω_k) · Σ w_k S_k``. A one-hot weight vector gives that model; with two models
+    /// ``blend([1 - t, t])`` is ``frame(t)``.
     fn blend<'py>(
         &self,
         py: Python<'py>,
@@ -484,10 +478,8 @@ impl Interpolator {
         )
     }
 
-    /// ``blend_many(W, *, threads=None)`` → ``(k, n, 3)`` float64 array.
-    ///
-    /// ``blend(w)`` for every row ``w`` of ``W`` (``k`` rows, one column per model), solved side
-    /// by side on worker threads as ``frames`` does.
+    /// ``blend(w)`` for every row ``w`` of ``W`` (``k`` rows, one column per model), a
+    /// ``(k, n, 3)`` float64 array, solved side by side on worker threads as ``frames`` does.
     #[pyo3(signature = (weights, *, threads = None))]
     fn blend_many<'py>(
         &self,

@@ -18,11 +18,9 @@ fn arrays_of<'py>(py: Python<'py>, mesh: &TriMesh) -> (Vertices<'py>, Faces<'py>
     )
 }
 
-/// ``bar(around, along, radius, length, capped=True)`` → ``(vertices, faces)``.
-///
 /// A round bar along +x from ``x = 0`` to ``x = length``: ``around`` vertices per ring,
 /// ``along + 1`` rings; ``capped`` closes both ends with a fan around a centre vertex (the last
-/// two vertices), making a closed surface with a volume.
+/// two vertices), making a closed surface with a volume. Returns ``(vertices, faces)``.
 #[pyfunction]
 #[pyo3(signature = (around, along, radius, length, capped = true))]
 pub fn bar(
@@ -42,10 +40,9 @@ pub fn bar(
     ))
 }
 
-/// ``bend_bar(vertices, faces, length, angle)`` → ``vertices``.
-///
-/// A bar made by ``bar`` bent in the x-y plane so that its far end turns by ``angle`` radians,
-/// the bend spread evenly along its length; cross sections stay rigid, so the volume is kept.
+/// The vertices of a bar made by ``bar`` bent in the x-y plane so that its far end turns by
+/// ``angle`` radians, the bend spread evenly along its length; cross sections stay rigid, so the
+/// volume is kept.
 #[pyfunction]
 pub fn bend_bar<'py>(
     py: Python<'py>,
@@ -63,8 +60,8 @@ pub fn bend_bar<'py>(
     ))
 }
 
-/// ``torus(major, minor, nu, nv)`` → ``(vertices, faces)``: a torus around the z axis, ``nu``
-/// segments around the axis and ``nv`` around the tube.
+/// A torus around the z axis, ``nu`` segments around the axis and ``nv`` around the tube:
+/// ``(vertices, faces)``.
 #[pyfunction]
 pub fn torus(
     py: Python<'_>,
@@ -79,9 +76,8 @@ pub fn torus(
     Ok(arrays_of(py, &shapes::torus(major, minor, nu, nv)))
 }
 
-/// ``twisted_torus(vertices)`` → ``(torus, twisted, faces)``: psi's benchmark pair, a torus of
-/// about ``vertices`` vertices and the same torus twisted about the x axis (a non-rigid
-/// deformation with large rotations).
+/// psi's benchmark pair ``(torus, twisted, faces)``: a torus of about ``vertices`` vertices and
+/// the same torus twisted about the x axis (a non-rigid deformation with large rotations).
 #[pyfunction]
 pub fn twisted_torus(py: Python<'_>, vertices: usize) -> (Vertices<'_>, Vertices<'_>, Faces<'_>) {
     let (a, b) = shapes::twisted_torus(vertices);
@@ -89,8 +85,7 @@ pub fn twisted_torus(py: Python<'_>, vertices: usize) -> (Vertices<'_>, Vertices
     (va, arrays::positions_array(py, b.positions()), faces)
 }
 
-/// ``icosphere(subdivisions)`` → ``(vertices, faces)``: a unit icosphere with
-/// ``10 · 4^subdivisions + 2`` vertices.
+/// A unit icosphere with ``10 · 4^subdivisions + 2`` vertices: ``(vertices, faces)``.
 #[pyfunction]
 pub fn icosphere(py: Python<'_>, subdivisions: u32) -> PyResult<(Vertices<'_>, Faces<'_>)> {
     if subdivisions > 10 {

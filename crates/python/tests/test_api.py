@@ -50,7 +50,7 @@ def test_the_package_exports_and_the_type_marker():
 
 def test_help_reads_well():
     text = pydoc.render_doc(psi.Interpolator, renderer=pydoc.plaintext)
-    assert 'Interpolator(models, faces=None, *, domain=0, method="poisson"' in text
+    assert "Interpolator(models, faces=None, *, domain=0, method='poisson'" in text
     for method in ("frame(", "frames(", "blend(", "blend_many("):
         assert method in text
     assert "frames(self, /, ts, h=None, *, threads=None)" in text

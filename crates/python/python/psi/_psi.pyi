@@ -100,9 +100,6 @@ def write_mesh(
 class Interpolator:
     """Poisson Shape Interpolation of models that share one connectivity.
 
-    ``Interpolator(models, faces=None, *, domain=0, method="poisson", rotation="shortest",
-    translation="barycenter", solver="cholesky", tolerance=1e-6, max_iterations=20000)``
-
     ``models`` is a sequence of ``(n, 3)`` vertex arrays (any array-like) or ``psi.Mesh``
     objects; ``faces`` ``(m, 3)`` are the shared triangles (taken from the first model when it
     is a ``Mesh``; a ``Mesh`` model must have exactly these faces). Building checks that the
@@ -141,7 +138,7 @@ class Interpolator:
         max_iterations: int = 20000,
     ) -> None: ...
     def frame(self, t: float, h: Optional[ArrayLike] = None) -> FloatArray:
-        """``frame(t, h=None)`` → ``(n, 3)`` float64 array.
+        """The shape at time ``t``, an ``(n, 3)`` float64 array.
 
         Without ``h``: the key sequence through the models in order, keys evenly spaced, at
         time ``t`` (``t = 0`` is the first model, ``t = 1`` the last; with three models
@@ -161,27 +158,23 @@ class Interpolator:
         *,
         threads: Optional[int] = None,
     ) -> FloatArray:
-        """``frames(ts, h=None, *, threads=None)`` → ``(k, n, 3)`` float64 array.
-
-        ``frame(t, h)`` for every ``t`` of ``ts``, solved as ``psi run`` solves a sequence:
-        eight frames at a time side by side, the panels spread over ``threads`` worker threads
-        (default: one per core) with the GIL released. Each frame is the same, bit for bit, as
-        ``frame(t, h)`` with the Cholesky solver; conjugate gradient warm-starts each frame of
-        a panel from the one before."""
+        """``frame(t, h)`` for every ``t`` of ``ts``, a ``(k, n, 3)`` float64 array, solved
+        as ``psi run`` solves a sequence: eight frames at a time side by side, the panels spread
+        over ``threads`` worker threads (default: one per core) with the GIL released. Each
+        frame is the same, bit for bit, as ``frame(t, h)`` with the Cholesky solver; conjugate
+        gradient warm-starts each frame of a panel from the one before."""
     def blend(self, weights: ArrayLike) -> FloatArray:
-        """``blend(weights)`` → ``(n, 3)`` float64 array.
-
-        The weighted blend of the models, one weight per model (``w ≥ 0``, summing to 1 for a
-        shape between them): per face, relative to the first model, rotations are blended in
-        log space and stretches linearly, ``exp(Σ w_k ω_k) · Σ w_k S_k``. A one-hot weight
-        vector gives that model; with two models ``blend([1 - t, t])`` is ``frame(t)``."""
+        """The weighted blend of the models, an ``(n, 3)`` float64 array, one weight per
+        model (``w ≥ 0``, summing to 1 for a shape between them): per face, relative to the
+        first model, rotations are blended in log space and stretches linearly,
+        ``exp(Σ w_k ω_k) · Σ w_k S_k``. A one-hot weight vector gives that model; with two
+        models ``blend([1 - t, t])`` is ``frame(t)``."""
     def blend_many(
         self, weights: ArrayLike, *, threads: Optional[int] = None
     ) -> FloatArray:
-        """``blend_many(W, *, threads=None)`` → ``(k, n, 3)`` float64 array.
-
-        ``blend(w)`` for every row ``w`` of ``W`` (``k`` rows, one column per model), solved
-        side by side on worker threads as ``frames`` does."""
+        """``blend(w)`` for every row ``w`` of ``W`` (``k`` rows, one column per model), a
+        ``(k, n, 3)`` float64 array, solved side by side on worker threads as ``frames``
+        does."""
     def model(self, k: int) -> FloatArray:
         """The vertex positions of model ``k``, ``(n, 3)`` float64."""
     @property
@@ -249,30 +242,25 @@ def check(paths: Union[PathLike, Sequence[PathLike]]) -> Dict[str, Any]:
 def bar(
     around: int, along: int, radius: float, length: float, capped: bool = True
 ) -> Tuple[FloatArray, IntArray]:
-    """``bar(around, along, radius, length, capped=True)`` → ``(vertices, faces)``.
-
-    A round bar along +x from ``x = 0`` to ``x = length``: ``around`` vertices per ring,
+    """A round bar along +x from ``x = 0`` to ``x = length``: ``around`` vertices per ring,
     ``along + 1`` rings; ``capped`` closes both ends with a fan around a centre vertex (the
-    last two vertices), making a closed surface with a volume."""
+    last two vertices), making a closed surface with a volume. Returns ``(vertices, faces)``."""
 
 def bend_bar(
     vertices: ArrayLike, faces: ArrayLike, length: float, angle: float
 ) -> FloatArray:
-    """``bend_bar(vertices, faces, length, angle)`` → ``vertices``.
-
-    A bar made by ``bar`` bent in the x-y plane so that its far end turns by ``angle``
-    radians, the bend spread evenly along its length; cross sections stay rigid, so the
-    volume is kept."""
+    """The vertices of a bar made by ``bar`` bent in the x-y plane so that its far end turns
+    by ``angle`` radians, the bend spread evenly along its length; cross sections stay rigid,
+    so the volume is kept."""
 
 def torus(major: float, minor: float, nu: int, nv: int) -> Tuple[FloatArray, IntArray]:
-    """``torus(major, minor, nu, nv)`` → ``(vertices, faces)``: a torus around the z axis,
-    ``nu`` segments around the axis and ``nv`` around the tube."""
+    """A torus around the z axis, ``nu`` segments around the axis and ``nv`` around the tube:
+    ``(vertices, faces)``."""
 
 def twisted_torus(vertices: int) -> Tuple[FloatArray, FloatArray, IntArray]:
-    """``twisted_torus(vertices)`` → ``(torus, twisted, faces)``: psi's benchmark pair, a
-    torus of about ``vertices`` vertices and the same torus twisted about the x axis (a
-    non-rigid deformation with large rotations)."""
+    """psi's benchmark pair ``(torus, twisted, faces)``: a torus of about ``vertices``
+    vertices and the same torus twisted about the x axis (a non-rigid deformation with large
+    rotations)."""
 
 def icosphere(subdivisions: int) -> Tuple[FloatArray, IntArray]:
-    """``icosphere(subdivisions)`` → ``(vertices, faces)``: a unit icosphere with
-    ``10 · 4^subdivisions + 2`` vertices."""
+    """A unit icosphere with ``10 · 4^subdivisions + 2`` vertices: ``(vertices, faces)``."""
