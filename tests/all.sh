@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Every test of psi: installs the real readers the tests hand psi's files to
+# (.ci/install-clients.sh: Debian packages as root, PyPI and npm into .clients/), runs the Rust
+# workspace's tests, then the Python module's pytest suite against the module installed (built in
+# release by maturin) into the virtual environment .venv.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash .ci/install-clients.sh
+cargo test --workspace
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install --quiet --disable-pip-version-check \
+    ./crates/python -r crates/python/tests/requirements.txt
+.venv/bin/python -m pytest crates/python/tests
