@@ -1,6 +1,8 @@
-//! The workspace's integration tests: the `psi` binary end to end, and the interpolation core
-//! on real meshes from `../shared/data` (skipped when that folder is absent).
+//! The workspace's integration tests: the `psi` binary end to end, farm runs on a real Slurm
+//! cluster, and the interpolation core on real meshes from `../shared/data` (skipped when that
+//! folder is absent).
 
 mod cli;
+mod farm;
 mod real_data;
 mod util;

@@ -46,9 +46,11 @@ pub struct RunArgs {
     /// Only these frames, `A..B` (B excluded) or a single frame `A`.
     #[arg(long, value_name = "A..B", value_parser = parse_frames)]
     pub frames: Option<Range<usize>>,
-    /// Only shard I of N (1-based), for array jobs: the union of all shards equals one run.
-    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
-    pub shard: Option<(usize, usize)>,
+    /// Only shard I of N (1-based): the union of all shards equals one run. `auto` takes I and
+    /// N from a Slurm job array; `auto/N` takes I from the scheduler (a Slurm array of N
+    /// tasks, or a Kubernetes Indexed Job's JOB_COMPLETION_INDEX + 1).
+    #[arg(long, value_name = "I/N|auto[/N]", value_parser = crate::shard::parse)]
+    pub shard: Option<crate::shard::ShardArg>,
     /// Write to this folder instead of the config's `[output] dir`.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -132,20 +134,6 @@ fn parse_frames(s: &str) -> Result<Range<usize>, String> {
     }
 }
 
-fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let (i, n) = s.split_once('/').ok_or("expected I/N, e.g. 2/8")?;
-    let parse = |t: &str| {
-        t.trim()
-            .parse::<usize>()
-            .map_err(|_| format!("\"{t}\" is not a number"))
-    };
-    let (i, n) = (parse(i)?, parse(n)?);
-    if n == 0 || i == 0 || i > n {
-        return Err(format!("shard {i}/{n}: I must be between 1 and N"));
-    }
-    Ok((i, n))
-}
-
 impl Common {
     /// The number of worker threads.
     pub fn thread_count(&self) -> usize {
@@ -160,13 +148,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn frames_and_shards_parse() {
+    fn frames_parse() {
         assert_eq!(parse_frames("3..7"), Ok(3..7));
         assert_eq!(parse_frames("5"), Ok(5..6));
         assert!(parse_frames("7..3").is_err());
-        assert_eq!(parse_shard("2/8"), Ok((2, 8)));
-        assert!(parse_shard("0/8").is_err());
-        assert!(parse_shard("9/8").is_err());
     }
 
     #[test]

@@ -10,6 +10,7 @@ mod check;
 mod morph;
 mod report;
 mod run;
+mod shard;
 mod watch;
 
 use std::process::ExitCode;

@@ -21,7 +21,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
         &text,
         &Selection {
             frames: args.frames.clone(),
-            shard: args.shard,
+            shard: args.shard.map(|s| s.resolve_here()).transpose()?,
         },
         &args.common,
         &console,
