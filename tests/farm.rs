@@ -20,6 +20,16 @@ const FRAMES: usize = 22;
 /// Seconds a `sbatch --wait` may take before the test gives up.
 const JOB_TIMEOUT_S: &str = "300";
 
+/// `tests/farm/slurm.sh ARGS`, its output captured (stdin closed).
+fn script<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+    Command::new("bash")
+        .arg(root().join("tests/farm/slurm.sh"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("bash runs")
+}
+
 /// A running test cluster; dropping it stops its daemons and removes its folder.
 struct Slurm {
     dir: tempfile::TempDir,
@@ -36,21 +46,9 @@ impl Slurm {
     /// Starts a cluster, or returns `None` (with a message) when Slurm is not installed and
     /// not required.
     fn start() -> Option<Slurm> {
-        let missing: Vec<&str> = ["munged", "slurmctld", "slurmd", "sbatch", "sinfo"]
-            .into_iter()
-            .filter(|cmd| {
-                !Command::new("sh")
-                    .args(["-c", "command -v \"$0\" >/dev/null", cmd])
-                    .status()
-                    .is_ok_and(|s| s.success())
-            })
-            .collect();
-        if !missing.is_empty() {
-            let message = format!(
-                "no Slurm here ({} not found): install it with `tests/farm/slurm.sh install` \
-                 (as root)",
-                missing.join(", ")
-            );
+        let check = script(&["check"]);
+        if !check.status.success() {
+            let message = String::from_utf8_lossy(&check.stderr).trim().to_string();
             if std::env::var_os("PSI_REQUIRE_SLURM").is_some_and(|v| v == "1") {
                 panic!("PSI_REQUIRE_SLURM=1 but {message}");
             }
@@ -62,13 +60,7 @@ impl Slurm {
             .tempdir()
             .unwrap();
         let started = Instant::now();
-        let out = Command::new("bash")
-            .arg(root().join("tests/farm/slurm.sh"))
-            .arg("start")
-            .arg(dir.path())
-            .stdin(Stdio::null())
-            .output()
-            .expect("bash runs");
+        let out = script(&["start".as_ref(), dir.path().as_os_str()]);
         let slurm = Slurm {
             dir,
             started: Instant::now(),
@@ -117,12 +109,7 @@ impl Slurm {
             text += &format!("----- job output {} -----\n", path.display());
             text += &String::from_utf8_lossy(&bytes);
         }
-        let out = Command::new("bash")
-            .arg(root().join("tests/farm/slurm.sh"))
-            .arg("logs")
-            .arg(self.path())
-            .output()
-            .expect("bash runs");
+        let out = script(&["logs".as_ref(), self.path().as_os_str()]);
         text + &String::from_utf8_lossy(&out.stderr)
     }
 
@@ -145,18 +132,12 @@ impl Slurm {
 
 impl Drop for Slurm {
     fn drop(&mut self) {
-        let out = Command::new("bash")
-            .arg(root().join("tests/farm/slurm.sh"))
-            .arg("stop")
-            .arg(self.path())
-            .output();
-        match out {
-            Ok(out) if out.status.success() => {}
-            Ok(out) => eprintln!(
+        let out = script(&["stop".as_ref(), self.path().as_os_str()]);
+        if !out.status.success() {
+            eprintln!(
                 "slurm: stopping the test cluster failed:\n{}",
                 String::from_utf8_lossy(&out.stderr)
-            ),
-            Err(e) => eprintln!("slurm: stopping the test cluster failed: {e}"),
+            );
         }
     }
 }

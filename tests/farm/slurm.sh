@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # A real one-node Slurm cluster on this machine, for the farm tests and benches.
 #
+#   tests/farm/slurm.sh check        exits 1, naming them, when commands the cluster needs are missing
 #   tests/farm/slurm.sh install      Debian's slurm-wlm and munge (apt, as root), when missing
 #   tests/farm/slurm.sh start DIR    writes DIR/slurm.conf and a munge key, starts munged,
 #                                    slurmctld and slurmd (their pids in DIR/pids), waits
@@ -17,6 +18,9 @@
 set -euo pipefail
 
 timeout_s=${SLURM_START_TIMEOUT:-60}
+# Debian puts the daemons in /usr/sbin, which a user's PATH may lack.
+export PATH="$PATH:/usr/sbin:/sbin"
+needed=(munged slurmctld slurmd sbatch sinfo scontrol scancel squeue python3)
 
 die() {
     echo "slurm.sh: $*" >&2
@@ -25,22 +29,34 @@ die() {
 
 logs() {
     local dir=$1 f
-    for f in "$dir"/log/*.log; do
+    for f in "$dir"/log/*; do
         [ -f "$f" ] || continue
         echo "----- $f (last 40 lines) -----" >&2
         tail -n 40 "$f" >&2
     done
 }
 
-install() {
-    local missing=()
-    for cmd in munged slurmctld slurmd sbatch; do
-        command -v "$cmd" >/dev/null 2>&1 || missing+=("$cmd")
+missing() {
+    local cmd
+    for cmd in "${needed[@]}"; do
+        command -v "$cmd" >/dev/null 2>&1 || echo "$cmd"
     done
-    [ ${#missing[@]} -eq 0 ] && return 0
-    [ "$(id -u)" -eq 0 ] || die "missing ${missing[*]}: install Debian's slurm-wlm and munge as root"
+}
+
+check() {
+    local missing
+    missing=$(missing | tr '\n' ' ')
+    [ -z "$missing" ] || die "not installed: ${missing% } (run: $0 install, as root)"
+}
+
+install() {
+    local missing
+    missing=$(missing | tr '\n' ' ')
+    [ -z "$missing" ] && return 0
+    [ "$(id -u)" -eq 0 ] || die "missing ${missing% }: install Debian's slurm-wlm and munge as root"
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
+    check
 }
 
 # A TCP port nobody listens on now (the kernel's choice).
@@ -55,7 +71,7 @@ wait_for() {
     local deadline=$((SECONDS + timeout_s))
     until "$@" >/dev/null 2>&1; do
         if [ $SECONDS -ge $deadline ]; then
-            echo "slurm.sh: $what did not happen within $timeout_s s" >&2
+            echo "slurm.sh: timed out after $timeout_s s waiting for $what" >&2
             return 1
         fi
         sleep 0.2
@@ -71,6 +87,13 @@ spawn() {
     echo "$name $!" >>"$dir/pids"
 }
 
+# A failed start: the logs, and the daemons started so far stopped.
+abort() {
+    logs "$1"
+    stop_daemons "$1"
+    exit 1
+}
+
 node_idle() {
     [ "$(sinfo -h -N -n "$1" -o %T 2>/dev/null)" = idle ]
 }
@@ -82,9 +105,7 @@ start() {
     [ -z "$(ls -A "$dir")" ] || die "start: $dir is not empty"
     dir=$(cd "$dir" && pwd)
     chmod 700 "$dir"
-    for cmd in munged slurmctld slurmd sinfo python3; do
-        command -v "$cmd" >/dev/null 2>&1 || die "start: $cmd not found (run: $0 install)"
-    done
+    check
     mkdir -p "$dir/munge" "$dir/state" "$dir/spool" "$dir/log" "$dir/jobs"
     chmod 700 "$dir/munge"
 
@@ -145,17 +166,15 @@ PartitionName=farm Nodes=$node Default=YES MaxTime=60 State=UP
 EOF
     export SLURM_CONF=$dir/slurm.conf
 
-    trap 'logs "$dir"; stop_daemons "$dir"' ERR
     spawn "$dir" munged munged --foreground --force \
         --key-file="$dir/munge/munge.key" --socket="$dir/munge/munge.socket" \
         --pid-file="$dir/munge/munged.pid" --seed-file="$dir/munge/munged.seed" \
         --log-file="$dir/log/munged.log"
-    wait_for "munged's socket" test -S "$dir/munge/munge.socket"
+    wait_for "munged's socket" test -S "$dir/munge/munge.socket" || abort "$dir"
     spawn "$dir" slurmctld slurmctld -D -c -f "$SLURM_CONF"
-    wait_for "slurmctld answering" scontrol ping
+    wait_for "slurmctld to answer" scontrol ping || abort "$dir"
     spawn "$dir" slurmd slurmd -D -f "$SLURM_CONF"
-    wait_for "node $node idle" node_idle "$node"
-    trap - ERR
+    wait_for "node $node to be idle" node_idle "$node" || abort "$dir"
     echo "export SLURM_CONF=$SLURM_CONF"
 }
 
@@ -196,9 +215,10 @@ stop() {
 }
 
 case ${1:-} in
+check) check ;;
 install) install ;;
 start) start "${2:-}" ;;
 stop) stop "${2:-}" ;;
 logs) logs "${2:-}" ;;
-*) die "usage: $0 install | start DIR | stop DIR | logs DIR" ;;
+*) die "usage: $0 check | install | start DIR | stop DIR | logs DIR" ;;
 esac
