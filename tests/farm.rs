@@ -3,7 +3,7 @@
 //! (`tests/farm/shard.sbatch`), and folder B holds, byte for byte, the frames and previews of
 //! one `psi run` of the whole sequence, with partial manifests and metrics that list exactly
 //! what each shard wrote. The cluster is started by the test and stopped by it (by pid), also
-//! when the test fails. Without Slurm the test is skipped with a message, unless
+//! when the test fails, and by the script's watcher when the test process is killed. Without Slurm the test is skipped with a message, unless
 //! `PSI_REQUIRE_SLURM=1` (as in `.ci/run`) makes that a failure.
 
 use std::collections::BTreeMap;
@@ -60,7 +60,9 @@ impl Slurm {
             .tempdir()
             .unwrap();
         let started = Instant::now();
-        let out = script(&["start".as_ref(), dir.path().as_os_str()]);
+        // This process as the owner: a test killed before its guard runs still stops it.
+        let owner = std::process::id().to_string();
+        let out = script(&["start".as_ref(), dir.path().as_os_str(), owner.as_ref()]);
         let slurm = Slurm {
             dir,
             started: Instant::now(),

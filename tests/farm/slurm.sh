@@ -3,9 +3,12 @@
 #
 #   tests/farm/slurm.sh check        exits 1, naming them, when commands the cluster needs are missing
 #   tests/farm/slurm.sh install      Debian's slurm-wlm and munge (apt, as root), when missing
-#   tests/farm/slurm.sh start DIR    writes DIR/slurm.conf and a munge key, starts munged,
+#   tests/farm/slurm.sh start DIR [OWNER]
+#                                    writes DIR/slurm.conf and a munge key, starts munged,
 #                                    slurmctld and slurmd (their pids in DIR/pids), waits
-#                                    until the node is idle, and prints `export SLURM_CONF=…`
+#                                    until the node is idle, and prints `export SLURM_CONF=…`;
+#                                    with OWNER (a pid), a watcher stops the cluster once that
+#                                    process is gone (a test killed before it could stop it)
 #   tests/farm/slurm.sh stop DIR     cancels the cluster's jobs, stops exactly the daemons of
 #                                    DIR/pids, and removes DIR
 #
@@ -99,7 +102,7 @@ node_idle() {
 }
 
 start() {
-    local dir=$1
+    local dir=$1 owner=${2:-}
     [ -n "$dir" ] || die "start: no folder given"
     mkdir -p "$dir"
     [ -z "$(ls -A "$dir")" ] || die "start: $dir is not empty"
@@ -175,31 +178,62 @@ EOF
     wait_for "slurmctld to answer" scontrol ping || abort "$dir"
     spawn "$dir" slurmd slurmd -D -f "$SLURM_CONF"
     wait_for "node $node to be idle" node_idle "$node" || abort "$dir"
+    if [ -n "$owner" ]; then
+        watch_owner "$dir" "$owner" </dev/null >>"$dir/log/watcher.out" 2>&1 &
+        echo "$!" >"$dir/watcher.pid"
+    fi
     echo "export SLURM_CONF=$SLURM_CONF"
 }
 
-# Stops the daemons listed in DIR/pids, last started first: TERM, then KILL after 10 s.
+# Whether process $2 is still the daemon this cluster started: its command line names DIR
+# ($1), so a pid the system has given to another process since is left alone.
+ours() {
+    tr '\0' ' ' <"/proc/$2/cmdline" 2>/dev/null | grep -qF -- "$1"
+}
+
+# Stops the daemons listed in DIR/pids: TERM to each, last started first, then KILL to any
+# still there after 10 s.
 stop_daemons() {
-    local dir=$1 name pid i
+    local dir=$1 name pid i alive
     [ -f "$dir/pids" ] || return 0
     tac "$dir/pids" | while read -r name pid; do
-        kill -TERM "$pid" 2>/dev/null || continue
-        for ((i = 0; i < 50; i++)); do
-            kill -0 "$pid" 2>/dev/null || break
-            sleep 0.2
-        done
-        if kill -0 "$pid" 2>/dev/null; then
+        if ours "$dir" "$pid"; then kill -TERM "$pid" 2>/dev/null || true; fi
+    done
+    for ((i = 0; i < 50; i++)); do
+        alive=0
+        while read -r name pid; do
+            if ours "$dir" "$pid"; then alive=1; fi
+        done <"$dir/pids"
+        [ $alive -eq 1 ] || break
+        sleep 0.2
+    done
+    while read -r name pid; do
+        if ours "$dir" "$pid"; then
             echo "slurm.sh: $name ($pid) ignored TERM for 10 s; killing it" >&2
             kill -KILL "$pid" 2>/dev/null || true
         fi
-    done
+    done <"$dir/pids"
     rm -f "$dir/pids"
 }
 
+# Once process $2 is gone, stops the cluster in $1 (this process becomes the stop).
+watch_owner() {
+    while kill -0 "$2" 2>/dev/null; do
+        sleep 1
+    done
+    exec bash "$0" stop "$1"
+}
+
 stop() {
-    local dir=$1
+    local dir=$1 watcher
     [ -n "$dir" ] || die "stop: no folder given"
     [ -d "$dir" ] || return 0
+    if [ -f "$dir/watcher.pid" ]; then
+        watcher=$(cat "$dir/watcher.pid")
+        if [ "$watcher" != "$$" ] && ours "$dir" "$watcher"; then
+            kill -TERM "$watcher" 2>/dev/null || true
+        fi
+    fi
     if [ -f "$dir/slurm.conf" ] && [ -f "$dir/pids" ]; then
         export SLURM_CONF=$dir/slurm.conf
         # Running jobs first, so that no job step outlives its slurmd.
@@ -217,8 +251,8 @@ stop() {
 case ${1:-} in
 check) check ;;
 install) install ;;
-start) start "${2:-}" ;;
+start) start "${2:-}" "${3:-}" ;;
 stop) stop "${2:-}" ;;
 logs) logs "${2:-}" ;;
-*) die "usage: $0 check | install | start DIR | stop DIR | logs DIR" ;;
+*) die "usage: $0 check | install | start DIR [OWNER] | stop DIR | logs DIR" ;;
 esac
