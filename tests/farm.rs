@@ -3,8 +3,9 @@
 //! (`tests/farm/shard.sbatch`), and folder B holds, byte for byte, the frames and previews of
 //! one `psi run` of the whole sequence, with partial manifests and metrics that list exactly
 //! what each shard wrote. The cluster is started by the test and stopped by it (by pid), also
-//! when the test fails, and by the script's watcher when the test process is killed. Without Slurm the test is skipped with a message, unless
-//! `PSI_REQUIRE_SLURM=1` (as in `.ci/run`) makes that a failure.
+//! when the test fails, and by the script's watcher when the test process is killed. Without
+//! Slurm the test is skipped with a message, unless `PSI_REQUIRE_SLURM=1` (as in `.ci/run`)
+//! makes that a failure.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -80,9 +81,20 @@ impl Slurm {
     }
 
     /// `sbatch --wait ARGS`, started now, bounded by [`JOB_TIMEOUT_S`]; `psi` and the cluster's
-    /// config reach the jobs through their environment.
+    /// config reach the jobs through their environment, and nothing of a scheduler this test
+    /// may itself run under (its `SLURM_*`, `SBATCH_*` and `JOB_COMPLETION_INDEX`) does.
     fn submit(&self, args: &[&str]) -> std::process::Child {
-        Command::new("timeout")
+        let mut command = Command::new("timeout");
+        for (key, _) in std::env::vars_os() {
+            let key = key.to_string_lossy();
+            if key.starts_with("SLURM_")
+                || key.starts_with("SBATCH_")
+                || key == "JOB_COMPLETION_INDEX"
+            {
+                command.env_remove(&*key);
+            }
+        }
+        command
             .args([
                 "--kill-after=10",
                 JOB_TIMEOUT_S,
@@ -160,7 +172,7 @@ fn json(bytes: &[u8], name: &str) -> Value {
     serde_json::from_slice(bytes).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-/// The data rows of a metrics CSV (its header and comments dropped), and the rest.
+/// A metrics CSV as its comment and header lines, and its data rows.
 fn csv_parts(bytes: &[u8]) -> (Vec<String>, Vec<String>) {
     let text = String::from_utf8(bytes.to_vec()).expect("UTF-8 metrics");
     let mut head: Vec<String> = text
