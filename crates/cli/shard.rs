@@ -35,7 +35,7 @@ pub enum ShardArg {
     },
 }
 
-/// The Slurm array variables `auto` reads, in the order they are reported.
+/// The Slurm array variables `auto` reads.
 const SLURM_ID: &str = "SLURM_ARRAY_TASK_ID";
 const SLURM_MIN: &str = "SLURM_ARRAY_TASK_MIN";
 const SLURM_MAX: &str = "SLURM_ARRAY_TASK_MAX";
