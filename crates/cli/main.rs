@@ -11,6 +11,7 @@ mod fit;
 mod morph;
 mod report;
 mod run;
+mod shard;
 mod watch;
 
 use std::process::ExitCode;
