@@ -11,18 +11,22 @@
 //!   the Poisson solve, so that eyes and teeth do not drift).
 //! - [`EdgeTopology`]: undirected edges with their incident faces, boundary loops and
 //!   non-manifold edges.
+//! - [`Adjacency`]: vertices joined by edges or faces joined by manifold edges, in compressed
+//!   rows, with shortest edge paths ([`Adjacency::distances`], the falloff of regions) and a
+//!   spanning-tree traversal ([`Adjacency::spanning_order`], the rotation branches).
 //! - [`ValidationReport`]: what `psi check` prints about a mesh.
 //! - [`check_correspondence`]: do two models share one connectivity?
 //! - [`shapes`]: procedural meshes (icosphere, bar, torus) for tests, examples and benchmarks.
 //!
-//! Connectivity and geometry are kept apart where it matters: [`Components`] and
-//! [`EdgeTopology`] read the faces only, so they are computed once per domain and reused for every
+//! Connectivity and geometry are kept apart where it matters: [`Components`], [`EdgeTopology`]
+//! and [`Adjacency`] read the faces only, so they are computed once per domain and reused for every
 //! model.
 
 #![deny(missing_docs)]
 
 mod components;
 mod correspondence;
+mod graph;
 mod report;
 pub mod shapes;
 mod topology;
@@ -30,6 +34,7 @@ mod topology;
 pub use components::Components;
 pub use correspondence::{Mismatch, check_correspondence};
 pub use glam::DVec3;
+pub use graph::Adjacency;
 pub use report::ValidationReport;
 pub use topology::{EdgeTopology, TopoEdge};
 

@@ -20,9 +20,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use psi_mesh::TriMesh;
+use psi_mesh::{Adjacency, TriMesh};
 use psi_morph::branches::{
-    FaceGraph, LARGE_TURN, RotationBranch, TearCheck, TearMeasure, consistent_rotations,
+    LARGE_TURN, RotationBranch, TearCheck, TearMeasure, consistent_rotations,
 };
 use psi_morph::{FaceTransforms, Frame, FrameSpec, Interpolator, Model, MorphOptions};
 
@@ -266,7 +266,7 @@ fn main() {
                 .iter()
                 .filter(|w| w.length() > LARGE_TURN)
                 .count();
-            let graph = FaceGraph::new(a.faces());
+            let graph = Adjacency::of_faces(a.faces());
             let chosen = consistent_rotations(&graph, &shortest, None);
             // In a sequence, the branches chosen with the previous pair as time reference.
             let timed = (i + 1 == j && i > 0).then(|| {

@@ -9,7 +9,8 @@
 //! goes the wrong way round.
 //!
 //! [`consistent_rotations`] chooses one branch per face so that neighbouring faces' rotation
-//! vectors are close, by a deterministic traversal of the face adjacency graph ([`FaceGraph`]):
+//! vectors are close, by a deterministic traversal of the face adjacency graph
+//! ([`Adjacency::of_faces`]):
 //!
 //! 1. Faces that have no transform ([`FaceTransforms::is_singular`]) are left out of the graph
 //!    and keep their (zero) vector.
@@ -54,12 +55,11 @@
 //! threshold, for `psi check`.
 
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 use std::f64::consts::{PI, TAU};
 use std::fmt;
 
 use glam::{DQuat, DVec3};
-use psi_mesh::{EdgeTopology, TriMesh};
+use psi_mesh::{Adjacency, EdgeTopology, TriMesh};
 
 use crate::FaceTransforms;
 
@@ -90,107 +90,24 @@ pub enum RotationBranch {
 
 impl RotationBranch {
     /// Applies the choice to transforms with shortest rotation vectors (as made by
-    /// [`FaceTransforms::between`]) on the faces `faces` of the models; `before` is the
+    /// [`FaceTransforms::between`]); `graph` gives the models' face graph
+    /// ([`Adjacency::of_faces`], asked for only by the consistent choice) and `before` is the
     /// rotation field of the previous pair of a key sequence, the time reference of
     /// [`consistent_rotations`].
     ///
     /// # Panics
-    /// If the face count differs from the transforms'.
-    pub fn choose(
+    /// If the graph's node count differs from the transforms' face count.
+    pub fn choose<'a>(
         self,
-        faces: &[[u32; 3]],
+        graph: impl FnOnce() -> &'a Adjacency,
         mut transforms: FaceTransforms,
         before: Option<&[DVec3]>,
     ) -> FaceTransforms {
         if self == RotationBranch::Consistent {
-            let rotations = consistent_rotations(&FaceGraph::new(faces), &transforms, before);
+            let rotations = consistent_rotations(graph(), &transforms, before);
             transforms.set_rotations(rotations);
         }
         transforms
-    }
-}
-
-/// The face adjacency graph: faces as nodes, an edge between two faces that share a manifold
-/// edge (an edge with exactly two faces, [`EdgeTopology::face_adjacency`]). Built once per
-/// connectivity and reused for every pair of models.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FaceGraph {
-    offsets: Vec<usize>,
-    neighbours: Vec<u32>,
-}
-
-impl FaceGraph {
-    /// The graph of a face list.
-    pub fn new(faces: &[[u32; 3]]) -> Self {
-        Self::from_adjacency(faces.len(), EdgeTopology::new(faces).face_adjacency())
-    }
-
-    /// The graph of `face_count` faces with the given adjacent pairs (in any order, repeats
-    /// allowed; a pair of a face with itself is ignored).
-    ///
-    /// # Panics
-    /// If a pair names a face `≥ face_count`.
-    pub fn from_adjacency(face_count: usize, pairs: impl IntoIterator<Item = (u32, u32)>) -> Self {
-        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); face_count];
-        for (f, g) in pairs {
-            if f != g {
-                lists[f as usize].push(g);
-                lists[g as usize].push(f);
-            }
-        }
-        let mut offsets = Vec::with_capacity(face_count + 1);
-        let mut neighbours = Vec::new();
-        offsets.push(0);
-        for mut list in lists {
-            list.sort_unstable();
-            list.dedup();
-            neighbours.extend(list);
-            offsets.push(neighbours.len());
-        }
-        Self {
-            offsets,
-            neighbours,
-        }
-    }
-
-    /// Number of faces (nodes).
-    pub fn face_count(&self) -> usize {
-        self.offsets.len() - 1
-    }
-
-    /// The faces adjacent to face `f`, in increasing order.
-    ///
-    /// # Panics
-    /// If `f` is not a face index.
-    pub fn neighbours(&self, f: usize) -> &[u32] {
-        &self.neighbours[self.offsets[f]..self.offsets[f + 1]]
-    }
-}
-
-/// A candidate tree edge of the traversal: reach `to` from the placed face `from`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Reach {
-    distance: f64,
-    from: u32,
-    to: u32,
-}
-
-impl Eq for Reach {}
-
-impl Ord for Reach {
-    /// Reversed, so that the max-heap pops the smallest distance first; ties by face indices.
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .distance
-            .total_cmp(&self.distance)
-            .then_with(|| other.to.cmp(&self.to))
-            .then_with(|| other.from.cmp(&self.from))
-    }
-}
-
-impl PartialOrd for Reach {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
     }
 }
 
@@ -217,7 +134,8 @@ fn nearest_branch(omega: DVec3, target: DVec3, ks: (f64, f64)) -> DVec3 {
 
 /// Rotation vectors, one per face, that are continuous across neighbouring faces: each face's
 /// shortest vector of `transforms` moved to the branch `ω + 2πk ω̂` chosen by the traversal of the
-/// module documentation. Singular faces keep their vector and do not connect their neighbours.
+/// module documentation over the face graph `graph` ([`Adjacency::of_faces`]). Singular faces
+/// keep their vector and do not connect their neighbours.
 ///
 /// `previous`, the consistent vectors of the preceding pair of a key sequence (one per face),
 /// decides which way round a component turns when its least-turning face turns by more than
@@ -230,12 +148,12 @@ fn nearest_branch(omega: DVec3, target: DVec3, ks: (f64, f64)) -> DVec3 {
 /// # Panics
 /// If `graph` or `previous` has another face count than `transforms`.
 pub fn consistent_rotations(
-    graph: &FaceGraph,
+    graph: &Adjacency,
     transforms: &FaceTransforms,
     previous: Option<&[DVec3]>,
 ) -> Vec<DVec3> {
     let m = transforms.face_count();
-    assert_eq!(graph.face_count(), m, "one graph node per face");
+    assert_eq!(graph.node_count(), m, "one graph node per face");
     if let Some(p) = previous {
         assert_eq!(p.len(), m, "one previous rotation per face");
     }
@@ -246,26 +164,20 @@ pub fn consistent_rotations(
         .map(|&w| DQuat::from_scaled_axis(w))
         .collect();
     // The faces adjacent to `f` that have a transform.
-    let links = move |f: usize| {
+    let links = |f: usize| {
         graph
             .neighbours(f)
             .iter()
             .map(|&g| g as usize)
             .filter(|&g| !transforms.is_singular(g))
     };
-    let quats = &quats;
-    let reach = move |f: usize| {
-        links(f).map(move |g| Reach {
-            distance: chord(quats[f], quats[g]),
-            from: f as u32,
-            to: g as u32,
-        })
-    };
+    // Links between faces with a transform, as long as the chord between their rotations.
+    let distance =
+        |f: usize, g: usize| (!transforms.is_singular(g)).then(|| chord(quats[f], quats[g]));
     let mut out = shortest.to_vec();
     let mut seen = vec![false; m];
     let mut placed = vec![false; m];
     let mut stack = Vec::new();
-    let mut heap = BinaryHeap::new();
     for start in 0..m {
         if seen[start] || transforms.is_singular(start) {
             continue;
@@ -289,22 +201,14 @@ pub fn consistent_rotations(
             out[seed] = nearest_branch(shortest[seed], reference[seed], (-1.0, 0.0));
         }
         // Prim's algorithm from the seed, the most similar neighbour first.
-        placed[seed] = true;
-        heap.extend(reach(seed));
-        while let Some(Reach { from, to, .. }) = heap.pop() {
-            let to = to as usize;
-            if placed[to] {
-                continue;
-            }
-            placed[to] = true;
+        graph.spanning_order(seed, &mut placed, distance, |from, to| {
             // Only a rotation near or beyond half a turn, of this face or of the one it is
             // reached from, can call for another branch.
-            let target = out[from as usize];
+            let target = out[from];
             if angle[to] > LARGE_TURN || target.length() > LARGE_TURN {
                 out[to] = nearest_branch(shortest[to], target, (f64::NEG_INFINITY, f64::INFINITY));
             }
-            heap.extend(reach(to).filter(|r| !placed[r.to as usize]));
-        }
+        });
     }
     out
 }
@@ -432,7 +336,7 @@ pub fn large_turns(source: &TriMesh, target: &TriMesh, threshold: f64) -> TurnRe
     largest.sort_unstable_by(by_angle);
     largest.truncate(LISTED_FACES);
 
-    let graph = FaceGraph::new(source.faces());
+    let graph = Adjacency::of_faces(source.faces());
     let mut seen = vec![false; m];
     let mut patches = Vec::new();
     for start in 0..m {
@@ -728,22 +632,6 @@ mod tests {
             nearest_branch(DVec3::ZERO, DVec3::X, (-9.0, 9.0)),
             DVec3::ZERO
         );
-    }
-
-    #[test]
-    fn graph_of_a_grid_is_symmetric_and_sorted() {
-        let g = FaceGraph::new(shapes::grid(3, 2).faces());
-        assert_eq!(g.face_count(), 12);
-        for f in 0..g.face_count() {
-            let n = g.neighbours(f);
-            assert!(n.windows(2).all(|w| w[0] < w[1]));
-            for &h in n {
-                assert!(g.neighbours(h as usize).contains(&(f as u32)));
-            }
-        }
-        let repeated = FaceGraph::from_adjacency(3, [(0, 1), (1, 0), (2, 2)]);
-        assert_eq!(repeated.neighbours(0), &[1]);
-        assert!(repeated.neighbours(2).is_empty());
     }
 
     #[test]

@@ -3,7 +3,7 @@
 use std::sync::{Arc, OnceLock};
 
 use glam::{DMat3, DVec3};
-use psi_mesh::{Mismatch, TriMesh, check_correspondence};
+use psi_mesh::{Adjacency, Mismatch, TriMesh, check_correspondence};
 use psi_ops::{
     FRAMES_PER_PANEL, FaceGeometry, Lanes, PoissonSolver, ScratchPool, SolveError, SolveStats,
     SolverKind,
@@ -270,6 +270,8 @@ pub struct Interpolator {
     normal_terms: Vec<OnceLock<Vec<[DVec3; 3]>>>,
     /// Per pair, the [`PairFace`] records of the panel assembly (computed on first use).
     pair_faces: Vec<OnceLock<Vec<PairFace>>>,
+    /// The models' face graph, for consistent rotation branches (built on first use).
+    face_graph: OnceLock<Adjacency>,
     warnings: Vec<String>,
     /// The right-hand-side buffers of earlier calls, for reuse.
     scratch: ScratchPool,
@@ -403,6 +405,7 @@ impl Interpolator {
             corners,
             normal_terms: (0..k * k).map(|_| OnceLock::new()).collect(),
             pair_faces: (0..k * k).map(|_| OnceLock::new()).collect(),
+            face_graph: OnceLock::new(),
             transforms,
             options: options.clone(),
             models,
@@ -497,10 +500,11 @@ impl Interpolator {
                 return FaceTransforms::identity(self.models[s].mesh.face_count());
             }
             let shortest = FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh);
-            let mut pair =
-                self.options
-                    .rotation
-                    .choose(self.models[s].mesh.faces(), shortest, before);
+            let graph = || {
+                self.face_graph
+                    .get_or_init(|| Adjacency::of_faces(self.models[0].mesh.faces()))
+            };
+            let mut pair = self.options.rotation.choose(graph, shortest, before);
             if !self.options.turns.is_empty() {
                 let mut rotations = pair.rotations().to_vec();
                 for (set, turns) in &self.options.turns {

@@ -6,10 +6,10 @@ use std::f64::consts::{PI, TAU};
 use std::path::PathBuf;
 
 use glam::DVec3;
-use psi_mesh::{TriMesh, shapes};
+use psi_mesh::{Adjacency, TriMesh, shapes};
 use psi_morph::branches::{
-    DIHEDRAL_LIMIT, EDGE_RATIO_LIMIT, FaceGraph, LARGE_TURN, RotationBranch, TearCheck,
-    TearMeasure, add_turns, consistent_rotations, large_turns,
+    DIHEDRAL_LIMIT, EDGE_RATIO_LIMIT, LARGE_TURN, RotationBranch, TearCheck, TearMeasure,
+    add_turns, consistent_rotations, large_turns,
 };
 use psi_morph::rotation::exp_rotation;
 use psi_morph::{FaceTransforms, FrameSpec, Interpolator, Model, MorphOptions};
@@ -192,7 +192,7 @@ fn components_are_seeded_separately_and_singular_faces_skipped() {
     let target = source.with_positions(twisted).unwrap();
     let tr = FaceTransforms::between(&source, &target);
     assert_eq!(tr.singular_faces(), &[bad as u32]);
-    let w = consistent_rotations(&FaceGraph::new(source.faces()), &tr, None);
+    let w = consistent_rotations(&Adjacency::of_faces(source.faces()), &tr, None);
     assert_eq!(w[bad], DVec3::ZERO);
     let m = one.face_count();
     for (f, expect) in [(m - 1, 270.0f64), (2 * m - 1, -200.0)] {
@@ -205,7 +205,7 @@ fn components_are_seeded_separately_and_singular_faces_skipped() {
     // Deterministic, bit for bit.
     assert_eq!(
         w,
-        consistent_rotations(&FaceGraph::new(source.faces()), &tr, None)
+        consistent_rotations(&Adjacency::of_faces(source.faces()), &tr, None)
     );
 }
 
@@ -220,7 +220,7 @@ fn a_time_reference_keeps_an_ambiguous_part_turning_the_same_way() {
         m.with_positions(m.positions().iter().map(|&p| r * p).collect())
             .unwrap()
     };
-    let graph = FaceGraph::new(a.faces());
+    let graph = Adjacency::of_faces(a.faces());
     let check = |first: f64, second: f64, expect_alone: f64, expect_after: f64| {
         let b = spin(&a, first);
         let c = spin(&b, second);
@@ -247,7 +247,7 @@ fn extra_turns_on_a_region() {
     let source = straight_bar();
     let target = shapes::twist_bar(&source, LENGTH, 40f64.to_radians());
     let tr = FaceTransforms::between(&source, &target);
-    let mut w = consistent_rotations(&FaceGraph::new(source.faces()), &tr, None);
+    let mut w = consistent_rotations(&Adjacency::of_faces(source.faces()), &tr, None);
     assert_eq!(w, tr.rotations(), "nothing near half a turn: unchanged");
     let cap: Vec<u32> = far_cap(&source).map(|f| f as u32).collect();
     add_turns(&mut w, &cap, 1);
@@ -333,7 +333,8 @@ fn real_pairs_give_the_same_frames_where_nothing_turns_near_half_a_turn() {
         let source = psi_io::read_mesh(&pa).unwrap().mesh;
         let target = psi_io::read_mesh(&pb).unwrap().mesh;
         let shortest = FaceTransforms::between(&source, &target);
-        let consistent = consistent_rotations(&FaceGraph::new(source.faces()), &shortest, None);
+        let consistent =
+            consistent_rotations(&Adjacency::of_faces(source.faces()), &shortest, None);
         let beyond = shortest
             .rotations()
             .iter()

@@ -1,11 +1,9 @@
 //! Regions of local interpolation: which vertices each region holds, and how strongly.
 
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 use std::path::Path;
 
 use psi_config::{Region, Selection};
-use psi_mesh::TriMesh;
+use psi_mesh::Adjacency;
 
 use crate::PipelineError;
 use crate::load::Input;
@@ -32,8 +30,12 @@ pub fn memberships(regions: &[Region], reference: &Input) -> Result<Vec<Vec<f64>
             match &region.selection {
                 Selection::Vertices(path) => {
                     let ids = read_vertex_file(path, mesh.vertex_count()).map_err(fail)?;
-                    let graph = graph.get_or_insert_with(|| EdgeGraph::new(mesh));
-                    let distance = graph.distances(&ids, width);
+                    let graph = graph.get_or_insert_with(|| {
+                        Adjacency::of_vertices(mesh.vertex_count(), mesh.faces())
+                    });
+                    let p = mesh.positions();
+                    let distance = graph
+                        .distances(&ids, width, |a, b| (p[a as usize] - p[b as usize]).length());
                     Ok(distance.iter().map(|&d| border(d, width)).collect())
                 }
                 Selection::Sphere { center, radius } => {
@@ -117,92 +119,6 @@ fn read_vertex_file(path: &Path, vertex_count: usize) -> Result<Vec<u32>, String
     Ok(ids)
 }
 
-/// The vertex graph of a mesh's edges, weighted by edge length (compressed rows).
-struct EdgeGraph {
-    offsets: Vec<usize>,
-    neighbours: Vec<(u32, f64)>,
-}
-
-impl EdgeGraph {
-    fn new(mesh: &TriMesh) -> Self {
-        let n = mesh.vertex_count();
-        let p = mesh.positions();
-        let mut degree = vec![0usize; n + 1];
-        for tri in mesh.faces() {
-            for &v in tri {
-                degree[v as usize] += 2;
-            }
-        }
-        let mut offsets = vec![0usize; n + 1];
-        for v in 0..n {
-            offsets[v + 1] = offsets[v] + degree[v];
-        }
-        let mut fill = offsets.clone();
-        let mut neighbours = vec![(0u32, 0.0); offsets[n]];
-        for tri in mesh.faces() {
-            for k in 0..3 {
-                let (a, b) = (tri[k], tri[(k + 1) % 3]);
-                let len = (p[a as usize] - p[b as usize]).length();
-                neighbours[fill[a as usize]] = (b, len);
-                fill[a as usize] += 1;
-                neighbours[fill[b as usize]] = (a, len);
-                fill[b as usize] += 1;
-            }
-        }
-        Self {
-            offsets,
-            neighbours,
-        }
-    }
-
-    /// Shortest-path distance along edges from the nearest source, up to `limit` (vertices
-    /// farther away get infinity).
-    fn distances(&self, sources: &[u32], limit: f64) -> Vec<f64> {
-        let n = self.offsets.len() - 1;
-        let mut dist = vec![f64::INFINITY; n];
-        let mut heap = BinaryHeap::new();
-        for &s in sources {
-            dist[s as usize] = 0.0;
-            heap.push(Item(0.0, s));
-        }
-        while let Some(Item(d, v)) = heap.pop() {
-            if d > dist[v as usize] {
-                continue;
-            }
-            for &(w, len) in
-                &self.neighbours[self.offsets[v as usize]..self.offsets[v as usize + 1]]
-            {
-                let nd = d + len;
-                if nd < dist[w as usize] && nd < limit {
-                    dist[w as usize] = nd;
-                    heap.push(Item(nd, w));
-                }
-            }
-        }
-        dist
-    }
-}
-
-/// A heap entry ordered by smallest distance first.
-struct Item(f64, u32);
-
-impl PartialEq for Item {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Item {}
-impl PartialOrd for Item {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Item {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,16 +129,5 @@ mod tests {
         assert_eq!(border(1.0, 1.0), 0.0);
         assert_eq!(border(0.5, 1.0), 0.5);
         assert_eq!(border(0.3, 0.0), 0.0);
-    }
-
-    #[test]
-    fn edge_distances_follow_the_mesh() {
-        let grid = psi_mesh::shapes::grid(4, 1);
-        let g = EdgeGraph::new(&grid);
-        let d = g.distances(&[0], 10.0);
-        assert_eq!(d[0], 0.0);
-        assert!((d[4] - 1.0).abs() < 1e-12);
-        let cut = g.distances(&[0], 0.3);
-        assert_eq!(cut[4], f64::INFINITY);
     }
 }
