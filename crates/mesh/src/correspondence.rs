@@ -33,7 +33,8 @@ pub enum Mismatch {
     },
 }
 
-/// Checks that `other` has the same vertex count and the same face array as `reference`.
+/// Checks that `other` has the same vertex count and the same face array as `reference`
+/// (at once when they share one face list, see [`TriMesh::with_positions`]).
 ///
 /// Faces must match exactly, corner order included: a face that is merely rotated
 /// (`[b, c, a]` for `[a, b, c]`) changes the per-face frames and is reported as different.
@@ -43,6 +44,9 @@ pub fn check_correspondence(reference: &TriMesh, other: &TriMesh) -> Result<(), 
             reference: reference.vertex_count(),
             other: other.vertex_count(),
         });
+    }
+    if reference.shares_faces(other) {
+        return Ok(());
     }
     if let Some((face, (a, b))) = reference
         .faces()
@@ -84,6 +88,8 @@ mod tests {
             "face 1 differs: [1, 2, 3] against [1, 3, 2]"
         );
         assert_eq!(check_correspondence(&a, &a), Ok(()));
+        let moved = a.with_positions(vec![DVec3::ONE; 4]).unwrap();
+        assert_eq!(check_correspondence(&a, &moved), Ok(()));
     }
 
     #[test]

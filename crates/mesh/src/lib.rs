@@ -24,6 +24,8 @@
 
 #![deny(missing_docs)]
 
+use std::sync::Arc;
+
 mod components;
 mod correspondence;
 mod graph;
@@ -90,10 +92,14 @@ pub enum MeshError {
 /// no face repeats a vertex, and every coordinate is finite. Vertices that no face uses are
 /// allowed (they are kept, in place, because the vertex order carries the correspondence between
 /// models).
+///
+/// A mesh never changes once built, and its positions and faces are shared: a clone costs two
+/// reference counts, and the meshes made by [`TriMesh::with_positions`] share the face list of
+/// the mesh they came from (which [`check_correspondence`] then recognises at once).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TriMesh {
-    positions: Vec<DVec3>,
-    faces: Vec<[u32; 3]>,
+    positions: Arc<Vec<DVec3>>,
+    faces: Arc<Vec<[u32; 3]>>,
 }
 
 impl TriMesh {
@@ -127,7 +133,10 @@ impl TriMesh {
                 });
             }
         }
-        Ok(Self { positions, faces })
+        Ok(Self {
+            positions: Arc::new(positions),
+            faces: Arc::new(faces),
+        })
     }
 
     /// The vertex positions, in file order.
@@ -175,9 +184,15 @@ impl TriMesh {
         }
         check_finite(&positions)?;
         Ok(Self {
-            positions,
-            faces: self.faces.clone(),
+            positions: Arc::new(positions),
+            faces: Arc::clone(&self.faces),
         })
+    }
+
+    /// True when `other` holds this mesh's face list itself (not a copy of it): a clone, or a
+    /// mesh made by [`TriMesh::with_positions`].
+    pub(crate) fn shares_faces(&self, other: &TriMesh) -> bool {
+        Arc::ptr_eq(&self.faces, &other.faces)
     }
 
     /// `(p1 − p0) × (p2 − p0)` of face `f`: its normal scaled by twice its area.
