@@ -21,8 +21,8 @@ use psi_mesh::TriMesh;
 use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
 
 use crate::FaceTransforms;
-use crate::interpolator::Transition;
 use crate::simd8::{Simd8, WithSimd8, sin_cos};
+use crate::spec::Transition;
 
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;

@@ -9,32 +9,54 @@
 //! domain mesh ([`psi_ops::PoissonSolver`]) turns the field back into positions. Parts that turn
 //! keep their volume instead of collapsing as a vertex-wise linear blend does.
 //!
-//! - [`FaceTransforms`]: per-face `(ω, S)` between two models.
 //! - [`Interpolator`]: built once from the models and [`MorphOptions`], then computes frames
 //!   from a [`FrameSpec`]: a two-model pair with global or per-vertex transition values
 //!   ([`Transition`]), a weighted blend of many models, and an optional [`Edit`] composed on top.
 //!   All modes end in one target gradient per face; translation follows the barycenter rule or
 //!   anchors ([`Translation`]); [`Method::Linear`] is the baseline.
+//! - [`FaceTransforms`]: per-face `(ω, S)` between two models; [`branches`]: which way round
+//!   each face turns; [`rotation`]: polar decomposition, log and exp.
 //!
 //! Frames are cheap and can be computed from many threads at once. Several frames in one call
 //! go together, [`FRAMES_PER_PANEL`] at a time: two-model frames are assembled side by side in
 //! the lanes of SIMD registers (the divergence of `R(hω)((1 − h) I + h S) J` as rotated vectors,
-//! with a lane-wise sine and cosine), and the panel goes to the solver side by side. A
-//! frame gets the same bits alone and in any panel. [`Interpolator::recycle`] hands a finished
-//! frame's buffers back for the next ones.
+//! with a lane-wise sine and cosine, the one [`FaceTransforms::at`] uses too), and the panel
+//! goes to the solver side by side. A frame gets the same bits alone and in any panel, with
+//! Cholesky and with conjugate gradient (which starts each frame from its own linear blend).
+//! [`Interpolator::recycle`] hands a finished frame's buffers back for the next ones.
+//!
+//! One frame's path, one file a step:
+//!
+//! - `spec.rs`: the [`FrameSpec`], which models and pairs it reads ([`FrameSpec::pairs`],
+//!   [`FrameSpec::models`]) and its validation;
+//! - `interpolator.rs`: the [`Interpolator`]: the models checked once, the domain factored,
+//!   what a rebuild reuses, frames grouped into panels;
+//! - `field.rs`: the target field of a spec and its right-hand side, from the per-model
+//!   divergence terms and the per-pair state of `pairs.rs` (one slot per ordered pair of
+//!   models, and what a rebuild carries over);
+//! - `assembly.rs`: the right-hand sides of the two-model frames of a panel, one SIMD lane per
+//!   frame, on the lane-wise arithmetic of `simd8.rs`;
+//! - `panel.rs`: a panel solved side by side (or a frame alone) and translated by the rule of
+//!   `translation.rs` (barycenters, anchors).
 
 #![deny(missing_docs)]
 
 mod assembly;
 pub mod branches;
+mod error;
+mod field;
 mod interpolator;
+mod pairs;
+mod panel;
 pub mod rotation;
 mod simd8;
+mod spec;
 mod transforms;
+mod translation;
 
-pub use interpolator::{
-    Edit, Frame, FrameSpec, Interpolator, Method, Mix, Model, MorphError, MorphOptions, Transition,
-    Translation,
-};
+pub use error::MorphError;
+pub use interpolator::{Frame, Interpolator, Method, Model, MorphOptions};
 pub use psi_ops::{FRAMES_PER_PANEL, SolveStats, SolverKind};
+pub use spec::{Edit, FrameSpec, Mix, Transition};
 pub use transforms::FaceTransforms;
+pub use translation::Translation;

@@ -348,10 +348,27 @@ fn bits(p: &[DVec3]) -> Vec<[u64; 3]> {
 
 #[test]
 fn every_kind_of_frame_has_the_same_bits_alone_and_in_any_panel() {
+    same_bits_alone_and_in_any_panel(MorphOptions::default());
+}
+
+#[test]
+fn conjugate_gradient_frames_have_the_same_bits_alone_and_in_any_panel() {
+    same_bits_alone_and_in_any_panel(MorphOptions {
+        solver: SolverKind::ConjugateGradient {
+            tolerance: 1e-8,
+            max_iterations: 20_000,
+        },
+        ..MorphOptions::default()
+    });
+}
+
+/// Every kind of frame, computed alone and in panels of frames in two orders with `options`:
+/// the same positions and normals, bit for bit.
+fn same_bits_alone_and_in_any_panel(options: MorphOptions) {
     let models = three_bars();
     let n = models[0].mesh.vertex_count();
     let ramp: Vec<f64> = (0..n).map(|v| v as f64 / n as f64).collect();
-    let interp = interpolator(models, MorphOptions::default());
+    let interp = interpolator(models, options);
     interp.prepare(&[(0, 1), (1, 2), (2, 0)]).unwrap();
     let specs = [
         FrameSpec::pair(0, 1, 0.3),

@@ -253,3 +253,65 @@ fn unused_vertices_keep_their_values_and_bad_anchors_are_rejected() {
         }
     );
 }
+
+#[test]
+fn a_refactored_solver_gives_what_a_fresh_one_gives_bit_for_bit() {
+    let bar = shapes::bar(16, 40, 0.4, 3.0, true);
+    let old =
+        PoissonSolver::new(&bar, &FaceGeometry::new(&bar), &[], SolverKind::Cholesky).unwrap();
+    // The domain moves and keeps its faces (the case of an edited domain in watch mode); then
+    // one face of it collapses, which changes the system's pattern.
+    let bent = shapes::bend_bar(&bar, 3.0, 2.0);
+    let mut collapsed = bent.positions().to_vec();
+    let [a, b, _] = bent.faces()[7];
+    collapsed[b as usize] = collapsed[a as usize];
+    let collapsed = bent.with_positions(collapsed).unwrap();
+    for domain in [&bent, &collapsed] {
+        let g = FaceGeometry::new(domain);
+        let fresh = PoissonSolver::new(domain, &g, &[], SolverKind::Cholesky).unwrap();
+        let refactored = old.refactor(domain, &g, &[]).unwrap();
+        assert_eq!(refactored.factor_nonzeros(), fresh.factor_nonzeros());
+        assert_eq!(refactored.pins(), fresh.pins());
+        let n = domain.vertex_count();
+        let b = vec![g.divergence(
+            domain.faces(),
+            &g.jacobians(domain.faces(), &warped(domain)),
+            n,
+        )];
+        let solve = |solver: &PoissonSolver| {
+            let mut x = vec![domain.positions().to_vec()];
+            let stats = solver.solve(&b, &mut x).unwrap();
+            let bits: Vec<u64> = x[0]
+                .iter()
+                .flat_map(|p| p.to_array())
+                .map(f64::to_bits)
+                .collect();
+            (bits, stats)
+        };
+        assert_eq!(solve(&refactored), solve(&fresh));
+    }
+}
+
+#[test]
+fn conjugate_gradient_frames_do_not_depend_on_their_neighbours() {
+    let (solver, b) = warped_sphere_cg(1e-9, 10_000);
+    let n = solver.vertex_count();
+    let bs: Vec<Vec<DVec3>> = (0..3)
+        .map(|f| b.iter().map(|v| *v * (f + 1) as f64).collect())
+        .collect();
+    let mut together = vec![vec![DVec3::ZERO; n]; 3];
+    let stats = solver.solve(&bs, &mut together).unwrap();
+    for f in 0..3 {
+        let mut alone = vec![vec![DVec3::ZERO; n]];
+        let alone_stats = solver.solve(&bs[f..f + 1], &mut alone).unwrap();
+        assert_eq!(alone_stats[0], stats[f]);
+        assert!(alone[0] == together[f], "frame {f}");
+    }
+    assert_eq!(
+        solver.kind(),
+        SolverKind::ConjugateGradient {
+            tolerance: 1e-9,
+            max_iterations: 10_000
+        }
+    );
+}

@@ -21,7 +21,7 @@ use crossbeam_channel::bounded;
 use psi_config::{Interpolator as Method, Plan, Rest, Rotation, SolverPlan, Translation};
 use psi_mesh::DVec3;
 use psi_morph::branches::RotationBranch;
-use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions, SolverKind};
+use psi_morph::{FrameSpec, Interpolator, Model, MorphError, MorphOptions, SolverKind};
 
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs};
@@ -184,16 +184,34 @@ fn prepare_reusing(
         })
         .collect();
     let interpolator = match previous {
-        Some(p) => p.interpolator.rebuild(models, &options)?,
-        None => Interpolator::new(models, &options)?,
-    };
+        Some(p) => p.interpolator.rebuild(models, &options),
+        None => Interpolator::new(models, &options),
+    }
+    .map_err(|e| match e {
+        // The interpolator checks that the models correspond; name their files.
+        MorphError::Mismatch {
+            index, mismatch, ..
+        } => PipelineError::Mismatch {
+            reference: inputs[0].path.clone(),
+            other: inputs[index].path.clone(),
+            mismatch,
+        },
+        e => e.into(),
+    })?;
     warnings.extend(interpolator.warnings().iter().cloned());
     let blender = blender(plan, member);
     let composer = composer(plan, plan.deformation.as_ref().map(|_| inputs.len() - 1));
+    // The key sequence's pairs in order (consistent branches follow it in time), then every
+    // other pair a frame reads.
     let mut pairs = blender.pairs();
-    if let Some(d) = plan.deformation.as_ref().map(|_| inputs.len() - 1) {
-        pairs.push((0, d));
-        pairs.extend((1..plan.models.len()).map(|k| (0, k)));
+    let frames = plan.sequence.frames;
+    for i in 0..frames {
+        let spec = frame_spec(blender.as_ref(), composer.as_deref(), frame_time(i, frames));
+        for pair in spec.pairs() {
+            if !pairs.contains(&pair) {
+                pairs.push(pair);
+            }
+        }
     }
     warnings.extend(interpolator.prepare(&pairs)?);
     let bounds = inputs
@@ -234,15 +252,6 @@ pub struct Update {
     pub plan_changed: bool,
     /// The names of the inputs whose files changed (empty when the plan changed).
     pub changed: Vec<String>,
-}
-
-/// True when the frame of `spec` reads model `k`.
-fn spec_uses(spec: &FrameSpec, k: usize) -> bool {
-    let mixed = match &spec.mix {
-        psi_morph::Mix::Pair { source, target, .. } => *source == k || *target == k,
-        psi_morph::Mix::Blend { weights } => k == 0 || weights.get(k).is_some_and(|w| *w != 0.0),
-    };
-    mixed || spec.edit.is_some_and(|e| e.model == k)
 }
 
 /// What a run did.
@@ -329,8 +338,8 @@ impl Prepared {
             fresh.written = self.written;
             all.into_iter()
                 .filter(|&f| {
-                    let spec = fresh.spec(f);
-                    changed.iter().any(|&k| spec_uses(&spec, k))
+                    let reads = fresh.spec(f).models();
+                    changed.iter().any(|k| reads.contains(k))
                 })
                 .collect()
         };
@@ -387,12 +396,7 @@ impl Prepared {
                 })?;
             }
         }
-        let groups = groups(frames, self.cg());
-        let keep: Vec<bool> = {
-            let mut keep = vec![false; total];
-            frames.iter().for_each(|&f| keep[f] = true);
-            keep
-        };
+        let groups = groups(frames);
         let cancel = AtomicBool::new(false);
         let threads = threads.max(1);
         let (job_tx, job_rx) = bounded::<Vec<usize>>(threads);
@@ -409,13 +413,13 @@ impl Prepared {
             });
             for _ in 0..threads {
                 let (job_rx, done_tx) = (job_rx.clone(), done_tx.clone());
-                let (cancel, keep) = (&cancel, &keep);
+                let cancel = &cancel;
                 s.spawn(move || {
                     for group in job_rx.iter() {
                         if cancel.load(Ordering::Relaxed) {
                             break;
                         }
-                        for done in self.compute(&group, keep) {
+                        for done in self.compute(&group) {
                             let failed = done.is_err();
                             if done_tx.send(done).is_err() || failed {
                                 cancel.store(true, Ordering::Relaxed);
@@ -480,14 +484,8 @@ impl Prepared {
         })
     }
 
-    /// True when the solver is conjugate gradient (whose warm starts chain frames).
-    fn cg(&self) -> bool {
-        matches!(self.plan.solver, SolverPlan::ConjugateGradient { .. })
-    }
-
-    /// Blends, composes, solves and exports one group of frames; frames outside `keep` were
-    /// only computed to warm-start the others.
-    fn compute(&self, group: &[usize], keep: &[bool]) -> Vec<Result<Done, PipelineError>> {
+    /// Blends, composes, solves and exports one group of frames.
+    fn compute(&self, group: &[usize]) -> Vec<Result<Done, PipelineError>> {
         let total = self.plan.sequence.frames;
         let specs: Vec<FrameSpec> = group.iter().map(|&i| self.spec(i)).collect();
         let computed = if self.plan.output.metrics {
@@ -503,7 +501,6 @@ impl Prepared {
             .iter()
             .copied()
             .zip(frames)
-            .filter(|(i, _)| keep[*i])
             .map(|(index, frame)| {
                 let stem = frame_stem(index, total);
                 let solved = SolvedFrame {
@@ -571,23 +568,14 @@ fn write_artifact(out: &Path, artifact: &Artifact) -> Result<FileEntry, Pipeline
     Ok(FileEntry::new(&artifact.path, &artifact.bytes))
 }
 
-/// The groups of frames solved together: frames with the same index divided by [`GROUP`],
-/// so a frame is solved with the same neighbours whatever the selection. With conjugate
-/// gradient (where each frame starts from the one before), a group is computed from its
-/// aligned start up to its last selected frame; with Cholesky only selected frames are
-/// computed (its results do not depend on the grouping).
-fn groups(frames: &[usize], whole: bool) -> Vec<Vec<usize>> {
+/// The groups of frames solved together: frames with the same index divided by [`GROUP`]
+/// (a frame's result does not depend on its group).
+fn groups(frames: &[usize]) -> Vec<Vec<usize>> {
     let mut out: Vec<Vec<usize>> = Vec::new();
     for &f in frames {
         match out.last_mut() {
             Some(g) if g[0] / GROUP == f / GROUP => g.push(f),
             _ => out.push(vec![f]),
-        }
-    }
-    if whole {
-        for g in &mut out {
-            let (start, end) = (g[0] - g[0] % GROUP, g[g.len() - 1] + 1);
-            *g = (start..end).collect();
         }
     }
     out
@@ -633,14 +621,10 @@ mod tests {
         let frames: Vec<usize> = (2..2 * g + 3).collect();
         let range = |a: usize, b: usize| (a..b).collect::<Vec<_>>();
         assert_eq!(
-            groups(&frames, false),
+            groups(&frames),
             vec![range(2, g), range(g, 2 * g), range(2 * g, 2 * g + 3)]
         );
-        assert_eq!(
-            groups(&frames, true),
-            vec![range(0, g), range(g, 2 * g), range(2 * g, 2 * g + 3)]
-        );
-        assert_eq!(groups(&[1, g + 2], true), vec![vec![0, 1], range(g, g + 3)]);
+        assert_eq!(groups(&[1, g + 2]), vec![vec![1], vec![g + 2]]);
     }
 
     #[test]

@@ -1,0 +1,414 @@
+//! The target gradient field of a frame and its right-hand side: what the field is made of (per
+//! model the divergence terms, per pair the transforms and assembly records), the field of any
+//! spec as terms, and the vertex-wise linear blend the translation rule follows.
+
+use std::sync::{Arc, OnceLock};
+
+use glam::{DMat3, DVec3};
+use psi_mesh::Adjacency;
+use psi_ops::{FRAMES_PER_PANEL, FaceGeometry};
+
+use crate::assembly::{PairFace, PairLane, PairPanel, Sums, cofactor_times, normal_terms};
+use crate::branches::{RotationBranch, add_turns};
+use crate::pairs::PairTable;
+use crate::{FaceTransforms, FrameSpec, Mix, Model};
+
+/// The models and the domain's geometry, and what frames read of them, computed once on first
+/// use (whichever thread asks first): per model its divergence terms, per ordered pair of models
+/// its slot of the [`PairTable`].
+#[derive(Debug)]
+pub(crate) struct Fields {
+    /// The models, in the order given; all share their faces.
+    pub(crate) models: Vec<Model>,
+    /// The domain's per-face geometry.
+    pub(crate) geometry: Arc<FaceGeometry>,
+    /// Which branch of each face's rotation the pairs follow.
+    rotation: RotationBranch,
+    /// Extra full turns: faces and their count of turns, in every pair.
+    turns: Vec<(Vec<u32>, i32)>,
+    /// Per model, the terms of [`Fields::corner_terms`].
+    pub(crate) corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
+    /// Per ordered pair of models, its transforms and assembly records.
+    pub(crate) pairs: PairTable,
+    /// The models' face graph, for consistent rotation branches.
+    face_graph: OnceLock<Adjacency>,
+}
+
+impl Fields {
+    /// The fields of `models` on the domain `geometry`, with `corners` and `pairs` holding what
+    /// is already computed.
+    pub(crate) fn new(
+        models: Vec<Model>,
+        geometry: Arc<FaceGeometry>,
+        (rotation, turns): (RotationBranch, Vec<(Vec<u32>, i32)>),
+        corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
+        pairs: PairTable,
+    ) -> Self {
+        Self {
+            models,
+            geometry,
+            rotation,
+            turns,
+            corners,
+            pairs,
+            face_graph: OnceLock::new(),
+        }
+    }
+
+    /// The faces shared by every model.
+    pub(crate) fn faces(&self) -> &[[u32; 3]] {
+        self.models[0].mesh.faces()
+    }
+
+    /// The per-face transforms from model `s` to model `t`, with the rotation branches and extra
+    /// turns of the options; `before`, the rotation field of the pair before this one in a key
+    /// sequence, is the time reference of consistent branches (used only when the pair is
+    /// computed now).
+    ///
+    /// # Panics
+    /// If `s` or `t` is not a model index.
+    pub(crate) fn pair(&self, s: usize, t: usize, before: Option<&[DVec3]>) -> &FaceTransforms {
+        self.pairs.get(s, t).transforms.get_or_init(|| {
+            if s == t {
+                return FaceTransforms::identity(self.models[s].mesh.face_count());
+            }
+            let shortest = FaceTransforms::between(&self.models[s].mesh, &self.models[t].mesh);
+            let graph = || {
+                self.face_graph
+                    .get_or_init(|| Adjacency::of_faces(self.faces()))
+            };
+            let mut pair = self.rotation.choose(graph, shortest, before);
+            if !self.turns.is_empty() {
+                let mut rotations = pair.rotations().to_vec();
+                for (set, turns) in &self.turns {
+                    add_turns(&mut rotations, set, *turns);
+                }
+                pair.set_rotations(rotations);
+            }
+            pair
+        })
+    }
+
+    /// The divergence terms of model `k`: per face `T` and corner `c`, `A_T J_T(V_k) ∇φ_c`. A
+    /// field `G_T = M_T J_T(V_k)` then has the divergence
+    /// `b_i = Σ_{T ∋ i} M_T · (A_T J_T(V_k) ∇φ_i)`, without forming `G`.
+    pub(crate) fn corner_terms(&self, k: usize) -> &[[DVec3; 3]] {
+        self.corners[k].get_or_init(|| {
+            let m = &self.models[k].mesh;
+            let g = &self.geometry;
+            m.faces()
+                .iter()
+                .enumerate()
+                .map(|(f, &tri)| {
+                    let j = g.jacobian(f, tri, m.positions()) * g.areas()[f];
+                    g.gradients()[f].map(|grad| j * grad)
+                })
+                .collect()
+        })
+    }
+
+    /// The [`PairFace`] records of pair `s → t`.
+    pub(crate) fn pair_faces(&self, s: usize, t: usize) -> &[PairFace] {
+        self.pairs.get(s, t).faces.get_or_init(|| {
+            let pair = self.pair(s, t, None);
+            let terms = self.corner_terms(s);
+            (0..pair.face_count())
+                .map(|f| PairFace::new(pair, f, &terms[f]))
+                .collect()
+        })
+    }
+
+    /// The terms of [`PairLane::normal_terms`] of pair `s → t`.
+    fn normal_terms(&self, s: usize, t: usize) -> &[[DVec3; 3]] {
+        self.pairs.get(s, t).normal_terms.get_or_init(|| {
+            let source = &self.models[s].mesh;
+            let pair = self.pair(s, t, None);
+            (0..source.face_count())
+                .map(|f| normal_terms(source.face_cross(f), pair.stretches()[f]))
+                .collect()
+        })
+    }
+
+    /// What [`PairPanel`] needs of a spec that is a two-model morph without an edit (the
+    /// normal terms only `with_normals`).
+    pub(crate) fn pair_lane<'a>(
+        &'a self,
+        spec: &'a FrameSpec,
+        with_normals: bool,
+    ) -> Option<PairLane<'a>> {
+        let Mix::Pair { source, target, h } = &spec.mix else {
+            return None;
+        };
+        if spec.edit.is_some_and(|e| e.weight != 0.0) {
+            return None;
+        }
+        Some(PairLane {
+            normal_terms: if with_normals {
+                self.normal_terms(*source, *target)
+            } else {
+                &[]
+            },
+            transforms: self.pair(*source, *target, None),
+            faces: self.pair_faces(*source, *target),
+            source_terms: self.corner_terms(*source),
+            target_terms: self.corner_terms(*target),
+            h,
+            source: &self.models[*source].mesh,
+            target: &self.models[*target].mesh,
+        })
+    }
+
+    /// Adds the right-hand sides of a panel of specs (the divergences of their target fields)
+    /// to `b`, spec `l` in lane `l`, and, when `normals` is given (one vector of one value per
+    /// face for each spec), writes their expected normals. Two-model morphs go through
+    /// [`PairPanel`] together, one lane each; any other spec is assembled on its own from
+    /// [`Fields::field_terms`].
+    pub(crate) fn assemble<B: Sums + ?Sized>(
+        &self,
+        specs: &[FrameSpec],
+        b: &mut B,
+        mut normals: Option<&mut [Vec<DVec3>]>,
+    ) {
+        let with_normals = normals.is_some();
+        let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] = std::array::from_fn(|l| {
+            specs
+                .get(l)
+                .and_then(|spec| self.pair_lane(spec, with_normals))
+        });
+        if lanes.iter().any(Option::is_some) {
+            PairPanel {
+                geometry: &self.geometry,
+                faces: self.faces(),
+                lanes,
+                b,
+                normals: normals.as_deref_mut(),
+            }
+            .dispatch();
+        }
+        for (l, spec) in specs.iter().enumerate() {
+            if lanes[l].is_none() {
+                let lane_normals = normals.as_deref_mut().map(|n| &mut n[l]);
+                self.assemble_lane(spec, l, b, lane_normals);
+            }
+        }
+    }
+
+    /// Adds the right-hand side of any spec to lane `l` of `b`, term by term, and writes its
+    /// expected normals when asked.
+    fn assemble_lane<B: Sums + ?Sized>(
+        &self,
+        spec: &FrameSpec,
+        l: usize,
+        b: &mut B,
+        normals: Option<&mut Vec<DVec3>>,
+    ) {
+        let faces = self.faces();
+        let corners: Vec<&[[DVec3; 3]]> = (0..self.models.len())
+            .map(|k| self.corner_terms(k))
+            .collect();
+        let mut field = normals.is_some().then(|| vec![DMat3::ZERO; faces.len()]);
+        self.field_terms(spec, |f, m, k| {
+            let tri = faces[f];
+            for (c, term) in corners[k][f].iter().enumerate() {
+                b.add_lane(tri[c] as usize, l, m * *term);
+            }
+            if let Some(field) = &mut field {
+                let model = self.models[k].mesh.positions();
+                field[f] += m * self.geometry.jacobian(f, tri, model);
+            }
+        });
+        if let (Some(normals), Some(field)) = (normals, field) {
+            for ((normal, g), &n) in normals.iter_mut().zip(&field).zip(self.geometry.normals()) {
+                *normal = cofactor_times(*g, n);
+            }
+        }
+    }
+
+    /// The target field of a spec, face by face, as terms: `sink(f, M, k)` adds `M · J_f(V_k)`
+    /// to face `f`'s target gradient `G_f`. A face with a transform gives one term; a face
+    /// without one (degenerate in a source model) is blended linearly, one term per model.
+    fn field_terms(&self, spec: &FrameSpec, mut sink: impl FnMut(usize, DMat3, usize)) {
+        let faces = self.faces();
+        let scaled = |w: f64| DMat3::from_diagonal(DVec3::splat(w));
+        let edit = spec
+            .edit
+            .filter(|e| e.weight != 0.0)
+            .map(|e| (self.pair(0, e.model, None), e.model, e.weight));
+        // The linear terms of an edit: + w (J_e − J_r).
+        let linear_edit = |f: usize, sink: &mut dyn FnMut(usize, DMat3, usize)| {
+            if let Some((_, e, w)) = edit {
+                sink(f, scaled(w), e);
+                sink(f, scaled(-w), 0);
+            }
+        };
+        match &spec.mix {
+            Mix::Pair { source, target, h } => {
+                let (s, t) = (*source, *target);
+                let tr = self.pair(s, t, None);
+                // With an edit the morph's transform acts after the edit, in the reference's
+                // frame: G = H_h(s→t) · H(r→s) · D_w · J(V_r).
+                let to_source = edit.map(|_| self.pair(0, s, None));
+                for f in 0..faces.len() {
+                    let hf = h.face(faces[f]);
+                    let singular = tr.is_singular(f)
+                        || to_source.is_some_and(|p| p.is_singular(f))
+                        || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+                    if singular {
+                        sink(f, scaled(1.0 - hf), s);
+                        sink(f, scaled(hf), t);
+                        linear_edit(f, &mut sink);
+                        continue;
+                    }
+                    match (edit, to_source) {
+                        (Some((d, _, w)), Some(p)) => {
+                            sink(f, tr.at(f, hf) * p.full(f) * d.at(f, w), 0);
+                        }
+                        _ => sink(f, tr.at(f, hf), s),
+                    }
+                }
+            }
+            Mix::Blend { weights } => {
+                let active: Vec<(usize, f64)> = weights
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(_, w)| *w != 0.0)
+                    .collect();
+                let pairs: Vec<(&FaceTransforms, f64)> = active
+                    .iter()
+                    .map(|&(k, w)| (self.pair(0, k, None), w))
+                    .collect();
+                for f in 0..faces.len() {
+                    let singular = pairs.iter().any(|(p, _)| p.is_singular(f))
+                        || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+                    if singular {
+                        for &(k, w) in &active {
+                            sink(f, scaled(w), k);
+                        }
+                        linear_edit(f, &mut sink);
+                        continue;
+                    }
+                    let mut omega = DVec3::ZERO;
+                    let mut stretch = DMat3::ZERO;
+                    for &(p, w) in &pairs {
+                        omega += w * p.rotations()[f];
+                        stretch += p.stretches()[f] * w;
+                    }
+                    let blended = crate::rotation::exp_rotation(omega) * stretch;
+                    match edit {
+                        Some((d, _, w)) => sink(f, blended * d.at(f, w), 0),
+                        None => sink(f, blended, 0),
+                    }
+                }
+            }
+        }
+    }
+
+    /// The vertex-wise linear blend of a spec into `out` (replacing what it holds): the linear
+    /// method's result, and the positions the translation rule and the anchors refer to.
+    pub(crate) fn linear_into(&self, spec: &FrameSpec, out: &mut Vec<DVec3>) {
+        let pos = |k: usize| self.models[k].mesh.positions();
+        out.clear();
+        match &spec.mix {
+            Mix::Pair { source, target, h } => out.extend(
+                pos(*source)
+                    .iter()
+                    .zip(pos(*target))
+                    .enumerate()
+                    .map(|(v, (a, b))| a.lerp(*b, h.vertex(v))),
+            ),
+            Mix::Blend { weights } => {
+                out.resize(pos(0).len(), DVec3::ZERO);
+                for (k, &w) in weights.iter().enumerate() {
+                    if w != 0.0 {
+                        for (a, p) in out.iter_mut().zip(pos(k)) {
+                            *a += w * *p;
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(edit) = &spec.edit {
+            for ((o, e), r) in out.iter_mut().zip(pos(edit.model)).zip(pos(0)) {
+                *o += edit.weight * (*e - *r);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Interpolator, MorphOptions, Transition};
+    use psi_mesh::{TriMesh, shapes};
+
+    fn model(name: &str, mesh: TriMesh) -> Model {
+        Model {
+            name: name.into(),
+            mesh,
+        }
+    }
+
+    #[test]
+    fn the_panel_assembly_has_the_same_bits_with_every_simd_level() {
+        use crate::simd8::{Level, run_at};
+        let bar = shapes::bar(10, 20, 0.3, 3.0, true);
+        let bent = shapes::bend_bar(&bar, 3.0, 2.0);
+        let twisted = shapes::twist_bar(&bar, 3.0, 1.5);
+        let interp = Interpolator::new(
+            vec![model("a", bar), model("b", bent), model("c", twisted)],
+            &MorphOptions::default(),
+        )
+        .unwrap();
+        let fields = &interp.fields;
+        let n = fields.models[0].mesh.vertex_count();
+        let m = fields.models[0].mesh.face_count();
+        let ramp = Transition::PerVertex((0..n).map(|v| v as f64 / n as f64).collect());
+        let mixed = [
+            FrameSpec::pair(0, 1, 0.3),
+            FrameSpec::pair(1, 2, 0.7),
+            FrameSpec {
+                mix: Mix::Pair {
+                    source: 0,
+                    target: 2,
+                    h: ramp,
+                },
+                edit: None,
+            },
+        ];
+        let shared: Vec<FrameSpec> = (0..FRAMES_PER_PANEL)
+            .map(|i| FrameSpec::pair(2, 1, 0.15 * i as f64))
+            .collect();
+        for specs in [&mixed[..], &shared[..]] {
+            let run = |level: Level| {
+                let mut b = vec![[[0.0; FRAMES_PER_PANEL]; 3]; n];
+                let mut normals = vec![vec![DVec3::ZERO; m]; specs.len()];
+                let panel = PairPanel {
+                    geometry: &fields.geometry,
+                    faces: fields.faces(),
+                    lanes: std::array::from_fn(|l| {
+                        specs.get(l).and_then(|s| fields.pair_lane(s, true))
+                    }),
+                    b: &mut b[..],
+                    normals: Some(&mut normals),
+                };
+                if !run_at(panel, level) {
+                    return None;
+                }
+                let bits = |v: f64| v.to_bits();
+                let b: Vec<_> = b.iter().map(|l| l.map(|c| c.map(bits))).collect();
+                let normals: Vec<Vec<_>> = normals
+                    .iter()
+                    .map(|n| n.iter().map(|v| v.to_array().map(bits)).collect())
+                    .collect();
+                Some((b, normals))
+            };
+            let portable = run(Level::Portable);
+            for level in [Level::Avx2, Level::Avx512] {
+                if let Some(result) = run(level) {
+                    assert!(result == *portable.as_ref().unwrap(), "{level:?}");
+                }
+            }
+        }
+    }
+}
