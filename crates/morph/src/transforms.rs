@@ -4,6 +4,7 @@ use glam::{DMat3, DQuat, DVec3};
 use psi_mesh::TriMesh;
 
 use crate::rotation::{exp_rotation, log_rotation, polar};
+use crate::simd8::sin_cos_one;
 
 /// The frame of a face: edges `v2 − v1`, `v3 − v1` and the unit normal, as columns.
 fn face_frame(mesh: &TriMesh, f: usize) -> DMat3 {
@@ -15,8 +16,8 @@ fn face_frame(mesh: &TriMesh, f: usize) -> DMat3 {
 /// The transforms taking every face of model `a` to the same face of model `b`.
 ///
 /// For face `T`, `H_T = F_b F_a⁻¹` with `F = [v2 − v1, v3 − v1, n]`, decomposed as `H = R S`
-/// ([`crate::rotation::polar`]); `R` is stored as a rotation vector `ω` (`|ω| ≤ π`, see
-/// [`crate::rotation::log_rotation`]). `H` maps `a`'s face edges to `b`'s and `a`'s normal to
+/// ([`crate::rotation::polar`]); `R` is stored as a rotation vector `ω` (`|ω| ≤ π`, computed
+/// through the unit quaternion, accurate for every angle). `H` maps `a`'s face edges to `b`'s and `a`'s normal to
 /// `b`'s, so `H J_T(V_a) = J_T(V_b)` on any domain mesh: that is what makes the end points of the
 /// interpolation exact.
 ///
@@ -80,7 +81,7 @@ impl FaceTransforms {
     }
 
     /// The identity transforms of a model to itself.
-    pub fn identity(face_count: usize) -> Self {
+    pub(crate) fn identity(face_count: usize) -> Self {
         Self {
             rotations: vec![DVec3::ZERO; face_count],
             axes: vec![[0.0; 4]; face_count],
@@ -104,7 +105,7 @@ impl FaceTransforms {
     ///
     /// # Panics
     /// If the count differs from the face count.
-    pub fn set_rotations(&mut self, rotations: Vec<DVec3>) {
+    pub(crate) fn set_rotations(&mut self, rotations: Vec<DVec3>) {
         assert_eq!(
             rotations.len(),
             self.rotations.len(),
@@ -135,12 +136,12 @@ impl FaceTransforms {
     /// This runs once per face and frame, so it is written for speed: the rotation comes from
     /// the unit quaternion `(sin(hθ/2) â, cos(hθ/2))` with the axis `â` and the half angle `θ/2`
     /// stored per face, and the stretch is built from its non-zero terms only (the same values as
-    /// `(1 − h) I + h S`). At 25k vertices (50k faces) this took a
-    /// frame's loop over all faces from 1.47 to 0.85 ms (best of 11).
+    /// `(1 − h) I + h S`). The sine and cosine are those of the panel assembly
+    /// ([`crate::simd8::sin_cos`]), so a face turns by the same rotation in either.
     #[inline]
     pub fn at(&self, f: usize, h: f64) -> DMat3 {
         let [x, y, z, half] = self.axes[f];
-        let (sin, cos) = sin_cos(h * half);
+        let (sin, cos) = sin_cos_one(h * half);
         let rotation = DMat3::from_quat(DQuat::from_xyzw(x * sin, y * sin, z * sin, cos));
         let s = &self.stretches[f];
         let k = 1.0 - h;
@@ -161,13 +162,6 @@ impl FaceTransforms {
     pub fn full(&self, f: usize) -> DMat3 {
         exp_rotation(self.rotations[f]) * self.stretches[f]
     }
-}
-
-/// `(sin x, cos x)` from the `libm` crate (a pure-Rust port of musl's libm): the same bits on
-/// every machine, unlike the platform's C library.
-#[inline]
-fn sin_cos(x: f64) -> (f64, f64) {
-    libm::sincos(x)
 }
 
 /// The unit axis and half angle `[â, θ/2]` of every rotation vector `ω = θ â` (zero for `ω = 0`).
@@ -216,7 +210,7 @@ mod tests {
 
     #[test]
     fn no_rotation_at_h_zero_is_exactly_the_identity() {
-        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+        assert_eq!(sin_cos_one(0.0), (0.0, 1.0));
         let a = shapes::icosphere(1);
         let r = exp_rotation(DVec3::new(0.3, -2.0, 1.0));
         let b = a
