@@ -60,12 +60,12 @@ impl Components {
     }
 
     /// Number of vertices that no face uses.
-    pub fn isolated_count(&self) -> usize {
+    pub(crate) fn isolated_count(&self) -> usize {
         self.referenced.iter().filter(|r| !**r).count()
     }
 
     /// Number of components that contain at least one face.
-    pub fn face_component_count(&self) -> usize {
+    pub(crate) fn face_component_count(&self) -> usize {
         self.count - self.isolated_count()
     }
 

@@ -22,7 +22,10 @@ impl Adjacency {
     ///
     /// # Panics
     /// If a pair names a node `≥ node_count`.
-    pub fn from_pairs(node_count: usize, pairs: impl IntoIterator<Item = (u32, u32)>) -> Self {
+    pub(crate) fn from_pairs(
+        node_count: usize,
+        pairs: impl IntoIterator<Item = (u32, u32)>,
+    ) -> Self {
         let pairs: Vec<(u32, u32)> = pairs.into_iter().filter(|(a, b)| a != b).collect();
         let mut degree = vec![0usize; node_count];
         for &(a, b) in &pairs {
@@ -77,8 +80,7 @@ impl Adjacency {
         Self::from_pairs(vertex_count, edges)
     }
 
-    /// The faces joined across manifold edges (edges with exactly two faces,
-    /// [`EdgeTopology::face_adjacency`]).
+    /// The faces joined across manifold edges (edges with exactly two faces).
     pub fn of_faces(faces: &[[u32; 3]]) -> Self {
         Self::from_pairs(faces.len(), EdgeTopology::new(faces).face_adjacency())
     }

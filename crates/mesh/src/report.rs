@@ -7,7 +7,7 @@ use crate::{Components, EdgeTopology, TriMesh};
 
 /// A face whose area is at most this fraction of the squared bounding-box diagonal counts as
 /// degenerate: it spans no usable plane and is left out of the Poisson energy.
-pub const DEGENERATE_AREA_RATIO: f64 = 1e-14;
+pub(crate) const DEGENERATE_AREA_RATIO: f64 = 1e-14;
 
 /// How many offending elements a report lists by index before it only counts them.
 const LISTED: usize = 8;
@@ -30,7 +30,7 @@ pub struct ValidationReport {
     pub boundary_loops: usize,
     /// Edges with three or more faces, as vertex pairs.
     pub non_manifold_edges: Vec<[u32; 2]>,
-    /// Faces with (near-)zero area, see [`DEGENERATE_AREA_RATIO`].
+    /// Faces with (near-)zero area, see [`TriMesh::degenerate_faces`].
     pub degenerate_faces: Vec<u32>,
     /// Faces that use the same three vertices as an earlier face: `(earlier, later)`.
     pub duplicate_faces: Vec<(u32, u32)>,
@@ -60,8 +60,8 @@ impl ValidationReport {
 }
 
 impl TriMesh {
-    /// Faces whose area is at most [`DEGENERATE_AREA_RATIO`] times the squared bounding-box
-    /// diagonal, in increasing order.
+    /// Faces whose area is at most `1e-14` times the squared bounding-box diagonal (they span
+    /// no usable plane), in increasing order.
     pub fn degenerate_faces(&self) -> Vec<u32> {
         let limit = DEGENERATE_AREA_RATIO * self.bbox_diagonal().powi(2);
         (0..self.face_count())

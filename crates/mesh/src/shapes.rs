@@ -179,7 +179,7 @@ pub fn grid(nx: u32, ny: u32) -> TriMesh {
 /// The new vertices follow the old ones, numbered by first appearance of their edge when the
 /// faces are walked in order; the numbering depends on the faces only, so subdividing
 /// corresponding models gives corresponding models.
-pub fn subdivide(mesh: &TriMesh) -> TriMesh {
+pub(crate) fn subdivide(mesh: &TriMesh) -> TriMesh {
     let mut positions = mesh.positions().to_vec();
     let mut midpoint: HashMap<[u32; 2], u32> = HashMap::with_capacity(mesh.face_count() * 3 / 2);
     let mut faces = Vec::with_capacity(mesh.face_count() * 4);

@@ -49,7 +49,7 @@ impl EdgeTopology {
     }
 
     /// Edges with three or more incident faces.
-    pub fn non_manifold_edges(&self) -> impl Iterator<Item = &TopoEdge> {
+    pub(crate) fn non_manifold_edges(&self) -> impl Iterator<Item = &TopoEdge> {
         self.edges.iter().filter(|e| e.faces.len() > 2)
     }
 
@@ -57,7 +57,7 @@ impl EdgeTopology {
     ///
     /// Counted as connected components of the graph of boundary edges, which is the number of
     /// holes for a manifold boundary (where boundary loops touch at a vertex they count as one).
-    pub fn boundary_loop_count(&self) -> usize {
+    pub(crate) fn boundary_loop_count(&self) -> usize {
         let boundary: Vec<[u32; 2]> = self.boundary_edges().map(|e| e.vertices).collect();
         let mut index: HashMap<u32, u32> = HashMap::new();
         for e in &boundary {
@@ -88,7 +88,7 @@ impl EdgeTopology {
 
     /// Pairs of faces that share an edge, each pair `(f, g)` with `f < g`, for every edge with
     /// exactly two faces. This is the dual graph used to propagate per-face quantities.
-    pub fn face_adjacency(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+    pub(crate) fn face_adjacency(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
         self.edges
             .iter()
             .filter(|e| e.faces.len() == 2)

@@ -21,10 +21,13 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use psi_mesh::{Adjacency, TriMesh};
-use psi_morph::branches::{
-    LARGE_TURN, RotationBranch, TearCheck, TearMeasure, consistent_rotations,
-};
+use psi_morph::branches::{LARGE_TURN, RotationBranch, consistent_rotations};
 use psi_morph::{FaceTransforms, Frame, FrameSpec, Interpolator, Model, MorphOptions};
+use tear::{TearCheck, TearMeasure};
+
+/// The tear detector of the tests.
+#[path = "../tests/tear/mod.rs"]
+mod tear;
 
 const TIMES: [f64; 9] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9];
 

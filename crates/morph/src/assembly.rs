@@ -113,9 +113,9 @@ impl<B: Sums + ?Sized> WithSimd8 for PairPanel<'_, B> {
         } = self;
         let panel = Panel::new(simd, &lanes);
         // When every face has a transform, faces go four at a time: their values do not depend on
-        // each other, so the four chains of sine, cosine and rotation overlap (a quarter less time
-        // than face by face, at 25k vertices); the sums are still added in face order. (Four
-        // explicit calls: `array::from_fn` would leave them out of line.)
+        // each other, so the four chains of sine, cosine and rotation overlap; the sums are still
+        // added in face order. (Four explicit calls: `array::from_fn` would leave them out of
+        // line.)
         let mut done = 0;
         if !panel.singular {
             for (k, quad) in faces.chunks_exact(4).enumerate() {
@@ -492,8 +492,8 @@ impl<S: Simd8> FaceValues<S> {
     }
 }
 
-/// `c + h d`. (Written out: as a closure or with `<[T; 3]>::map` the compiler left it out of
-/// line, compiled without FMA, which made the assembly ten times slower.)
+/// `c + h d`. (Written out: as a closure or with `<[T; 3]>::map` the compiler leaves it out of
+/// line, compiled without FMA.)
 #[inline(always)]
 fn blend<S: Simd8>(simd: S, h: S::V, c: [S::V; 3], d: [S::V; 3]) -> [S::V; 3] {
     [

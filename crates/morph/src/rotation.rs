@@ -89,7 +89,7 @@ fn svd_rotation(h: DMat3) -> DMat3 {
 /// with `w ≥ 0`, and `ω = 2 atan2(|v|, w) · v / |v|`, which stays accurate for tiny angles.
 /// At exactly π the direction of the axis is a free choice (both ways round are the same
 /// rotation): that ambiguity is the known weak spot of the representation.
-pub fn log_rotation(r: DMat3) -> DVec3 {
+pub(crate) fn log_rotation(r: DMat3) -> DVec3 {
     let mut q = DQuat::from_mat3(&r).normalize();
     if q.w < 0.0 {
         q = -q;

@@ -8,11 +8,13 @@ use std::path::PathBuf;
 use glam::DVec3;
 use psi_mesh::{Adjacency, TriMesh, shapes};
 use psi_morph::branches::{
-    DIHEDRAL_LIMIT, EDGE_RATIO_LIMIT, LARGE_TURN, RotationBranch, TearCheck, TearMeasure,
-    add_turns, consistent_rotations, large_turns,
+    LARGE_TURN, RotationBranch, add_turns, consistent_rotations, large_turns,
 };
 use psi_morph::rotation::exp_rotation;
 use psi_morph::{FaceTransforms, FrameSpec, Interpolator, Model, MorphOptions};
+use tear::{DIHEDRAL_LIMIT, EDGE_RATIO_LIMIT, TearCheck, TearMeasure};
+
+mod tear;
 
 const LENGTH: f64 = 4.0;
 

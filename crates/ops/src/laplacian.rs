@@ -15,7 +15,7 @@ use crate::FaceGeometry;
 /// field. Inactive (degenerate) faces contribute nothing; a vertex without an active face has an
 /// empty row and column. Entries are stored for every pair of vertices sharing an active face,
 /// diagonal included, with duplicates summed.
-pub fn cotan_laplacian(
+pub(crate) fn cotan_laplacian(
     geometry: &FaceGeometry,
     faces: &[[u32; 3]],
     vertex_count: usize,

@@ -4,19 +4,28 @@
 //! `G_T` per face. This crate has the operators that turn such a field into vertex positions on a
 //! fixed *domain mesh*:
 //!
-//! - [`FaceGeometry`]: per-face areas, unit normals and hat-function gradients of the domain;
-//!   [`FaceGeometry::jacobian`] of an embedding, [`FaceGeometry::divergence`] of a field.
-//! - [`cotan_laplacian`]: the cotangent Laplacian, positive semi-definite, equal to
+//! - [`FaceGeometry`] (`geometry.rs`): per-face areas, unit normals and hat-function gradients
+//!   of the domain; [`FaceGeometry::jacobian`] of an embedding, [`FaceGeometry::divergence`] of
+//!   a field.
+//! - `laplacian.rs`: the cotangent Laplacian, positive semi-definite, equal to
 //!   divergence ∘ gradient.
-//! - [`PoissonSolver`]: assembles and factors the Laplacian once (faer's supernodal Cholesky
-//!   with AMD ordering, or conjugate gradient for very large meshes), holding anchors and one pin
-//!   per connected component fixed; then solves any number of right-hand sides, from many
-//!   threads at once.
+//! - [`PoissonSolver`] (`solver/`): assembles and factors the Laplacian once, holding anchors
+//!   and one pin per connected component fixed; then solves any number of right-hand sides,
+//!   from many threads at once, [`FRAMES_PER_PANEL`] side by side ([`Lanes`]). Its modules:
+//!   `mod.rs` the solver and its vertex roles; `layout.rs` the layouts of a call's frames and
+//!   the row-major panels; `cholesky.rs` the default backend (frames gathered into panels,
+//!   swept through the factor, scattered, their residuals measured); `factor.rs` faer's
+//!   supernodal Cholesky factor with AMD ordering, whose symbolic part a moved domain of the
+//!   same pattern reuses ([`PoissonSolver::refactor`]); `sweep.rs` the two triangular sweeps in
+//!   explicit SIMD; `cg.rs` Jacobi-preconditioned conjugate gradient for meshes whose factor
+//!   would not fit. [`PoissonSolver::kind`] says which it is.
+//! - [`ScratchPool`] (`scratch.rs`): buffers kept between calls.
 //!
 //! The least-squares problem is `argmin_X Σ_T A_T ‖J_T(X) − G_T‖²_F`; its normal equations are
 //! `L X = B` with `B` the divergence of `G`. Both sides are built from the same gradients, so
 //! when `G` is the Jacobian field of some embedding, the solve reproduces that embedding to
-//! solver precision (up to translation per component).
+//! solver precision (up to translation per component). A frame's solution depends on its own
+//! right-hand side and starting values only, bit for bit, with either backend.
 //!
 //! Degenerate faces of the domain (see [`psi_mesh::TriMesh::degenerate_faces`]) are left out of
 //! every operator; the caller warns about them ([`FaceGeometry::inactive_faces`]).
@@ -29,6 +38,6 @@ mod scratch;
 mod solver;
 
 pub use geometry::FaceGeometry;
-pub use laplacian::cotan_laplacian;
+use laplacian::cotan_laplacian;
 pub use scratch::ScratchPool;
 pub use solver::{FRAMES_PER_PANEL, Lanes, PoissonSolver, SolveError, SolveStats, SolverKind};

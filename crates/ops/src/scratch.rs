@@ -7,8 +7,7 @@ use std::sync::{Mutex, PoisonError};
 ///
 /// A frame's solve needs buffers of several megabytes (a 24-column panel of a 25k-vertex mesh
 /// is 4.8 MB). Freshly allocated, every such buffer is freshly mapped memory, and its first
-/// touch costs a page fault per 4 KiB page: at 25k vertices that was about a tenth of a
-/// frame's time. A pool hands back the buffers of earlier calls instead; with several threads
+/// touch costs a page fault per 4 KiB page. A pool hands back the buffers of earlier calls instead; with several threads
 /// it holds at most one buffer of a kind per thread that was working at the same time, and it
 /// frees them when it is dropped with its owner.
 #[derive(Default)]

@@ -6,6 +6,10 @@ use std::path::{Path, PathBuf};
 use psi_mesh::{DVec3, TriMesh, shapes};
 use psi_pipeline::{Silent, prepare};
 
+/// The tear detector of psi-morph's tests.
+#[path = "../../morph/tests/tear/mod.rs"]
+mod tear;
+
 /// Writes the meshes of a folder: a capped bar, the bar bent by 150°, and the bar twisted.
 fn meshes(dir: &Path) -> (TriMesh, TriMesh, TriMesh) {
     let bar = shapes::bar(12, 30, 0.25, 4.0, true);
@@ -204,7 +208,7 @@ fn twisted_pair(dir: &Path, angle: f64) -> (TriMesh, TriMesh) {
 fn consistent_rotations_do_not_tear_a_190_degree_twist() {
     let dir = tempfile::tempdir().unwrap();
     let (bar, twisted) = twisted_pair(dir.path(), 190f64.to_radians());
-    let check = psi_morph::branches::TearCheck::new(&bar, &twisted);
+    let check = tear::TearCheck::new(&bar, &twisted);
     let body =
         "[sequence]\nframes = 5\nkeys = [\"bar\", \"twisted\"]\n[method]\nrotation = \"ROT\"\n";
     let tears = |rotation: &str| -> usize {

@@ -285,16 +285,6 @@ impl PoissonSolver {
         self.role[v] != Role::Unused
     }
 
-    /// True when vertex `v` is an unknown of the solve (neither fixed nor unused).
-    pub fn is_free(&self, v: usize) -> bool {
-        matches!(self.role[v], Role::Free(_))
-    }
-
-    /// Number of unknowns of the reduced system.
-    pub fn unknowns(&self) -> usize {
-        self.free.len()
-    }
-
     /// How this solver solves: the kind it was built with.
     pub fn kind(&self) -> SolverKind {
         match &self.backend {
