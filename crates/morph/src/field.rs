@@ -187,14 +187,22 @@ impl Fields {
         }
         for (l, spec) in specs.iter().enumerate() {
             if lanes[l].is_none() {
-                let lane_normals = normals.as_deref_mut().map(|n| &mut n[l]);
-                self.assemble_lane(spec, l, b, lane_normals);
+                let normals = normals.as_deref_mut().map(|n| &mut n[l]);
+                pulp::Arch::new().dispatch(Lane {
+                    fields: self,
+                    spec,
+                    l,
+                    b: &mut *b,
+                    normals,
+                });
             }
         }
     }
 
     /// Adds the right-hand side of any spec to lane `l` of `b`, term by term, and writes its
-    /// expected normals when asked.
+    /// expected normals when asked. Run through [`Lane`], so that the transforms' sines and
+    /// cosines are compiled for the CPU.
+    #[inline(always)]
     fn assemble_lane<B: Sums + ?Sized>(
         &self,
         spec: &FrameSpec,
@@ -227,6 +235,7 @@ impl Fields {
     /// The target field of a spec, face by face, as terms: `sink(f, M, k)` adds `M · J_f(V_k)`
     /// to face `f`'s target gradient `G_f`. A face with a transform gives one term; a face
     /// without one (degenerate in a source model) is blended linearly, one term per model.
+    #[inline(always)]
     fn field_terms(&self, spec: &FrameSpec, mut sink: impl FnMut(usize, DMat3, usize)) {
         let faces = self.faces();
         let scaled = |w: f64| DMat3::from_diagonal(DVec3::splat(w));
@@ -333,6 +342,33 @@ impl Fields {
                 *o += edit.weight * (*e - *r);
             }
         }
+    }
+}
+
+/// [`Fields::assemble_lane`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
+/// for the CPU's SIMD level, into which it, the field terms and [`FaceTransforms::at`] are
+/// inlined.
+struct Lane<'a, B: Sums + ?Sized> {
+    fields: &'a Fields,
+    spec: &'a FrameSpec,
+    l: usize,
+    b: &'a mut B,
+    normals: Option<&'a mut Vec<DVec3>>,
+}
+
+impl<B: Sums + ?Sized> pulp::WithSimd for Lane<'_, B> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let Self {
+            fields,
+            spec,
+            l,
+            b,
+            normals,
+        } = self;
+        fields.assemble_lane(spec, l, b, normals);
     }
 }
 

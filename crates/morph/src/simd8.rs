@@ -429,25 +429,6 @@ pub(crate) fn sin_cos<S: Simd8>(simd: S, x: S::V) -> (S::V, S::V) {
     (simd.load(s), simd.load(c))
 }
 
-/// `(sin x, cos x)` of one value: [`sin_cos`] on [`FirstLane`] (the same bits as any lane of
-/// the panel assembly), compiled with FMA where the CPU has it.
-#[inline]
-pub(crate) fn sin_cos_one(x: f64) -> (f64, f64) {
-    /// [`sin_cos`] of one value as a [`pulp::WithSimd`], so that it is compiled for the CPU.
-    struct One(f64);
-
-    impl pulp::WithSimd for One {
-        type Output = (f64, f64);
-
-        #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, _: S) -> (f64, f64) {
-            sin_cos(FirstLane, self.0)
-        }
-    }
-
-    pulp::Arch::new().dispatch(One(x))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -456,17 +437,12 @@ mod tests {
     fn sin_cos_everywhere(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
         let (s, c) = sin_cos(Portable, x);
         for (l, &x) in x.iter().enumerate() {
-            let (s1, c1) = sin_cos_one(x);
+            let (s1, c1) = sin_cos(FirstLane, x);
             assert_eq!(
                 (s1.to_bits(), c1.to_bits()),
                 (s[l].to_bits(), c[l].to_bits())
             );
         }
-        let (s0, c0) = sin_cos(FirstLane, x[0]);
-        assert_eq!(
-            (s0.to_bits(), c0.to_bits()),
-            (s[0].to_bits(), c[0].to_bits())
-        );
         let bits = |a: [f64; LANES]| a.map(f64::to_bits);
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {

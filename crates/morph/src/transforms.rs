@@ -4,7 +4,7 @@ use glam::{DMat3, DQuat, DVec3};
 use psi_mesh::TriMesh;
 
 use crate::rotation::{exp_rotation, log_rotation, polar};
-use crate::simd8::sin_cos_one;
+use crate::simd8::{FirstLane, sin_cos};
 
 /// The frame of a face: edges `v2 − v1`, `v3 − v1` and the unit normal, as columns.
 fn face_frame(mesh: &TriMesh, f: usize) -> DMat3 {
@@ -137,11 +137,12 @@ impl FaceTransforms {
     /// the unit quaternion `(sin(hθ/2) â, cos(hθ/2))` with the axis `â` and the half angle `θ/2`
     /// stored per face, and the stretch is built from its non-zero terms only (the same values as
     /// `(1 − h) I + h S`). The sine and cosine are those of the panel assembly
-    /// ([`crate::simd8::sin_cos`]), so a face turns by the same rotation in either.
-    #[inline]
+    /// ([`crate::simd8::sin_cos`]), so a face turns by the same rotation in either; inlined, so
+    /// that within the interpolator's SIMD dispatch its fused multiply-adds are instructions.
+    #[inline(always)]
     pub fn at(&self, f: usize, h: f64) -> DMat3 {
         let [x, y, z, half] = self.axes[f];
-        let (sin, cos) = sin_cos_one(h * half);
+        let (sin, cos) = sin_cos(FirstLane, h * half);
         let rotation = DMat3::from_quat(DQuat::from_xyzw(x * sin, y * sin, z * sin, cos));
         let s = &self.stretches[f];
         let k = 1.0 - h;
@@ -210,7 +211,7 @@ mod tests {
 
     #[test]
     fn no_rotation_at_h_zero_is_exactly_the_identity() {
-        assert_eq!(sin_cos_one(0.0), (0.0, 1.0));
+        assert_eq!(sin_cos(FirstLane, 0.0), (0.0, 1.0));
         let a = shapes::icosphere(1);
         let r = exp_rotation(DVec3::new(0.3, -2.0, 1.0));
         let b = a
