@@ -451,12 +451,77 @@ fn list(items: &[u32]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::assembly::PairPanel;
+    use crate::{Mix, Transition};
     use psi_mesh::shapes;
 
     fn model(name: &str, mesh: TriMesh) -> Model {
         Model {
             name: name.into(),
             mesh,
+        }
+    }
+
+    #[test]
+    fn the_panel_assembly_has_the_same_bits_with_every_simd_level() {
+        use crate::simd8::{Level, run_at};
+        let bar = shapes::bar(10, 20, 0.3, 3.0, true);
+        let bent = shapes::bend_bar(&bar, 3.0, 2.0);
+        let twisted = shapes::twist_bar(&bar, 3.0, 1.5);
+        let interp = Interpolator::new(
+            vec![model("a", bar), model("b", bent), model("c", twisted)],
+            &MorphOptions::default(),
+        )
+        .unwrap();
+        let fields = &interp.fields;
+        let n = fields.models[0].mesh.vertex_count();
+        let m = fields.models[0].mesh.face_count();
+        let ramp = Transition::PerVertex((0..n).map(|v| v as f64 / n as f64).collect());
+        let mixed = [
+            FrameSpec::pair(0, 1, 0.3),
+            FrameSpec::pair(1, 2, 0.7),
+            FrameSpec {
+                mix: Mix::Pair {
+                    source: 0,
+                    target: 2,
+                    h: ramp,
+                },
+                edit: None,
+            },
+        ];
+        let shared: Vec<FrameSpec> = (0..FRAMES_PER_PANEL)
+            .map(|i| FrameSpec::pair(2, 1, 0.15 * i as f64))
+            .collect();
+        for specs in [&mixed[..], &shared[..]] {
+            let run = |level: Level| {
+                let mut b = vec![[[0.0; FRAMES_PER_PANEL]; 3]; n];
+                let mut normals = vec![vec![DVec3::ZERO; m]; specs.len()];
+                let panel = PairPanel {
+                    geometry: &fields.geometry,
+                    faces: fields.faces(),
+                    lanes: std::array::from_fn(|l| {
+                        specs.get(l).and_then(|s| fields.pair_lane(s, true))
+                    }),
+                    b: &mut b[..],
+                    normals: Some(&mut normals),
+                };
+                if !run_at(panel, level) {
+                    return None;
+                }
+                let bits = |v: f64| v.to_bits();
+                let b: Vec<_> = b.iter().map(|l| l.map(|c| c.map(bits))).collect();
+                let normals: Vec<Vec<_>> = normals
+                    .iter()
+                    .map(|n| n.iter().map(|v| v.to_array().map(bits)).collect())
+                    .collect();
+                Some((b, normals))
+            };
+            let portable = run(Level::Portable);
+            for level in [Level::Avx2, Level::Avx512] {
+                if let Some(result) = run(level) {
+                    assert!(result == *portable.as_ref().unwrap(), "{level:?}");
+                }
+            }
         }
     }
 

@@ -4,6 +4,7 @@
 use glam::DVec3;
 use psi_ops::{FRAMES_PER_PANEL, Lanes, PoissonSolver, ScratchPool, SolveStats};
 
+use crate::assembly::Sums;
 use crate::field::Fields;
 use crate::translation::Barycenters;
 use crate::{FrameSpec, MorphError};
@@ -60,6 +61,27 @@ impl Panel<'_> {
             .collect()
     }
 
+    /// The right-hand sides of `specs` in a buffer of `n` entries (starting from `zero`), and
+    /// their expected normals when asked.
+    #[inline(always)]
+    fn right_hand_sides<T: Copy + Send + 'static>(
+        self,
+        specs: &[FrameSpec],
+        n: usize,
+        zero: T,
+        keep_normals: bool,
+    ) -> (Vec<T>, Vec<Vec<DVec3>>)
+    where
+        [T]: Sums,
+    {
+        let mut b: Vec<T> = self.scratch.take();
+        b.resize(n, zero);
+        let mut normals = self.normals(specs.len(), keep_normals);
+        let asked = keep_normals.then_some(&mut normals[..]);
+        self.fields.assemble(specs, &mut b[..], asked);
+        (b, normals)
+    }
+
     /// One frame, assembled and solved in one vector per vertex and translated.
     fn solve_alone(
         self,
@@ -67,18 +89,9 @@ impl Panel<'_> {
         linear: &[DVec3],
         keep_normals: bool,
     ) -> Result<Solved, MorphError> {
-        let Self {
-            fields,
-            solver,
-            barycenters,
-            scratch,
-        } = self;
-        let n = linear.len();
-        let mut b: Vec<DVec3> = scratch.take();
-        b.resize(n, DVec3::ZERO);
-        let mut normals = self.normals(1, keep_normals);
-        let asked = keep_normals.then_some(&mut normals[..]);
-        fields.assemble(std::slice::from_ref(spec), &mut b[..], asked);
+        let (solver, barycenters, scratch) = (self.solver, self.barycenters, self.scratch);
+        let specs = std::slice::from_ref(spec);
+        let (b, normals) = self.right_hand_sides(specs, linear.len(), DVec3::ZERO, keep_normals);
         let mut x: Vec<DVec3> = scratch.take();
         x.extend_from_slice(linear);
         let mut x = [x];
@@ -110,19 +123,10 @@ impl Panel<'_> {
         linear: &[Vec<DVec3>],
         keep_normals: bool,
     ) -> Result<Solved, MorphError> {
-        let Self {
-            fields,
-            solver,
-            barycenters,
-            scratch,
-        } = self;
-        let n = linear[0].len();
-        let frames = specs.len();
-        let mut b: Vec<Lanes> = scratch.take();
-        b.resize(n, [[0.0; FRAMES_PER_PANEL]; 3]);
-        let mut normals = self.normals(frames, keep_normals);
-        let asked = keep_normals.then_some(&mut normals[..]);
-        fields.assemble(specs, &mut b[..], asked);
+        let (solver, barycenters, scratch) = (self.solver, self.barycenters, self.scratch);
+        let (n, frames) = (linear[0].len(), specs.len());
+        let zero = [[0.0; FRAMES_PER_PANEL]; 3];
+        let (b, normals) = self.right_hand_sides::<Lanes>(specs, n, zero, keep_normals);
         // The solve starts from the linear blends, which the fixed and unused vertices keep.
         let mut sums = barycenters.sums();
         let mut x: Vec<Lanes> = scratch.take();

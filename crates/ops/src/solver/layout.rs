@@ -131,32 +131,25 @@ pub(super) struct Row<const W: usize>([f64; W]);
 #[repr(C, align(64))]
 pub(super) struct LineRow<const W: usize>([f64; W]);
 
-impl<const W: usize> PanelRow<W> for Row<W> {
-    #[inline(always)]
-    fn new(values: [f64; W]) -> Self {
-        Self(values)
-    }
-    #[inline(always)]
-    fn values(&self) -> &[f64; W] {
-        &self.0
-    }
-    #[inline(always)]
-    fn values_mut(&mut self) -> &mut [f64; W] {
-        &mut self.0
-    }
+/// [`PanelRow`] for a row type holding its values as its one field.
+macro_rules! panel_row {
+    ($row:ident) => {
+        impl<const W: usize> PanelRow<W> for $row<W> {
+            #[inline(always)]
+            fn new(values: [f64; W]) -> Self {
+                Self(values)
+            }
+            #[inline(always)]
+            fn values(&self) -> &[f64; W] {
+                &self.0
+            }
+            #[inline(always)]
+            fn values_mut(&mut self) -> &mut [f64; W] {
+                &mut self.0
+            }
+        }
+    };
 }
 
-impl<const W: usize> PanelRow<W> for LineRow<W> {
-    #[inline(always)]
-    fn new(values: [f64; W]) -> Self {
-        Self(values)
-    }
-    #[inline(always)]
-    fn values(&self) -> &[f64; W] {
-        &self.0
-    }
-    #[inline(always)]
-    fn values_mut(&mut self) -> &mut [f64; W] {
-        &mut self.0
-    }
-}
+panel_row!(Row);
+panel_row!(LineRow);

@@ -22,6 +22,18 @@ impl Block<'_> {
         (self.end - self.start) + self.pattern.len()
     }
 
+    /// The block's values, leading dimension, pattern, end and reciprocal diagonal.
+    #[inline(always)]
+    fn parts(&self) -> (&[f64], usize, &[usize], usize, &[f64]) {
+        (
+            self.values,
+            self.ld(),
+            self.pattern,
+            self.end,
+            self.inv_diag,
+        )
+    }
+
     /// The panel's rows of the supernode, and the rows past it.
     fn split<'z, R>(&self, z: &'z mut [R]) -> (&'z mut [R], &'z mut [R]) {
         let (head, tail) = z.split_at_mut(self.end);
@@ -174,13 +186,8 @@ fn forward_columns<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>
     x: &mut [R],
     tail: &mut [R],
 ) {
-    let (ld, end, w) = (block.ld(), block.end, x.len());
-    let Block {
-        values: block,
-        pattern,
-        inv_diag,
-        ..
-    } = *block;
+    let (block, ld, pattern, end, inv_diag) = block.parts();
+    let w = x.len();
     let lanes = W / S::F64_LANES;
     let (done, later) = x.split_at_mut(j0 + T);
     let tile = &mut done[j0..];
@@ -298,13 +305,8 @@ fn backward_tile<S: pulp::Simd, const W: usize, const T: usize, R: PanelRow<W>>(
     x: &mut [R],
     tail: &[R],
 ) {
-    let (ld, end, w) = (block.ld(), block.end, x.len());
-    let Block {
-        values: block,
-        pattern,
-        inv_diag,
-        ..
-    } = *block;
+    let (block, ld, pattern, end, inv_diag) = block.parts();
+    let w = x.len();
     let mut acc = [[simd.splat_f64s(0.0); W]; T];
     // The tile's columns below the supernode's rows, and within them: slices whose lengths the
     // loops are checked against once, not per entry.
