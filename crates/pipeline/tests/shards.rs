@@ -67,6 +67,9 @@ fn shards_write_the_bytes_of_the_whole_run_with_either_solver() {
                 .unwrap();
             sharded.extend(frames(dir.path()));
         }
-        assert!(sharded == expected, "{solver}: the shards differ from the whole run");
+        assert!(
+            sharded == expected,
+            "{solver}: the shards differ from the whole run"
+        );
     }
 }
