@@ -131,9 +131,10 @@ fn models(given: Vec<Given>, faces: Option<Vec<[u32; 3]>>) -> PyResult<Vec<Model
         return Err(morph(MorphError::NoModels));
     };
     let n = first.positions.len();
-    for g in &given[1..] {
+    for (index, g) in given.iter().enumerate().skip(1) {
         if g.positions.len() != n {
             return Err(morph(MorphError::Mismatch {
+                index,
                 model: g.name.clone(),
                 reference: first.name.clone(),
                 mismatch: Mismatch::VertexCount {
