@@ -90,6 +90,7 @@
 
 mod atomic;
 mod attributes;
+mod encode;
 mod error;
 mod image_io;
 mod obj;
@@ -101,6 +102,7 @@ pub use atomic::{write_atomic, write_atomic_bytes};
 pub use attributes::{
     Attributes, Column, NormalCorners, ObjStatement, Property, ScalarType, TexCoords,
 };
+pub use encode::{Encoded, MeshEncoder};
 pub use error::{ErrorKind, IoError, Location};
 pub use image_io::{
     ExrImage, RgbaFrame, encode_exr_rgbaz, encode_gif, encode_png_rgba8, read_exr_channels,
@@ -360,50 +362,6 @@ pub fn read_mesh_from_bytes(
     })
 }
 
-/// Checks a writer's arguments; returns recomputed normals when the attributes ask for them.
-fn prepare(
-    path: &Path,
-    positions: &[DVec3],
-    faces: &[[u32; 3]],
-    attributes: &Attributes,
-    want_normals: bool,
-) -> Result<Option<Vec<DVec3>>, IoError> {
-    if i32::try_from(positions.len()).is_err() {
-        return Err(IoError::new(
-            path,
-            ErrorKind::Mismatch,
-            format!(
-                "{} vertices do not fit the 32-bit indices of the file",
-                positions.len()
-            ),
-        ));
-    }
-    if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
-        return Err(IoError::new(
-            path,
-            ErrorKind::NonFinite,
-            format!("refusing to write vertex {i} with a non-finite coordinate {p}"),
-        ));
-    }
-    let n = positions.len();
-    if let Some((f, tri)) = faces
-        .iter()
-        .enumerate()
-        .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
-    {
-        return Err(IoError::new(
-            path,
-            ErrorKind::Mismatch,
-            format!("triangle {f} {tri:?} refers past the {n} vertices"),
-        ));
-    }
-    attributes.check_fits(path, n, faces.len())?;
-    if !want_normals {
-        return Ok(None);
-    }
-    Ok(Some(psi_mesh::vertex_normals(positions, faces)))
-}
-
 /// Writes a PLY file: `positions` (a new shape), the reference's `faces` and `attributes`.
 ///
 /// Binary little-endian unless `options.ascii`; `float` positions unless `options.double`;
@@ -490,8 +448,8 @@ pub fn write_mesh(
     write_kind(path, kind, positions, faces, attributes, options)
 }
 
-/// Encodes a mesh into any writer instead of a file (tests, fuzzing, benchmarks, outputs
-/// written later in order); errors are named `<memory>`.
+/// Encodes a mesh into any writer instead of a file (tests, fuzzing, benchmarks); errors are
+/// named `<memory>`. For many shapes of one mesh, [`MeshEncoder`] encodes what they share once.
 pub fn encode_mesh(
     w: &mut dyn Write,
     kind: FileKind,
@@ -500,24 +458,11 @@ pub fn encode_mesh(
     attributes: &Attributes,
     options: PlyOptions,
 ) -> Result<(), IoError> {
-    let name = Path::new("<memory>");
-    let normals = prepare(
-        name,
-        positions,
-        faces,
-        attributes,
-        wants_normals(kind, attributes),
-    )?;
-    encode(
-        w,
-        kind,
-        positions,
-        faces,
-        normals.as_deref(),
-        attributes,
-        options,
-    )
-    .map_err(|e| IoError::from_io(name, "cannot write", e))
+    let encoded =
+        MeshEncoder::new(kind, positions.len(), faces, attributes, options)?.encode(positions)?;
+    encoded
+        .write_to(w)
+        .map_err(|e| IoError::from_io("<memory>", "cannot write", e))
 }
 
 /// Checks the arguments and writes `path` atomically in format `kind`.
@@ -529,49 +474,7 @@ fn write_kind(
     attributes: &Attributes,
     options: PlyOptions,
 ) -> Result<(), IoError> {
-    let normals = prepare(
-        path,
-        positions,
-        faces,
-        attributes,
-        wants_normals(kind, attributes),
-    )?;
-    write_atomic(path, |w| {
-        encode(
-            w,
-            kind,
-            positions,
-            faces,
-            normals.as_deref(),
-            attributes,
-            options,
-        )
-    })
-}
-
-/// Whether a writer of `kind` recomputes per-vertex normals: PLY when the reference had
-/// normals, OBJ when it had them without its own `vn` layout (which OBJ recomputes itself).
-fn wants_normals(kind: FileKind, attributes: &Attributes) -> bool {
-    match kind {
-        FileKind::Ply => attributes.has_normals,
-        FileKind::Obj => attributes.has_normals && attributes.normal_corners.is_none(),
-        FileKind::Off => false,
-    }
-}
-
-/// The encoder of one format.
-fn encode(
-    w: &mut dyn Write,
-    kind: FileKind,
-    positions: &[DVec3],
-    faces: &[[u32; 3]],
-    normals: Option<&[DVec3]>,
-    attributes: &Attributes,
-    options: PlyOptions,
-) -> std::io::Result<()> {
-    match kind {
-        FileKind::Ply => ply::encode(w, positions, faces, normals, attributes, options),
-        FileKind::Obj => obj::encode(w, positions, faces, normals, attributes),
-        FileKind::Off => off::encode(w, positions, faces),
-    }
+    let encoded = MeshEncoder::named(path, kind, positions.len(), faces, attributes, options)?
+        .encode_named(path, positions)?;
+    write_atomic(path, |w| encoded.write_to(w))
 }

@@ -1,11 +1,12 @@
 //! Wavefront OBJ: reader and writer.
 
 use crate::attributes::{Attributes, NormalCorners, ObjStatement, TexCoords};
+use crate::encode::Part;
 use crate::error::{ErrorKind, ParseError, ParseResult};
 use crate::text::{self, Lines};
 use crate::{Format, Parsed, fan_note};
 use psi_mesh::DVec3;
-use std::io::{self, Write};
+use std::io::Write;
 
 /// One corner of a face: vertex, texture-coordinate and normal indices (0-based, resolved).
 #[derive(Clone, Copy)]
@@ -432,73 +433,45 @@ fn parse_corner(
     Ok(Corner { v, vt, vn })
 }
 
-/// Encodes an OBJ file; inputs were checked by the caller.
-pub(crate) fn encode(
-    w: &mut dyn Write,
-    positions: &[DVec3],
-    faces: &[[u32; 3]],
-    normals: Option<&[DVec3]>,
-    attributes: &Attributes,
-) -> io::Result<()> {
+/// The parts of an OBJ file (with recomputed normals when `normals`): the header comments,
+/// the texture coordinates and the faces with their statements, which do not depend on the
+/// positions, around the `v` lines ([`vertices`]) and the `vn` lines ([`normals`]). Inputs were
+/// checked by the caller.
+pub(crate) fn layout(faces: &[[u32; 3]], normals: bool, attributes: &Attributes) -> Vec<Part> {
+    let mut comments = Vec::new();
     for c in &attributes.comments {
-        writeln!(w, "# {}", c.replace('\n', " "))?;
-    }
-    let colors = attributes.vertex_colors.as_deref();
-    for (i, p) in positions.iter().enumerate() {
-        w.write_all(b"v")?;
-        for x in p.to_array() {
-            w.write_all(b" ")?;
-            text::write_f64(w, x)?;
-        }
-        if let Some(c) = colors.and_then(|c| c.get(i)) {
-            for &x in c {
-                w.write_all(b" ")?;
-                text::write_f64(w, x)?;
-            }
-        }
-        w.write_all(b"\n")?;
+        let _ = writeln!(comments, "# {}", c.replace('\n', " "));
     }
     // Texture coordinates: the OBJ table, or PLY per-vertex UVs.
     let vertex_uvs = match &attributes.texcoords {
         Some(_) => None,
         None => attributes.vertex_uvs(),
     };
+    let mut vt = Vec::new();
     if let Some(tc) = &attributes.texcoords {
         for entry in tc.values.chunks(tc.dim.max(1)) {
-            w.write_all(b"vt")?;
+            vt.extend_from_slice(b"vt");
             for &x in entry {
-                w.write_all(b" ")?;
-                text::write_f64(w, x)?;
+                vt.push(b' ');
+                let _ = text::write_f64(&mut vt, x);
             }
-            w.write_all(b"\n")?;
+            vt.push(b'\n');
         }
     } else if let Some(uvs) = &vertex_uvs {
         for [u, v] in uvs {
-            w.write_all(b"vt ")?;
-            text::write_f64(w, *u)?;
-            w.write_all(b" ")?;
-            text::write_f64(w, *v)?;
-            w.write_all(b"\n")?;
+            vt.extend_from_slice(b"vt ");
+            let _ = text::write_f64(&mut vt, *u);
+            vt.push(b' ');
+            let _ = text::write_f64(&mut vt, *v);
+            vt.push(b'\n');
         }
     }
-    // Normals: recomputed per `vn` entry of the reference's layout, or per vertex.
     let layout = attributes.normal_corners.as_ref();
-    let corner_normals = layout.map(|nc| layout_normals(positions, faces, nc));
-    let normals = corner_normals.as_deref().or(normals);
-    if let Some(normals) = normals {
-        for n in normals {
-            w.write_all(b"vn")?;
-            for x in n.to_array() {
-                w.write_all(b" ")?;
-                text::write_f64(w, x)?;
-            }
-            w.write_all(b"\n")?;
-        }
-    }
+    let mut f_lines = Vec::with_capacity(faces.len() * 24);
     let mut statements = attributes.obj_statements.iter().peekable();
     for (f, tri) in faces.iter().enumerate() {
         while let Some(s) = statements.next_if(|s| s.before_face <= f) {
-            writeln!(w, "{}", s.text)?;
+            let _ = writeln!(f_lines, "{}", s.text);
         }
         let tc = match (&attributes.texcoords, &vertex_uvs) {
             (Some(tc), _) => tc.corners.get(f).copied().flatten(),
@@ -507,33 +480,77 @@ pub(crate) fn encode(
         };
         let nc = match layout {
             Some(nc) => nc.corners.get(f).copied().flatten(),
-            None if normals.is_some() => Some(*tri),
+            None if normals => Some(*tri),
             None => None,
         };
-        w.write_all(b"f")?;
+        f_lines.push(b'f');
         for (k, &v) in tri.iter().enumerate() {
             let v = u64::from(v) + 1;
             let t = tc.and_then(|t| t.get(k).copied()).map(|t| u64::from(t) + 1);
             let n = nc.and_then(|n| n.get(k).copied()).map(|n| u64::from(n) + 1);
-            match (t, n) {
-                (Some(t), Some(n)) => write!(w, " {v}/{t}/{n}")?,
-                (Some(t), None) => write!(w, " {v}/{t}")?,
-                (None, Some(n)) => write!(w, " {v}//{n}")?,
-                (None, None) => write!(w, " {v}")?,
-            }
+            let _ = match (t, n) {
+                (Some(t), Some(n)) => write!(f_lines, " {v}/{t}/{n}"),
+                (Some(t), None) => write!(f_lines, " {v}/{t}"),
+                (None, Some(n)) => write!(f_lines, " {v}//{n}"),
+                (None, None) => write!(f_lines, " {v}"),
+            };
         }
-        w.write_all(b"\n")?;
+        f_lines.push(b'\n');
     }
     for s in statements {
-        writeln!(w, "{}", s.text)?;
+        let _ = writeln!(f_lines, "{}", s.text);
     }
-    Ok(())
+    let mut parts = vec![
+        Part::Fixed(comments.into()),
+        Part::Vertices,
+        Part::Fixed(vt.into()),
+    ];
+    if normals {
+        parts.push(Part::Normals);
+    }
+    parts.push(Part::Fixed(f_lines.into()));
+    parts
+}
+
+/// The `v` lines of a frame (with the reference's colours).
+pub(crate) fn vertices(out: &mut Vec<u8>, positions: &[DVec3], attributes: &Attributes) {
+    let colors = attributes.vertex_colors.as_deref();
+    for (i, p) in positions.iter().enumerate() {
+        out.push(b'v');
+        for x in p.to_array() {
+            out.push(b' ');
+            let _ = text::write_f64(out, x);
+        }
+        if let Some(c) = colors.and_then(|c| c.get(i)) {
+            for &x in c {
+                out.push(b' ');
+                let _ = text::write_f64(out, x);
+            }
+        }
+        out.push(b'\n');
+    }
+}
+
+/// The `vn` lines of a frame.
+pub(crate) fn normals(out: &mut Vec<u8>, normals: &[DVec3]) {
+    for n in normals {
+        out.extend_from_slice(b"vn");
+        for x in n.to_array() {
+            out.push(b' ');
+            let _ = text::write_f64(out, x);
+        }
+        out.push(b'\n');
+    }
 }
 
 /// One unit normal per `vn` entry of the layout: the normalised sum of `(b − a) × (c − a)` of
 /// the triangles whose corners use it (the weighting of [`psi_mesh::vertex_normals`]); the zero
 /// vector for an entry no triangle uses. Inputs were checked by the caller.
-fn layout_normals(positions: &[DVec3], faces: &[[u32; 3]], layout: &NormalCorners) -> Vec<DVec3> {
+pub(crate) fn layout_normals(
+    positions: &[DVec3],
+    faces: &[[u32; 3]],
+    layout: &NormalCorners,
+) -> Vec<DVec3> {
     let mut sums = vec![DVec3::ZERO; layout.count];
     let at = |i: u32| positions.get(i as usize).copied().unwrap_or(DVec3::ZERO);
     for (tri, corners) in faces.iter().zip(&layout.corners) {

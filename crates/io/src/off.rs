@@ -1,11 +1,12 @@
 //! OFF (Object File Format, as in the TOSCA data): reader and writer.
 
 use crate::attributes::Attributes;
+use crate::encode::Part;
 use crate::error::{ErrorKind, ParseError, ParseResult};
 use crate::text::{self, Lines};
 use crate::{Format, Parsed, Triangulator};
 use psi_mesh::DVec3;
-use std::io::{self, Write};
+use std::io::Write;
 
 /// Whether `keyword` is an OFF header keyword psi reads: `[ST][C][N]OFF`.
 fn readable_keyword(keyword: &[u8]) -> bool {
@@ -301,21 +302,30 @@ pub(crate) fn parse(data: &[u8]) -> ParseResult<Parsed> {
     })
 }
 
-/// Encodes an OFF file; inputs were checked by the caller.
-pub(crate) fn encode(w: &mut dyn Write, positions: &[DVec3], faces: &[[u32; 3]]) -> io::Result<()> {
-    writeln!(w, "OFF")?;
-    writeln!(w, "{} {} 0", positions.len(), faces.len())?;
+/// The parts of an OFF file: the counts and the faces, which do not depend on the positions,
+/// around the vertex lines ([`vertices`]).
+pub(crate) fn layout(vertex_count: usize, faces: &[[u32; 3]]) -> Vec<Part> {
+    let head = format!("OFF\n{vertex_count} {} 0\n", faces.len());
+    let mut lines = Vec::with_capacity(faces.len() * 24);
+    for [a, b, c] in faces {
+        let _ = writeln!(lines, "3 {a} {b} {c}");
+    }
+    vec![
+        Part::Fixed(head.into_bytes().into()),
+        Part::Vertices,
+        Part::Fixed(lines.into()),
+    ]
+}
+
+/// The vertex lines of a frame.
+pub(crate) fn vertices(out: &mut Vec<u8>, positions: &[DVec3]) {
     for p in positions {
         for (k, x) in p.to_array().into_iter().enumerate() {
             if k > 0 {
-                w.write_all(b" ")?;
+                out.push(b' ');
             }
-            text::write_f64(w, x)?;
+            let _ = text::write_f64(out, x);
         }
-        w.write_all(b"\n")?;
+        out.push(b'\n');
     }
-    for [a, b, c] in faces {
-        writeln!(w, "3 {a} {b} {c}")?;
-    }
-    Ok(())
 }

@@ -1,10 +1,12 @@
 //! PLY: a focused reader (ascii, binary little- and big-endian) and writer.
 
 use crate::attributes::{Attributes, Column, Property, ScalarType};
+use crate::encode::Part;
 use crate::error::{ErrorKind, ParseError, ParseResult};
 use crate::text::{self, Lines};
 use crate::{Format, Parsed, Triangulator};
 use psi_mesh::DVec3;
+use std::fmt::Write as _;
 use std::io::{self, Write};
 
 /// How a PLY file stores its data.
@@ -999,145 +1001,197 @@ fn write_scalar_ascii(w: &mut dyn Write, column: &Column, i: usize) -> io::Resul
     }
 }
 
-fn push_scalar_le(buf: &mut Vec<u8>, column: &Column, i: usize) {
-    match column {
-        Column::I8(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::U8(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::I16(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::U16(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::I32(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::U32(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::F32(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::F64(v) => buf.extend(v.get(i).copied().unwrap_or_default().to_le_bytes()),
-    }
+/// The parts of a PLY file of `vertex_count` vertices (with recomputed normals when `normals`):
+/// the header and the face block, which do not depend on the positions, around the vertex block
+/// ([`vertices`]). Inputs were checked by the caller.
+pub(crate) fn layout(
+    vertex_count: usize,
+    faces: &[[u32; 3]],
+    normals: bool,
+    attributes: &Attributes,
+    options: PlyOptions,
+) -> Vec<Part> {
+    vec![
+        Part::Fixed(header(vertex_count, faces.len(), normals, attributes, options).into()),
+        Part::Vertices,
+        Part::Fixed(face_block(faces, attributes, options).into()),
+    ]
 }
 
-/// Encodes a PLY file; inputs were checked by the caller.
-pub(crate) fn encode(
-    w: &mut dyn Write,
+fn header(
+    vertex_count: usize,
+    face_count: usize,
+    normals: bool,
+    attributes: &Attributes,
+    options: PlyOptions,
+) -> Vec<u8> {
+    let real = if options.double { "double" } else { "float" };
+    let mut h = String::from("ply\n");
+    let format = if options.ascii {
+        "ascii"
+    } else {
+        "binary_little_endian"
+    };
+    let _ = writeln!(h, "format {format} 1.0");
+    for c in &attributes.comments {
+        let c = c.replace('\n', " ");
+        let _ = match c.strip_prefix("obj_info ") {
+            Some(info) => writeln!(h, "obj_info {info}"),
+            None => writeln!(h, "comment {c}"),
+        };
+    }
+    let _ = writeln!(h, "element vertex {vertex_count}");
+    let axes: &[&str] = if normals {
+        &["x", "y", "z", "nx", "ny", "nz"]
+    } else {
+        &["x", "y", "z"]
+    };
+    for axis in axes {
+        let _ = writeln!(h, "property {real} {axis}");
+    }
+    for p in &attributes.vertex_properties {
+        let _ = writeln!(
+            h,
+            "property {} {}",
+            p.values.scalar_type().ply_name(),
+            p.name
+        );
+    }
+    let _ = writeln!(h, "element face {face_count}");
+    h.push_str("property list uchar int vertex_indices\n");
+    for p in &attributes.face_properties {
+        let _ = writeln!(
+            h,
+            "property {} {}",
+            p.values.scalar_type().ply_name(),
+            p.name
+        );
+    }
+    h.push_str("end_header\n");
+    h.into_bytes()
+}
+
+/// The faces, each as `3 a b c` and its carried properties.
+fn face_block(faces: &[[u32; 3]], attributes: &Attributes, options: PlyOptions) -> Vec<u8> {
+    let props = &attributes.face_properties;
+    if options.ascii {
+        let mut out = Vec::with_capacity(faces.len() * 24);
+        for (f, [a, b, c]) in faces.iter().enumerate() {
+            let _ = write!(out, "3 {a} {b} {c}");
+            for prop in props {
+                out.push(b' ');
+                let _ = write_scalar_ascii(&mut out, &prop.values, f);
+            }
+            out.push(b'\n');
+        }
+        return out;
+    }
+    let stride = 13
+        + props
+            .iter()
+            .map(|p| p.values.scalar_type().size())
+            .sum::<usize>();
+    let mut out = vec![0u8; faces.len() * stride];
+    for (f, (slot, tri)) in out.chunks_exact_mut(stride).zip(faces).enumerate() {
+        let mut slot = Slot(slot);
+        slot.put(&[3]);
+        for &i in tri {
+            slot.put(&(i as i32).to_le_bytes());
+        }
+        for prop in props {
+            put_scalar_le(&mut slot, &prop.values, f);
+        }
+    }
+    out
+}
+
+/// The vertex block of a frame: positions, recomputed `normals` when the layout has them, and
+/// the carried vertex properties. Inputs were checked by the caller.
+pub(crate) fn vertices(
+    out: &mut Vec<u8>,
     positions: &[DVec3],
-    faces: &[[u32; 3]],
     normals: Option<&[DVec3]>,
     attributes: &Attributes,
     options: PlyOptions,
-) -> io::Result<()> {
-    let real = if options.double { "double" } else { "float" };
-    writeln!(w, "ply")?;
-    writeln!(
-        w,
-        "format {} 1.0",
-        if options.ascii {
-            "ascii"
-        } else {
-            "binary_little_endian"
-        }
-    )?;
-    for c in &attributes.comments {
-        let c = c.replace('\n', " ");
-        match c.strip_prefix("obj_info ") {
-            Some(info) => writeln!(w, "obj_info {info}")?,
-            None => writeln!(w, "comment {c}")?,
-        }
-    }
-    writeln!(w, "element vertex {}", positions.len())?;
-    for axis in ["x", "y", "z"] {
-        writeln!(w, "property {real} {axis}")?;
-    }
-    if normals.is_some() {
-        for axis in ["nx", "ny", "nz"] {
-            writeln!(w, "property {real} {axis}")?;
-        }
-    }
-    for p in &attributes.vertex_properties {
-        writeln!(
-            w,
-            "property {} {}",
-            p.values.scalar_type().ply_name(),
-            p.name
-        )?;
-    }
-    writeln!(w, "element face {}", faces.len())?;
-    writeln!(w, "property list uchar int vertex_indices")?;
-    for p in &attributes.face_properties {
-        writeln!(
-            w,
-            "property {} {}",
-            p.values.scalar_type().ply_name(),
-            p.name
-        )?;
-    }
-    writeln!(w, "end_header")?;
-
+) {
+    let props = &attributes.vertex_properties;
+    let normal = |i: usize| normals.and_then(|n| n.get(i)).map(|n| n.to_array());
     if options.ascii {
         for (i, p) in positions.iter().enumerate() {
-            let mut values = p.to_array().to_vec();
-            if let Some(n) = normals.and_then(|n| n.get(i)) {
-                values.extend(n.to_array());
-            }
-            for (k, &x) in values.iter().enumerate() {
+            for (k, &x) in p
+                .to_array()
+                .iter()
+                .chain(normal(i).iter().flatten())
+                .enumerate()
+            {
                 if k > 0 {
-                    w.write_all(b" ")?;
+                    out.push(b' ');
                 }
-                if options.double {
-                    text::write_f64(w, x)?;
+                let _ = if options.double {
+                    text::write_f64(out, x)
                 } else {
-                    text::write_f32(w, x as f32)?;
-                }
+                    text::write_f32(out, x as f32)
+                };
             }
-            for prop in &attributes.vertex_properties {
-                w.write_all(b" ")?;
-                write_scalar_ascii(w, &prop.values, i)?;
+            for prop in props {
+                out.push(b' ');
+                let _ = write_scalar_ascii(out, &prop.values, i);
             }
-            w.write_all(b"\n")?;
+            out.push(b'\n');
         }
-        for (f, [a, b, c]) in faces.iter().enumerate() {
-            write!(w, "3 {a} {b} {c}")?;
-            for prop in &attributes.face_properties {
-                w.write_all(b" ")?;
-                write_scalar_ascii(w, &prop.values, f)?;
-            }
-            w.write_all(b"\n")?;
-        }
-    } else {
-        let mut buf = Vec::with_capacity(1 << 16);
-        let real_bytes = |buf: &mut Vec<u8>, x: f64| {
-            if options.double {
-                buf.extend(x.to_le_bytes());
-            } else {
-                buf.extend((x as f32).to_le_bytes());
-            }
-        };
-        for (i, p) in positions.iter().enumerate() {
-            for x in p.to_array() {
-                real_bytes(&mut buf, x);
-            }
-            if let Some(n) = normals.and_then(|n| n.get(i)) {
-                for x in n.to_array() {
-                    real_bytes(&mut buf, x);
-                }
-            }
-            for prop in &attributes.vertex_properties {
-                push_scalar_le(&mut buf, &prop.values, i);
-            }
-            if buf.len() >= 1 << 16 {
-                w.write_all(&buf)?;
-                buf.clear();
-            }
-        }
-        for (f, tri) in faces.iter().enumerate() {
-            buf.push(3);
-            for &i in tri {
-                buf.extend((i as i32).to_le_bytes());
-            }
-            for prop in &attributes.face_properties {
-                push_scalar_le(&mut buf, &prop.values, f);
-            }
-            if buf.len() >= 1 << 16 {
-                w.write_all(&buf)?;
-                buf.clear();
-            }
-        }
-        w.write_all(&buf)?;
+        return;
     }
-    Ok(())
+    let real = if options.double { 8 } else { 4 };
+    let reals = if normals.is_some() { 6 } else { 3 };
+    let stride = real * reals
+        + props
+            .iter()
+            .map(|p| p.values.scalar_type().size())
+            .sum::<usize>();
+    let start = out.len();
+    out.resize(start + positions.len() * stride, 0);
+    let block = out.get_mut(start..).unwrap_or_default();
+    for (i, (slot, p)) in block.chunks_exact_mut(stride).zip(positions).enumerate() {
+        let mut slot = Slot(slot);
+        for x in p
+            .to_array()
+            .into_iter()
+            .chain(normal(i).into_iter().flatten())
+        {
+            if options.double {
+                slot.put(&x.to_le_bytes());
+            } else {
+                slot.put(&(x as f32).to_le_bytes());
+            }
+        }
+        for prop in props {
+            put_scalar_le(&mut slot, &prop.values, i);
+        }
+    }
+}
+
+/// The unwritten rest of one element's bytes in a block.
+struct Slot<'a>(&'a mut [u8]);
+
+impl Slot<'_> {
+    /// Writes `bytes` at the front and moves past them (the slot was sized for the element).
+    #[inline(always)]
+    fn put(&mut self, bytes: &[u8]) {
+        let (head, tail) = std::mem::take(&mut self.0).split_at_mut(bytes.len());
+        head.copy_from_slice(bytes);
+        self.0 = tail;
+    }
+}
+
+fn put_scalar_le(slot: &mut Slot<'_>, column: &Column, i: usize) {
+    match column {
+        Column::I8(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::U8(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::I16(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::U16(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::I32(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::U32(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::F32(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::F64(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+    }
 }

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use psi_config::{MeshFormat, OutputPlan, PreviewPlan};
-use psi_io::{Attributes, FileKind, PlyOptions};
+use psi_io::{Encoded, FileKind, MeshEncoder, PlyOptions};
 use psi_mesh::DVec3;
 use psi_metrics::{Expected, FrameMetrics, Metrics, Sample, Surface, Thresholds};
 use psi_morph::SolveStats;
@@ -23,12 +23,22 @@ use psi_render::{Camera, CameraSettings, Projection, Style};
 use crate::PipelineError;
 
 /// A file to write, relative to the output folder.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone)]
 pub struct Artifact {
     /// Path relative to the output folder (`frames/0007.ply`).
     pub path: PathBuf,
     /// The file's content.
-    pub bytes: Vec<u8>,
+    pub content: Encoded,
+}
+
+impl Artifact {
+    /// The file `path` with the bytes `bytes`.
+    pub fn new(path: impl Into<PathBuf>, bytes: impl Into<Encoded>) -> Self {
+        Self {
+            path: path.into(),
+            content: bytes.into(),
+        }
+    }
 }
 
 /// A computed frame, as exporters see it.
@@ -53,9 +63,6 @@ pub struct SolvedFrame<'a> {
 
 /// One way of exporting frames.
 pub trait Exporter: Send + Sync {
-    /// The built-in's name, for messages.
-    fn name(&self) -> &'static str;
-
     /// The files of one frame (runs on worker threads, in any order).
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError>;
 
@@ -86,7 +93,9 @@ pub struct ExportContext {
     /// The reference model's faces.
     pub faces: Arc<Vec<[u32; 3]>>,
     /// The reference model's attributes (carried to every output).
-    pub attributes: Arc<Attributes>,
+    pub attributes: Arc<psi_io::Attributes>,
+    /// The number of vertices of every model.
+    pub vertex_count: usize,
     /// The union of the bounds of every input model.
     pub bounds: (DVec3, DVec3),
     /// Number of frames in the sequence.
@@ -102,17 +111,22 @@ pub fn exporters(
 ) -> Result<Vec<Box<dyn Exporter>>, PipelineError> {
     let mut out: Vec<Box<dyn Exporter>> = Vec::new();
     for format in &output.mesh {
+        let kind = match format {
+            MeshFormat::Ply => FileKind::Ply,
+            MeshFormat::Obj => FileKind::Obj,
+        };
+        let options = PlyOptions {
+            ascii: output.ply_ascii,
+            double: output.double,
+        };
         out.push(Box::new(MeshExporter {
-            kind: match format {
-                MeshFormat::Ply => FileKind::Ply,
-                MeshFormat::Obj => FileKind::Obj,
-            },
-            faces: ctx.faces.clone(),
-            attributes: ctx.attributes.clone(),
-            options: PlyOptions {
-                ascii: output.ply_ascii,
-                double: output.double,
-            },
+            encoder: MeshEncoder::new(
+                kind,
+                ctx.vertex_count,
+                &ctx.faces,
+                &ctx.attributes,
+                options,
+            )?,
         }));
     }
     if let Some(preview) = &output.preview {
@@ -135,35 +149,16 @@ pub fn exporters(
 
 /// Frame meshes: `frames/NNNN.ply` or `.obj`, with the reference's attributes.
 struct MeshExporter {
-    kind: FileKind,
-    faces: Arc<Vec<[u32; 3]>>,
-    attributes: Arc<Attributes>,
-    options: PlyOptions,
+    encoder: MeshEncoder,
 }
 
 impl Exporter for MeshExporter {
-    fn name(&self) -> &'static str {
-        match self.kind {
-            FileKind::Ply => "ply",
-            FileKind::Obj => "obj",
-            FileKind::Off => "off",
-        }
-    }
-
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
-        let mut bytes = Vec::new();
-        psi_io::encode_mesh(
-            &mut bytes,
-            self.kind,
-            frame.positions,
-            &self.faces,
-            &self.attributes,
-            self.options,
-        )?;
-        Ok(vec![Artifact {
-            path: Path::new("frames").join(format!("{}.{}", frame.stem, self.kind.extension())),
-            bytes,
-        }])
+        let kind = self.encoder.kind();
+        Ok(vec![Artifact::new(
+            Path::new("frames").join(format!("{}.{}", frame.stem, kind.extension())),
+            self.encoder.encode(frame.positions)?,
+        )])
     }
 }
 
@@ -254,10 +249,6 @@ impl PreviewExporter {
 }
 
 impl Exporter for PreviewExporter {
-    fn name(&self) -> &'static str {
-        "preview"
-    }
-
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
         if !frame.index.is_multiple_of(self.plan.every) {
             return Ok(Vec::new());
@@ -268,10 +259,10 @@ impl Exporter for PreviewExporter {
         if self.plan.exr {
             let bytes =
                 psi_io::encode_exr_rgbaz(image.width, image.height, &image.rgba, &image.depth)?;
-            files.push(Artifact {
-                path: dir.join(format!("{}.exr", frame.stem)),
+            files.push(Artifact::new(
+                dir.join(format!("{}.exr", frame.stem)),
                 bytes,
-            });
+            ));
         }
         let wants_sheet = self.sheet_frames.binary_search(&frame.index).is_ok();
         let wants_animation = self.animation_frames.binary_search(&frame.index).is_ok();
@@ -279,10 +270,10 @@ impl Exporter for PreviewExporter {
             let srgb = psi_render::to_srgb8(&image);
             if self.plan.png {
                 let bytes = psi_io::encode_png_rgba8(image.width, image.height, &srgb)?;
-                files.push(Artifact {
-                    path: dir.join(format!("{}.png", frame.stem)),
+                files.push(Artifact::new(
+                    dir.join(format!("{}.png", frame.stem)),
                     bytes,
-                });
+                ));
             }
             self.keep(frame.index, |k| {
                 k.t = frame.t;
@@ -327,19 +318,13 @@ impl Exporter for PreviewExporter {
             let (w, h, rgba) =
                 psi_render::contact_sheet(&sheet, self.plan.width, self.plan.height, columns);
             let bytes = psi_io::encode_png_rgba8(w, h, &rgba)?;
-            files.push(Artifact {
-                path: PathBuf::from("preview/sheet.png"),
-                bytes,
-            });
+            files.push(Artifact::new(PathBuf::from("preview/sheet.png"), bytes));
         }
         let frames: Vec<&Vec<u8>> = kept.values().filter_map(|k| k.animation.as_ref()).collect();
         if !frames.is_empty() {
             let camera = self.small.as_ref().unwrap_or(&self.camera);
             let bytes = psi_io::encode_gif(camera.width(), camera.height(), &frames, 1000 / 24)?;
-            files.push(Artifact {
-                path: PathBuf::from("preview/animation.gif"),
-                bytes,
-            });
+            files.push(Artifact::new(PathBuf::from("preview/animation.gif"), bytes));
         }
         Ok(files)
     }
@@ -367,10 +352,6 @@ impl MetricsExporter {
 }
 
 impl Exporter for MetricsExporter {
-    fn name(&self) -> &'static str {
-        "metrics"
-    }
-
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
         let row = self.metrics.frame(&Sample {
             frame: frame.index,
@@ -400,10 +381,10 @@ impl Exporter for MetricsExporter {
         } else {
             format!("metrics.frames-{}-{}.csv", frames.start, frames.end)
         };
-        let mut files = vec![Artifact {
-            path: PathBuf::from(name),
-            bytes: psi_metrics::csv(&rows, Surface::of(&self.faces)).into_bytes(),
-        }];
+        let mut files = vec![Artifact::new(
+            PathBuf::from(name),
+            psi_metrics::csv(&rows, Surface::of(&self.faces)).into_bytes(),
+        )];
         if complete {
             let (w, h) = REPORT_SIZE;
             let rgb = psi_metrics::report_png_rgb(&rows, &Thresholds::default(), w, h)
@@ -412,10 +393,10 @@ impl Exporter for MetricsExporter {
                 .chunks_exact(3)
                 .flat_map(|p| [p[0], p[1], p[2], 255])
                 .collect();
-            files.push(Artifact {
-                path: PathBuf::from("report.png"),
-                bytes: psi_io::encode_png_rgba8(w, h, &rgba)?,
-            });
+            files.push(Artifact::new(
+                PathBuf::from("report.png"),
+                psi_io::encode_png_rgba8(w, h, &rgba)?,
+            ));
         }
         Ok(files)
     }
@@ -433,10 +414,6 @@ struct CommandExporter {
 }
 
 impl Exporter for CommandExporter {
-    fn name(&self) -> &'static str {
-        "command"
-    }
-
     fn frame(&self, _frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
         Ok(Vec::new())
     }

@@ -4,6 +4,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use psi_config::Plan;
+use psi_io::Encoded;
 use serde::Serialize;
 
 use crate::load::Input;
@@ -20,12 +21,16 @@ pub struct FileEntry {
 }
 
 impl FileEntry {
-    /// The entry of a file with this content.
-    pub fn new(path: &Path, bytes: &[u8]) -> Self {
+    /// The entry of a file with this content (hashed piece by piece).
+    pub fn new(path: &Path, content: &Encoded) -> Self {
+        let mut hasher = blake3::Hasher::new();
+        content.pieces().for_each(|p| {
+            hasher.update(p);
+        });
         Self {
             path: path.to_path_buf(),
-            bytes: bytes.len(),
-            blake3: blake3::hash(bytes).to_hex().to_string(),
+            bytes: content.len(),
+            blake3: hasher.finalize().to_hex().to_string(),
         }
     }
 }

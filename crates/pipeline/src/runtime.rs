@@ -204,6 +204,7 @@ fn prepare_reusing(
     let ctx = ExportContext {
         faces: Arc::new(reference.loaded.mesh.faces().to_vec()),
         attributes: Arc::new(reference.loaded.attributes.clone()),
+        vertex_count: reference.loaded.mesh.vertex_count(),
         bounds,
         frame_count: plan.sequence.frames,
         geometry: interpolator.geometry().clone(),
@@ -265,10 +266,11 @@ pub fn frame_stem(i: usize, total: usize) -> String {
     format!("{i:0width$}")
 }
 
-/// One computed frame travelling from a worker to the writer.
+/// One computed frame travelling from a worker to the writer: its files with their manifest
+/// entries (hashed on the worker).
 struct Done {
     index: usize,
-    files: Vec<Artifact>,
+    files: Vec<(Artifact, FileEntry)>,
 }
 
 impl Prepared {
@@ -454,7 +456,8 @@ impl Prepared {
         let mut summaries = Vec::new();
         for exporter in &self.exporters {
             for artifact in exporter.finish(&range, complete)? {
-                files.push(write_artifact(out, &artifact)?);
+                write_artifact(out, &artifact)?;
+                files.push(FileEntry::new(&artifact.path, &artifact.content));
             }
             summaries.extend(exporter.summary());
         }
@@ -517,7 +520,10 @@ impl Prepared {
                 };
                 let mut files = Vec::new();
                 for exporter in &self.exporters {
-                    files.extend(exporter.frame(&solved)?);
+                    for artifact in exporter.frame(&solved)? {
+                        let entry = FileEntry::new(&artifact.path, &artifact.content);
+                        files.push((artifact, entry));
+                    }
                 }
                 self.interpolator.recycle(frame);
                 Ok(Done { index, files })
@@ -546,8 +552,8 @@ impl Prepared {
             while let Some(frame) = next.peek().and_then(|i| pending.remove(i)) {
                 let mut paths = Vec::with_capacity(frame.files.len());
                 let mut entries = Vec::with_capacity(frame.files.len());
-                for artifact in &frame.files {
-                    let entry = write_artifact(out, artifact)?;
+                for (artifact, entry) in frame.files {
+                    write_artifact(out, &artifact)?;
                     paths.push(out.join(&entry.path));
                     entries.push(entry);
                 }
@@ -565,10 +571,10 @@ impl Prepared {
     }
 }
 
-/// Writes one artifact atomically and returns its manifest entry.
-fn write_artifact(out: &Path, artifact: &Artifact) -> Result<FileEntry, PipelineError> {
-    psi_io::write_atomic_bytes(out.join(&artifact.path), &artifact.bytes)?;
-    Ok(FileEntry::new(&artifact.path, &artifact.bytes))
+/// Writes one artifact atomically.
+fn write_artifact(out: &Path, artifact: &Artifact) -> Result<(), PipelineError> {
+    psi_io::write_atomic(out.join(&artifact.path), |w| artifact.content.write_to(w))?;
+    Ok(())
 }
 
 /// The groups of frames solved together: frames with the same index divided by [`GROUP`],
