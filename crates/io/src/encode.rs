@@ -8,6 +8,7 @@ use psi_mesh::DVec3;
 
 use crate::attributes::Attributes;
 use crate::error::{ErrorKind, IoError};
+use crate::hash::{self, SharedTree, Span};
 use crate::{FileKind, PlyOptions, obj, off, ply};
 
 /// One part of a mesh file, in file order.
@@ -49,6 +50,8 @@ pub struct MeshEncoder {
     attributes: Attributes,
     normals: Normals,
     parts: Vec<Part>,
+    /// The hashes of the fixed parts' subtrees, when every file has the same length.
+    tree: Option<Arc<SharedTree>>,
 }
 
 impl MeshEncoder {
@@ -112,6 +115,20 @@ impl MeshEncoder {
             FileKind::Obj => obj::layout(faces, with_normals, attributes),
             FileKind::Off => off::layout(vertex_count, faces),
         };
+        let tree = match kind {
+            FileKind::Ply => ply::vertex_block_len(vertex_count, with_normals, attributes, options)
+                .and_then(|len| {
+                    let spans: Vec<Span<'_>> = parts
+                        .iter()
+                        .map(|part| match part {
+                            Part::Fixed(bytes) => Span::Shared(bytes),
+                            Part::Vertices | Part::Normals => Span::Own(len),
+                        })
+                        .collect();
+                    SharedTree::new(&spans).map(Arc::new)
+                }),
+            FileKind::Obj | FileKind::Off => None,
+        };
         Ok(Self {
             kind,
             options,
@@ -120,6 +137,7 @@ impl MeshEncoder {
             attributes: attributes.clone(),
             normals,
             parts,
+            tree,
         })
     }
 
@@ -194,7 +212,10 @@ impl MeshEncoder {
                 }
             })
             .collect();
-        Ok(Encoded { pieces })
+        Ok(Encoded {
+            pieces,
+            tree: self.tree.clone(),
+        })
     }
 }
 
@@ -215,6 +236,8 @@ enum Piece {
 #[derive(Debug, Clone)]
 pub struct Encoded {
     pieces: Vec<Piece>,
+    /// The hashes of the shared pieces' subtrees, from the encoder.
+    tree: Option<Arc<SharedTree>>,
 }
 
 impl Encoded {
@@ -241,6 +264,13 @@ impl Encoded {
         self.pieces().try_for_each(|p| w.write_all(p))
     }
 
+    /// The BLAKE3 hash of the file. The shared pieces of a binary PLY frame (its face block)
+    /// are not hashed again: their subtrees' chaining values were computed by the encoder.
+    pub fn blake3(&self) -> blake3::Hash {
+        let pieces: Vec<&[u8]> = self.pieces().collect();
+        hash::hash(&pieces, self.tree.as_deref())
+    }
+
     /// The file as one vector.
     pub fn to_vec(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(self.len());
@@ -253,6 +283,75 @@ impl From<Vec<u8>> for Encoded {
     fn from(bytes: Vec<u8>) -> Self {
         Self {
             pieces: vec![Piece::Owned(bytes)],
+            tree: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Column, Property};
+
+    #[test]
+    fn frames_hash_and_encode_like_whole_files() {
+        let grid = psi_mesh::shapes::grid(60, 40);
+        let mut attributes = Attributes::default();
+        attributes.face_properties.push(Property {
+            name: "quality".into(),
+            values: Column::F32((0..grid.face_count()).map(|f| f as f32).collect()),
+        });
+        for kind in [FileKind::Ply, FileKind::Obj, FileKind::Off] {
+            for (ascii, double) in [(false, false), (false, true), (true, false)] {
+                let options = PlyOptions { ascii, double };
+                let attributes = match kind {
+                    FileKind::Ply => attributes.clone(),
+                    _ => Attributes::default(),
+                };
+                let encoder = MeshEncoder::new(
+                    kind,
+                    grid.vertex_count(),
+                    grid.faces(),
+                    &attributes,
+                    options,
+                )
+                .unwrap();
+                let cached = kind == FileKind::Ply && !ascii;
+                assert_eq!(encoder.tree.is_some(), cached, "{kind:?} {options:?}");
+                for shift in [0.0, 0.25] {
+                    let positions: Vec<DVec3> = grid
+                        .positions()
+                        .iter()
+                        .map(|p| *p + shift * DVec3::new(p.y, p.z * p.x, 1.0))
+                        .collect();
+                    let file = encoder.encode(&positions).unwrap();
+                    let mut whole = Vec::new();
+                    crate::encode_mesh(
+                        &mut whole,
+                        kind,
+                        &positions,
+                        grid.faces(),
+                        &attributes,
+                        options,
+                    )
+                    .unwrap();
+                    assert_eq!(file.to_vec(), whole, "{kind:?} {options:?}");
+                    assert_eq!(file.len(), whole.len());
+                    assert_eq!(file.blake3(), blake3::hash(&whole), "{kind:?} {options:?}");
+                }
+                let short = encoder.encode(&grid.positions()[1..]).unwrap_err();
+                assert_eq!(short.kind(), ErrorKind::Mismatch);
+            }
+        }
+        assert!(
+            MeshEncoder::new(
+                FileKind::Ply,
+                3,
+                &[[0, 1, 3]],
+                &Attributes::default(),
+                PlyOptions::default()
+            )
+            .is_err()
+        );
     }
 }

@@ -92,6 +92,7 @@ mod atomic;
 mod attributes;
 mod encode;
 mod error;
+mod hash;
 mod image_io;
 mod obj;
 mod off;

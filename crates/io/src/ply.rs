@@ -1086,23 +1086,40 @@ fn face_block(faces: &[[u32; 3]], attributes: &Attributes, options: PlyOptions) 
         }
         return out;
     }
-    let stride = 13
-        + props
-            .iter()
-            .map(|p| p.values.scalar_type().size())
-            .sum::<usize>();
-    let mut out = vec![0u8; faces.len() * stride];
-    for (f, (slot, tri)) in out.chunks_exact_mut(stride).zip(faces).enumerate() {
-        let mut slot = Slot(slot);
-        slot.put(&[3]);
+    let stride = 13 + scalar_bytes(props);
+    let mut out = Vec::with_capacity(faces.len() * stride);
+    for (f, tri) in faces.iter().enumerate() {
+        out.push(3);
         for &i in tri {
-            slot.put(&(i as i32).to_le_bytes());
+            out.extend_from_slice(&(i as i32).to_le_bytes());
         }
         for prop in props {
-            put_scalar_le(&mut slot, &prop.values, f);
+            push_scalar_le(&mut out, &prop.values, f);
         }
     }
     out
+}
+
+/// The bytes of one value of each property.
+fn scalar_bytes(props: &[Property]) -> usize {
+    props.iter().map(|p| p.values.scalar_type().size()).sum()
+}
+
+/// The length of the vertex block of every frame in binary PLY; `None` for ascii.
+pub(crate) fn vertex_block_len(
+    vertex_count: usize,
+    normals: bool,
+    attributes: &Attributes,
+    options: PlyOptions,
+) -> Option<usize> {
+    (!options.ascii).then(|| vertex_count * vertex_stride(normals, attributes, options))
+}
+
+/// The bytes of one binary vertex.
+fn vertex_stride(normals: bool, attributes: &Attributes, options: PlyOptions) -> usize {
+    let real = if options.double { 8 } else { 4 };
+    let reals = if normals { 6 } else { 3 };
+    real * reals + scalar_bytes(&attributes.vertex_properties)
 }
 
 /// The vertex block of a frame: positions, recomputed `normals` when the layout has them, and
@@ -1115,15 +1132,18 @@ pub(crate) fn vertices(
     options: PlyOptions,
 ) {
     let props = &attributes.vertex_properties;
-    let normal = |i: usize| normals.and_then(|n| n.get(i)).map(|n| n.to_array());
+    let count = if normals.is_some() { 6 } else { 3 };
+    let mut reals = [0.0f64; 6];
+    let mut load = |i: usize, p: &DVec3| {
+        reals[..3].copy_from_slice(&p.to_array());
+        if let Some(n) = normals.and_then(|n| n.get(i)) {
+            reals[3..].copy_from_slice(&n.to_array());
+        }
+        reals
+    };
     if options.ascii {
         for (i, p) in positions.iter().enumerate() {
-            for (k, &x) in p
-                .to_array()
-                .iter()
-                .chain(normal(i).iter().flatten())
-                .enumerate()
-            {
+            for (k, &x) in load(i, p)[..count].iter().enumerate() {
                 if k > 0 {
                     out.push(b' ');
                 }
@@ -1141,57 +1161,36 @@ pub(crate) fn vertices(
         }
         return;
     }
-    let real = if options.double { 8 } else { 4 };
-    let reals = if normals.is_some() { 6 } else { 3 };
-    let stride = real * reals
-        + props
-            .iter()
-            .map(|p| p.values.scalar_type().size())
-            .sum::<usize>();
-    let start = out.len();
-    out.resize(start + positions.len() * stride, 0);
-    let block = out.get_mut(start..).unwrap_or_default();
-    for (i, (slot, p)) in block.chunks_exact_mut(stride).zip(positions).enumerate() {
-        let mut slot = Slot(slot);
-        for x in p
-            .to_array()
-            .into_iter()
-            .chain(normal(i).into_iter().flatten())
-        {
-            if options.double {
-                slot.put(&x.to_le_bytes());
-            } else {
-                slot.put(&(x as f32).to_le_bytes());
+    out.reserve(positions.len() * vertex_stride(normals.is_some(), attributes, options));
+    for (i, p) in positions.iter().enumerate() {
+        let reals = load(i, p);
+        if options.double {
+            for x in &reals[..count] {
+                out.extend_from_slice(&x.to_le_bytes());
+            }
+        } else {
+            for x in &reals[..count] {
+                out.extend_from_slice(&(*x as f32).to_le_bytes());
             }
         }
         for prop in props {
-            put_scalar_le(&mut slot, &prop.values, i);
+            push_scalar_le(out, &prop.values, i);
         }
     }
 }
 
-/// The unwritten rest of one element's bytes in a block.
-struct Slot<'a>(&'a mut [u8]);
-
-impl Slot<'_> {
-    /// Writes `bytes` at the front and moves past them (the slot was sized for the element).
-    #[inline(always)]
-    fn put(&mut self, bytes: &[u8]) {
-        let (head, tail) = std::mem::take(&mut self.0).split_at_mut(bytes.len());
-        head.copy_from_slice(bytes);
-        self.0 = tail;
+fn push_scalar_le(out: &mut Vec<u8>, column: &Column, i: usize) {
+    fn at<T: Copy + Default>(v: &[T], i: usize) -> T {
+        v.get(i).copied().unwrap_or_default()
     }
-}
-
-fn put_scalar_le(slot: &mut Slot<'_>, column: &Column, i: usize) {
     match column {
-        Column::I8(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::U8(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::I16(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::U16(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::I32(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::U32(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::F32(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
-        Column::F64(v) => slot.put(&v.get(i).copied().unwrap_or_default().to_le_bytes()),
+        Column::I8(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
+        Column::U8(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
+        Column::I16(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
+        Column::U16(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
+        Column::I32(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
+        Column::U32(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
+        Column::F32(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
+        Column::F64(v) => out.extend_from_slice(&at(v, i).to_le_bytes()),
     }
 }

@@ -21,16 +21,12 @@ pub struct FileEntry {
 }
 
 impl FileEntry {
-    /// The entry of a file with this content (hashed piece by piece).
+    /// The entry of a file with this content.
     pub fn new(path: &Path, content: &Encoded) -> Self {
-        let mut hasher = blake3::Hasher::new();
-        content.pieces().for_each(|p| {
-            hasher.update(p);
-        });
         Self {
             path: path.to_path_buf(),
             bytes: content.len(),
-            blake3: hasher.finalize().to_hex().to_string(),
+            blake3: content.blake3().to_hex().to_string(),
         }
     }
 }
