@@ -1161,20 +1161,42 @@ pub(crate) fn vertices(
         }
         return;
     }
-    out.reserve(positions.len() * vertex_stride(normals.is_some(), attributes, options));
-    for (i, p) in positions.iter().enumerate() {
-        let reals = load(i, p);
-        if options.double {
-            for x in &reals[..count] {
-                out.extend_from_slice(&x.to_le_bytes());
-            }
-        } else {
-            for x in &reals[..count] {
-                out.extend_from_slice(&(*x as f32).to_le_bytes());
+    let real = if options.double { 8 } else { 4 };
+    let stride = vertex_stride(normals.is_some(), attributes, options);
+    let start = out.len();
+    out.resize(start + positions.len() * stride, 0);
+    let block = out.get_mut(start..).unwrap_or_default();
+    if normals.is_none() && props.is_empty() {
+        // Positions only (most frames): one fixed-size store per coordinate.
+        for (slot, p) in block.chunks_exact_mut(stride).zip(positions) {
+            for (bytes, x) in slot.chunks_exact_mut(real).zip(p.to_array()) {
+                if options.double {
+                    bytes.copy_from_slice(&x.to_le_bytes());
+                } else {
+                    bytes.copy_from_slice(&(x as f32).to_le_bytes());
+                }
             }
         }
-        for prop in props {
-            push_scalar_le(out, &prop.values, i);
+        return;
+    }
+    for (i, (slot, p)) in block.chunks_exact_mut(stride).zip(positions).enumerate() {
+        let (reals, rest) = slot.split_at_mut(real * count);
+        let values = load(i, p);
+        if options.double {
+            for (bytes, x) in reals.chunks_exact_mut(8).zip(values) {
+                bytes.copy_from_slice(&x.to_le_bytes());
+            }
+        } else {
+            for (bytes, x) in reals.chunks_exact_mut(4).zip(values) {
+                bytes.copy_from_slice(&(x as f32).to_le_bytes());
+            }
+        }
+        if !props.is_empty() {
+            let mut scalars = Vec::with_capacity(rest.len());
+            for prop in props {
+                push_scalar_le(&mut scalars, &prop.values, i);
+            }
+            rest.copy_from_slice(&scalars);
         }
     }
 }
