@@ -16,9 +16,12 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
     let files: Vec<(String, std::path::PathBuf)> = if is_config {
-        let plan = psi_config::load(&args.inputs[0])?;
+        let plan = psi_config::load(&args.inputs[0])?.plan;
         println!("{}: configuration is valid", plan.config_path.display());
         plan.input_files()
+            .into_iter()
+            .map(|f| (f.name, f.path))
+            .collect()
     } else {
         args.inputs
             .iter()

@@ -11,8 +11,7 @@ use crate::report::Console;
 /// Validates the config, prepares the per-model work, and writes the selected frames.
 pub fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
     let console = Console::new(args.common.quiet);
-    let text = std::fs::read_to_string(&args.config).unwrap_or_default();
-    let mut plan = psi_config::load(&args.config)?;
+    let psi_config::Config { text, mut plan } = psi_config::load(&args.config)?;
     if let Some(out) = &args.out {
         plan.output.dir = std::path::absolute(out)?;
     }

@@ -3,10 +3,13 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use psi_io::FileKind;
+use psi_morph::branches::RotationBranch;
+use psi_morph::{Method, SolverKind, Translation};
 use toml::de::DeValue;
 
 use crate::plan::*;
-use crate::reader::{self, Reader, Section, Value, type_name};
+use crate::reader::{self, Choices, Reader, Section, Value, as_section, type_name};
 
 const TOP: &[&str] = &[
     "models",
@@ -55,6 +58,50 @@ const REGION: &[&str] = &[
     "name", "vertices", "sphere", "property", "falloff", "start", "end", "turns",
 ];
 const DEFORMATION: &[&str] = &["edited", "weight"];
+
+/// `sequence.mode`.
+#[derive(Clone, Copy, PartialEq)]
+enum ModeName {
+    Keys,
+    Blend,
+}
+const MODES: &Choices<ModeName> = &[("keys", ModeName::Keys), ("blend", ModeName::Blend)];
+const EASINGS: &Choices<Easing> = &[
+    ("linear", Easing::Linear),
+    ("smoothstep", Easing::Smoothstep),
+];
+const RESTS: &Choices<Rest> = &[("global", Rest::Global), ("frozen", Rest::Frozen)];
+const INTERPOLATORS: &Choices<Method> = &[("poisson", Method::Poisson), ("linear", Method::Linear)];
+const ROTATIONS: &Choices<RotationBranch> = &[
+    ("shortest", RotationBranch::Shortest),
+    ("consistent", RotationBranch::Consistent),
+];
+const TRANSLATIONS: &Choices<()> = &[("barycenter", ())];
+/// `solver.kind`.
+#[derive(Clone, Copy, PartialEq)]
+enum SolverName {
+    Cholesky,
+    ConjugateGradient,
+}
+const SOLVERS: &Choices<SolverName> = &[
+    ("cholesky", SolverName::Cholesky),
+    ("cg", SolverName::ConjugateGradient),
+];
+const MESH_FORMATS: &Choices<FileKind> = &[("ply", FileKind::Ply), ("obj", FileKind::Obj)];
+/// `output.ply`: whether PLY is ascii.
+const PLY_ENCODINGS: &Choices<bool> = &[("binary", false), ("ascii", true)];
+/// `output.precision`: whether positions are doubles.
+const PRECISIONS: &Choices<bool> = &[("float", false), ("double", true)];
+/// `output.preview.format`.
+#[derive(Clone, Copy, PartialEq)]
+enum ImageFormat {
+    Exr,
+    Png,
+}
+const IMAGE_FORMATS: &Choices<ImageFormat> =
+    &[("exr", ImageFormat::Exr), ("png", ImageFormat::Png)];
+/// `output.preview.projection`: whether it is orthographic.
+const PROJECTIONS: &Choices<bool> = &[("perspective", false), ("orthographic", true)];
 
 /// Names of the models, for resolving references.
 struct Models {
@@ -125,7 +172,7 @@ pub(crate) fn build(
                 _ => {}
             }
         }
-        if method.interpolator == Interpolator::Linear && method.rotation == Rotation::Consistent {
+        if method.interpolator == Method::Linear && method.rotation == RotationBranch::Consistent {
             r.error_nowhere(
                 "method.rotation",
                 "rotation = \"consistent\" needs interpolator = \"poisson\"",
@@ -229,22 +276,13 @@ fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> 
         }
     };
     let blend = s
-        .choice(r, "mode", &["keys", "blend"])
-        .is_some_and(|(i, _)| i == 1);
-    let easing =
-        s.choice(r, "easing", &["linear", "smoothstep"])
-            .map_or(Easing::Linear, |(i, _)| {
-                if i == 0 {
-                    Easing::Linear
-                } else {
-                    Easing::Smoothstep
-                }
-            });
-    let rest = s
-        .choice(r, "rest", &["global", "frozen"])
-        .map_or(Rest::Global, |(i, _)| {
-            if i == 0 { Rest::Global } else { Rest::Frozen }
-        });
+        .choice(r, "mode", MODES)
+        .is_some_and(|(m, _)| m == ModeName::Blend);
+    let easing = s
+        .choice(r, "easing", EASINGS)
+        .map(|c| c.0)
+        .unwrap_or_default();
+    let rest = s.choice(r, "rest", RESTS).map(|c| c.0).unwrap_or_default();
     let normalize = s.boolean(r, "normalize").unwrap_or(false);
     let extrapolate = s.boolean(r, "extrapolate").unwrap_or(false);
     let mode = if blend {
@@ -264,11 +302,11 @@ fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> 
                     &s.key_path("normalize"),
                     "choose one of `normalize` and `extrapolate`",
                 );
-                WeightPolicy::Strict
+                WeightPolicy::default()
             }
             (true, false) => WeightPolicy::Normalize,
             (false, true) => WeightPolicy::Extrapolate,
-            (false, false) => WeightPolicy::Strict,
+            (false, false) => WeightPolicy::default(),
         };
         let keyframes = weights(r, &mut s, models, policy);
         Some(Mode::Blend {
@@ -358,7 +396,7 @@ fn keys(
             }
             times
         }
-        None => (0..n).map(|i| i as f64 / (n.max(2) - 1) as f64).collect(),
+        None => even_times(n),
     };
     Some(Mode::Keys {
         keys,
@@ -372,7 +410,7 @@ fn weights(
     s: &mut Section<'_, '_>,
     models: &Models,
     policy: WeightPolicy,
-) -> Option<Vec<WeightKey>> {
+) -> Option<Vec<Keyframe<Vec<f64>>>> {
     let tables = s.tables(r, "weights");
     if tables.is_empty() {
         r.error(
@@ -456,7 +494,7 @@ fn weights(
             );
         }
         if let Some(at) = at {
-            keyframes.push(WeightKey { at, weights: w });
+            keyframes.push(Keyframe { at, value: w });
         }
     }
     if keyframes.windows(2).any(|k| k[1].at <= k[0].at) {
@@ -470,24 +508,19 @@ fn weights(
 }
 
 fn method(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> Option<MethodPlan> {
-    let mut plan = MethodPlan {
-        interpolator: Interpolator::Poisson,
-        domain: 0,
-        translation: None,
-        rotation: Rotation::Shortest,
-    };
+    let mut plan = MethodPlan::default();
     let Some(mut m) = root.table(r, "method") else {
         return root.get("method").is_none().then_some(plan);
     };
-    if let Some((i, _)) = m.choice(r, "interpolator", &["poisson", "linear"]) {
-        plan.interpolator = [Interpolator::Poisson, Interpolator::Linear][i];
+    if let Some((method, _)) = m.choice(r, "interpolator", INTERPOLATORS) {
+        plan.interpolator = method;
     }
     if let Some((name, span)) = m.string(r, "domain") {
         let key = m.key_path("domain");
         plan.domain = models.resolve(r, &name, span, &key).unwrap_or(0);
     }
-    if let Some((i, _)) = m.choice(r, "rotation", &["shortest", "consistent"]) {
-        plan.rotation = [Rotation::Shortest, Rotation::Consistent][i];
+    if let Some((rotation, _)) = m.choice(r, "rotation", ROTATIONS) {
+        plan.rotation = rotation;
     }
     if let Some(v) = m.get("translation") {
         plan.translation = translation(r, v, &m.key_path("translation"));
@@ -496,60 +529,52 @@ fn method(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> Op
     Some(plan)
 }
 
+/// `"barycenter"` or `{ anchor = [vertex ids] }`.
 fn translation(r: &mut Reader<'_>, v: &Value<'_>, key: &str) -> Option<Translation> {
     match v.get_ref() {
-        DeValue::String(s) if s == "barycenter" => Some(Translation::Barycenter),
-        DeValue::String(s) => {
-            r.error(
-                v.span(),
-                key,
-                format!(
-                    "{} (or {{ anchor = [vertex ids] }})",
-                    reader::unknown_choice(s, &["barycenter"])
-                ),
-            );
-            None
-        }
-        DeValue::Table(t) => {
-            let anchor_key = format!("{key}.anchor");
+        DeValue::String(s) => match TRANSLATIONS.iter().find(|(name, _)| *name == s.as_ref()) {
+            Some(_) => Some(Translation::Barycenter),
+            None => {
+                let names: Vec<&str> = TRANSLATIONS.iter().map(|(name, _)| *name).collect();
+                r.error(
+                    v.span(),
+                    key,
+                    format!(
+                        "{} (or {{ anchor = [vertex ids] }})",
+                        reader::unknown_choice(s, &names)
+                    ),
+                );
+                None
+            }
+        },
+        DeValue::Table(_) => {
+            let mut t = as_section(r, v, key.to_string())?;
+            let anchor_key = t.key_path("anchor");
             let mut ids = Vec::new();
-            for (k, value) in t.iter() {
-                if k.get_ref() != "anchor" {
-                    r.error(
-                        k.span(),
-                        &format!("{key}.{}", k.get_ref()),
-                        "unknown key (did you mean `anchor`?)",
-                    );
-                    continue;
-                }
-                match value.get_ref() {
-                    DeValue::Array(items) => {
-                        for item in items.iter() {
-                            if let Some(n) = reader::count(r, item, &anchor_key) {
-                                match u32::try_from(n) {
-                                    Ok(id) => ids.push(id),
-                                    Err(_) => r.error(
-                                        item.span(),
-                                        &anchor_key,
-                                        format!("vertex id {n} is too large"),
-                                    ),
-                                }
+            match t.array(r, "anchor") {
+                Some((items, span)) => {
+                    for item in items {
+                        if let Some(n) = reader::count(r, item, &anchor_key) {
+                            match u32::try_from(n) {
+                                Ok(id) => ids.push(id),
+                                Err(_) => r.error(
+                                    item.span(),
+                                    &anchor_key,
+                                    format!("vertex id {n} is too large"),
+                                ),
                             }
                         }
                     }
-                    other => r.error(
-                        value.span(),
-                        &anchor_key,
-                        format!(
-                            "expected an array of vertex ids, found {}",
-                            type_name(other)
-                        ),
-                    ),
+                    if ids.is_empty() {
+                        r.error(span, &anchor_key, "anchor needs at least one vertex id");
+                    }
                 }
+                None if t.get("anchor").is_none() => {
+                    r.error(t.span(), &anchor_key, "missing `anchor = [vertex ids]`");
+                }
+                None => {}
             }
-            if ids.is_empty() {
-                r.error(v.span(), &anchor_key, "anchor needs at least one vertex id");
-            }
+            t.finish(r, &["anchor"]);
             Some(Translation::Anchor(ids))
         }
         other => {
@@ -566,27 +591,27 @@ fn translation(r: &mut Reader<'_>, v: &Value<'_>, key: &str) -> Option<Translati
     }
 }
 
-fn solver(r: &mut Reader<'_>, root: &mut Section<'_, '_>) -> Option<SolverPlan> {
+fn solver(r: &mut Reader<'_>, root: &mut Section<'_, '_>) -> Option<SolverKind> {
     let Some(mut s) = root.table(r, "solver") else {
-        return root.get("solver").is_none().then_some(SolverPlan::Cholesky);
+        return root.get("solver").is_none().then_some(SolverKind::Cholesky);
     };
     let cg = s
-        .choice(r, "kind", &["cholesky", "cg"])
-        .is_some_and(|(i, _)| i == 1);
+        .choice(r, "kind", SOLVERS)
+        .is_some_and(|(k, _)| k == SolverName::ConjugateGradient);
     let tolerance = s.float(r, "tolerance");
     let max_iterations = s.count(r, "max_iterations");
     let plan = if cg {
         let tolerance = match tolerance {
             Some((t, sp)) if t <= 0.0 => {
                 r.error(sp, &s.key_path("tolerance"), "tolerance must be positive");
-                1e-6
+                CG_TOLERANCE
             }
             Some((t, _)) => t,
-            None => 1e-6,
+            None => CG_TOLERANCE,
         };
-        SolverPlan::ConjugateGradient {
+        SolverKind::ConjugateGradient {
             tolerance,
-            max_iterations: max_iterations.map_or(20_000, |(n, _)| n as usize),
+            max_iterations: max_iterations.map_or(CG_MAX_ITERATIONS, |(n, _)| n as usize),
         }
     } else {
         for (key, value) in [
@@ -597,60 +622,28 @@ fn solver(r: &mut Reader<'_>, root: &mut Section<'_, '_>) -> Option<SolverPlan> 
                 r.error(span, &s.key_path(key), "only used with kind = \"cg\"");
             }
         }
-        SolverPlan::Cholesky
+        SolverKind::Cholesky
     };
     s.finish(r, SOLVER);
     Some(plan)
 }
 
-fn strings(
-    r: &mut Reader<'_>,
-    s: &mut Section<'_, '_>,
-    key: &str,
-    choices: &[&str],
-) -> Option<Vec<usize>> {
-    let (items, _) = s.array(r, key)?;
-    let path = s.key_path(key);
-    let mut out = Vec::new();
-    for item in items {
-        if let Some(v) = reader::string(r, item, &path) {
-            match choices.iter().position(|c| *c == v) {
-                Some(i) if !out.contains(&i) => out.push(i),
-                Some(_) => r.error(item.span(), &path, format!("\"{v}\" is listed twice")),
-                None => r.error(item.span(), &path, reader::unknown_choice(&v, choices)),
-            }
-        }
-    }
-    Some(out)
-}
-
 fn output(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Option<OutputPlan> {
-    let mut plan = OutputPlan {
-        dir: base.join("out"),
-        mesh: vec![MeshFormat::Ply],
-        ply_ascii: false,
-        double: false,
-        metrics: true,
-        preview: None,
-        command: None,
-    };
+    let mut plan = OutputPlan::default_in(base);
     let Some(mut o) = root.table(r, "output") else {
         return root.get("output").is_none().then_some(plan);
     };
     if let Some((dir, _)) = o.string(r, "dir") {
         plan.dir = base.join(dir);
     }
-    if let Some(list) = strings(r, &mut o, "mesh", &["ply", "obj"]) {
-        plan.mesh = list
-            .into_iter()
-            .map(|i| [MeshFormat::Ply, MeshFormat::Obj][i])
-            .collect();
+    if let Some(formats) = o.choices(r, "mesh", MESH_FORMATS) {
+        plan.mesh = formats;
     }
-    if let Some((i, _)) = o.choice(r, "ply", &["binary", "ascii"]) {
-        plan.ply_ascii = i == 1;
+    if let Some((ascii, _)) = o.choice(r, "ply", PLY_ENCODINGS) {
+        plan.ply.ascii = ascii;
     }
-    if let Some((i, _)) = o.choice(r, "precision", &["float", "double"]) {
-        plan.double = i == 1;
+    if let Some((double, _)) = o.choice(r, "precision", PRECISIONS) {
+        plan.ply.double = double;
     }
     if let Some(m) = o.boolean(r, "metrics") {
         plan.metrics = m;
@@ -674,21 +667,10 @@ fn output(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Option
 }
 
 fn preview(r: &mut Reader<'_>, mut p: Section<'_, '_>) -> Option<PreviewPlan> {
-    let mut plan = PreviewPlan {
-        exr: true,
-        png: false,
-        width: 512,
-        height: 512,
-        azimuth: 30.0,
-        elevation: 20.0,
-        fov: Some(30.0),
-        every: 1,
-        sheet: true,
-        animation: true,
-    };
-    if let Some(formats) = strings(r, &mut p, "format", &["exr", "png"]) {
-        plan.exr = formats.contains(&0);
-        plan.png = formats.contains(&1);
+    let mut plan = PreviewPlan::default();
+    if let Some(formats) = p.choices(r, "format", IMAGE_FORMATS) {
+        plan.exr = formats.contains(&ImageFormat::Exr);
+        plan.png = formats.contains(&ImageFormat::Png);
     }
     for (key, slot) in [("width", &mut plan.width), ("height", &mut plan.height)] {
         if let Some((n, sp)) = p.count(r, key) {
@@ -705,8 +687,8 @@ fn preview(r: &mut Reader<'_>, mut p: Section<'_, '_>) -> Option<PreviewPlan> {
         plan.elevation = e;
     }
     let ortho = p
-        .choice(r, "projection", &["perspective", "orthographic"])
-        .is_some_and(|(i, _)| i == 1);
+        .choice(r, "projection", PROJECTIONS)
+        .is_some_and(|(o, _)| o);
     if let Some((f, sp)) = p.float(r, "fov") {
         if ortho {
             r.error(
@@ -746,6 +728,7 @@ fn preview(r: &mut Reader<'_>, mut p: Section<'_, '_>) -> Option<PreviewPlan> {
 
 fn regions(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<Region> {
     let mut out: Vec<Region> = Vec::new();
+    let defaults = Region::new(String::new(), Selection::Property(String::new()));
     for mut t in root.tables(r, "regions") {
         let name = match t.string(r, "name") {
             Some((n, sp)) => {
@@ -829,13 +812,13 @@ fn regions(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<R
         let falloff = match t.float(r, "falloff") {
             Some((v, sp)) if v < 0.0 => {
                 r.error(sp, &t.key_path("falloff"), "falloff must not be negative");
-                0.0
+                defaults.falloff
             }
             Some((v, _)) => v,
-            None => 0.0,
+            None => defaults.falloff,
         };
-        let start = unit(r, &mut t, "start", 0.0);
-        let end = unit(r, &mut t, "end", 1.0);
+        let start = unit(r, &mut t, "start", defaults.start);
+        let end = unit(r, &mut t, "end", defaults.end);
         if end <= start {
             r.error(
                 t.span(),
@@ -846,19 +829,18 @@ fn regions(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<R
         let turns = match t.integer(r, "turns") {
             Some((v, sp)) => i32::try_from(v).unwrap_or_else(|_| {
                 r.error(sp, &t.key_path("turns"), "turns is out of range");
-                0
+                defaults.turns
             }),
-            None => 0,
+            None => defaults.turns,
         };
         t.finish(r, REGION);
         if let Some(selection) = selections.into_iter().next() {
             out.push(Region {
-                name,
-                selection,
                 falloff,
                 start,
                 end,
                 turns,
+                ..Region::new(name, selection)
             });
         }
     }
@@ -885,13 +867,16 @@ fn deformation(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> O
     };
     let key = d.key_path("weight");
     let weight = match d.get("weight") {
-        None => vec![(0.0, 1.0)],
+        None => vec![Keyframe {
+            at: 0.0,
+            value: DEFORMATION_WEIGHT,
+        }],
         Some(v) => match v.get_ref() {
             DeValue::Array(items) => {
                 let mut keys = Vec::new();
                 for (i, item) in items.iter().enumerate() {
                     let path = format!("{key}[{i}]");
-                    let DeValue::Table(t) = item.get_ref() else {
+                    if !matches!(item.get_ref(), DeValue::Table(_)) {
                         r.error(
                             item.span(),
                             &path,
@@ -901,31 +886,22 @@ fn deformation(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> O
                             ),
                         );
                         continue;
-                    };
-                    let at = t
-                        .get("at")
-                        .and_then(|v| reader::float(r, v, &format!("{path}.at")));
-                    let w = t
-                        .get("weight")
-                        .and_then(|v| reader::float(r, v, &format!("{path}.weight")));
-                    for (k, _) in t.iter() {
-                        if !["at", "weight"].contains(&k.get_ref().as_ref()) {
-                            r.error(
-                                k.span(),
-                                &format!("{path}.{}", k.get_ref()),
-                                "unknown key (expected `at` and `weight`)",
-                            );
-                        }
                     }
+                    let Some(mut t) = as_section(r, item, path.clone()) else {
+                        continue;
+                    };
+                    let at = t.float(r, "at");
+                    let w = t.float(r, "weight");
+                    t.finish(r, &["at", "weight"]);
                     match (at, w) {
-                        (Some(at), Some(w)) => keys.push((at, w)),
+                        (Some((at, _)), Some((value, _))) => keys.push(Keyframe { at, value }),
                         _ => r.error(item.span(), &path, "each keyframe needs `at` and `weight`"),
                     }
                 }
-                if keys.is_empty() {
+                if items.is_empty() {
                     r.error(v.span(), &key, "weight keyframes are empty");
                 }
-                if keys.windows(2).any(|k| k[1].0 <= k[0].0) {
+                if keys.windows(2).any(|k| k[1].at <= k[0].at) {
                     r.error(
                         v.span(),
                         &key,
@@ -934,7 +910,8 @@ fn deformation(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> O
                 }
                 keys
             }
-            _ => reader::float(r, v, &key).map_or_else(Vec::new, |w| vec![(0.0, w)]),
+            _ => reader::float(r, v, &key)
+                .map_or_else(Vec::new, |value| vec![Keyframe { at: 0.0, value }]),
         },
     };
     d.finish(r, DEFORMATION);

@@ -83,11 +83,24 @@ impl fmt::Display for ConfigErrors {
     }
 }
 
-/// Reads and validates the configuration file at `path`.
-pub fn load(path: &Path) -> Result<Plan, ConfigErrors> {
+/// A configuration file as read: its text and the plan made from exactly that text (what a
+/// run's manifest hashes is what was parsed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// The file's text.
+    pub text: String,
+    /// The plan.
+    pub plan: Plan,
+}
+
+/// Reads the configuration file at `path` once and validates it.
+pub fn load(path: &Path) -> Result<Config, ConfigErrors> {
     let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
     match std::fs::read_to_string(&absolute) {
-        Ok(src) => parse(&src, &absolute),
+        Ok(text) => {
+            let plan = parse(&text, &absolute)?;
+            Ok(Config { text, plan })
+        }
         Err(e) => Err(ConfigErrors(vec![ConfigError {
             file: absolute,
             line: None,

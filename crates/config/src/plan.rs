@@ -1,6 +1,15 @@
 //! The validated plan: what a run will do, with absolute paths and indices instead of names.
+//!
+//! Every default lives here, as the `Default` of its type or a constant beside it; the builder
+//! starts from them and overrides what the file sets. The choices that the interpolation and
+//! the writers take are their own types ([`Method`], [`RotationBranch`], [`SolverKind`],
+//! [`Translation`], [`FileKind`], [`PlyOptions`]), so a plan hands them over as they are.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use psi_io::{FileKind, PlyOptions};
+use psi_morph::branches::RotationBranch;
+use psi_morph::{Method, SolverKind, Translation};
 
 /// A validated configuration. Paths are absolute; model names are resolved to indices into
 /// [`Plan::models`] (the first model is the reference).
@@ -14,8 +23,8 @@ pub struct Plan {
     pub sequence: Sequence,
     /// How in-between shapes are made.
     pub method: MethodPlan,
-    /// How the Poisson systems are solved.
-    pub solver: SolverPlan,
+    /// How the Poisson systems are solved (default: [`SolverKind::Cholesky`]).
+    pub solver: SolverKind,
     /// What is written where.
     pub output: OutputPlan,
     /// Local interpolation: regions with their own schedules.
@@ -25,19 +34,52 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// Every mesh file the plan reads, as `(name, path)`: the models in order, then the edited
-    /// mesh of `[deformation]` (named `edited`) when there is one.
-    pub fn input_files(&self) -> Vec<(String, PathBuf)> {
-        let mut files: Vec<(String, PathBuf)> = self
+    /// Every mesh file the plan reads: the models in order, then the edited mesh of
+    /// `[deformation]` when there is one. Input `i` of a run is entry `i`.
+    pub fn input_files(&self) -> Vec<InputFile> {
+        let mut files: Vec<InputFile> = self
             .models
             .iter()
-            .map(|m| (m.name.clone(), m.path.clone()))
+            .enumerate()
+            .map(|(i, m)| InputFile {
+                name: m.name.clone(),
+                path: m.path.clone(),
+                role: InputRole::Model(i),
+            })
             .collect();
         if let Some(d) = &self.deformation {
-            files.push(("edited".to_string(), d.edited.clone()));
+            files.push(InputFile {
+                name: EDITED_NAME.to_string(),
+                path: d.edited.clone(),
+                role: InputRole::Edited,
+            });
         }
         files
     }
+}
+
+/// The name [`Plan::input_files`] gives the edited mesh, for messages: the key that names it.
+/// Inputs are told apart by their [`InputRole`], never by name (a model may have any name).
+pub const EDITED_NAME: &str = "deformation.edited";
+
+/// A mesh file a plan reads.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct InputFile {
+    /// A name for messages: the model's name in `[models]`, or [`EDITED_NAME`].
+    pub name: String,
+    /// The file, absolute.
+    pub path: PathBuf,
+    /// What the file is to the run.
+    pub role: InputRole,
+}
+
+/// What an input file is to a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputRole {
+    /// Model `i` of `[models]`.
+    Model(usize),
+    /// The edited copy of the reference model (`[deformation] edited`).
+    Edited,
 }
 
 /// One input model.
@@ -54,7 +96,7 @@ pub struct ModelEntry {
 pub struct Sequence {
     /// Number of frames; frame `i` is at `t = i / (frames − 1)` (`t = 0` for a single frame).
     pub frames: usize,
-    /// Key sequence or weighted blend.
+    /// Key sequence or weighted blend (default: keys through every model at [`even_times`]).
     pub mode: Mode,
     /// What happens outside every region.
     pub rest: Rest,
@@ -75,17 +117,35 @@ pub enum Mode {
     },
     /// A weighted blend of all models, with weights animated by keyframes.
     Blend {
-        /// Keyframes, sorted by time, at least one.
-        keyframes: Vec<WeightKey>,
+        /// The weights over time: one per model, in model order (0 for a model a keyframe
+        /// does not name); sorted by time, at least one keyframe.
+        keyframes: Vec<Keyframe<Vec<f64>>>,
         /// What to do with weights that are negative or do not sum to 1.
         policy: WeightPolicy,
     },
 }
 
+/// The times of `n` keys spread evenly over the sequence (`0, 1/(n−1), …, 1`): the times of a
+/// key sequence whose config gives none.
+pub fn even_times(n: usize) -> Vec<f64> {
+    (0..n).map(|i| i as f64 / (n.max(2) - 1) as f64).collect()
+}
+
+/// A value at one time of the sequence. Between two keyframes the value is interpolated
+/// linearly; before the first and after the last it is held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Keyframe<T> {
+    /// Time in `[0, 1]`.
+    pub at: f64,
+    /// The value at that time.
+    pub value: T,
+}
+
 /// Easing of `t` within a segment or a region's schedule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Easing {
-    /// Constant speed.
+    /// Constant speed (the default).
+    #[default]
     Linear,
     /// `3s² − 2s³`: starts and stops smoothly, so keys are held a moment.
     Smoothstep,
@@ -101,19 +161,11 @@ impl Easing {
     }
 }
 
-/// Blend weights at one time.
-#[derive(Debug, Clone, PartialEq)]
-pub struct WeightKey {
-    /// Time in `[0, 1]`.
-    pub at: f64,
-    /// One weight per model, in model order (0 for models the keyframe does not name).
-    pub weights: Vec<f64>,
-}
-
 /// What to do with blend weights that are negative or do not sum to 1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum WeightPolicy {
     /// They are an error (the default).
+    #[default]
     Strict,
     /// Weights are divided by their sum at every frame (negative weights stay an error).
     Normalize,
@@ -122,89 +174,46 @@ pub enum WeightPolicy {
 }
 
 /// What happens to vertices outside every region.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Rest {
-    /// They follow the global schedule (`h = t`, eased like the sequence).
+    /// They follow the global schedule (`h = t`, eased like the sequence; the default).
+    #[default]
     Global,
     /// They keep the source shape (`h = 0`); translation then anchors them by default.
     Frozen,
 }
 
-/// How in-between shapes are made.
-#[derive(Debug, Clone, PartialEq)]
+/// How in-between shapes are made. Default: Poisson on the first model, the default
+/// translation, the shortest rotations.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct MethodPlan {
     /// Poisson or linear.
-    pub interpolator: Interpolator,
+    pub interpolator: Method,
     /// Index of the domain model.
     pub domain: usize,
-    /// The translation rule; `None` means the default (barycenter, or anchoring the frozen
-    /// rest of a local interpolation).
+    /// The translation rule; `None` leaves it to the regions (the barycenter rule, or the
+    /// frozen rest of a local interpolation anchored in place).
     pub translation: Option<Translation>,
     /// Which way each face's rotation goes round.
-    pub rotation: Rotation,
+    pub rotation: RotationBranch,
 }
 
-/// The interpolation method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Interpolator {
-    /// Poisson Shape Interpolation.
-    Poisson,
-    /// Vertex-wise linear blending (the baseline).
-    Linear,
-}
+/// The conjugate gradient's tolerance when the config gives none (relative to the bounding-box
+/// diagonal).
+pub const CG_TOLERANCE: f64 = 1e-6;
 
-/// The translation rule, as configured.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Translation {
-    /// Barycenters follow the linear blend.
-    Barycenter,
-    /// These vertices are held at their blended positions.
-    Anchor(Vec<u32>),
-}
-
-/// Choice of rotation branch per face.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Rotation {
-    /// The shortest way round (angle ≤ π), as in the paper.
-    Shortest,
-    /// Branches chosen to be continuous across neighbouring faces and from key to key.
-    Consistent,
-}
-
-/// How the Poisson systems are solved.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum SolverPlan {
-    /// Sparse Cholesky, factored once.
-    Cholesky,
-    /// Conjugate gradient.
-    ConjugateGradient {
-        /// Tolerance relative to the bounding-box diagonal.
-        tolerance: f64,
-        /// Iteration cap.
-        max_iterations: usize,
-    },
-}
-
-/// A mesh format to write.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MeshFormat {
-    /// PLY.
-    Ply,
-    /// Wavefront OBJ.
-    Obj,
-}
+/// The conjugate gradient's iteration cap when the config gives none.
+pub const CG_MAX_ITERATIONS: usize = 20_000;
 
 /// What is written where.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutputPlan {
     /// The output folder, absolute.
     pub dir: PathBuf,
-    /// Mesh formats of every frame.
-    pub mesh: Vec<MeshFormat>,
-    /// PLY as ascii instead of binary little-endian.
-    pub ply_ascii: bool,
-    /// Positions as double instead of float.
-    pub double: bool,
+    /// Mesh formats of every frame (PLY, OBJ).
+    pub mesh: Vec<FileKind>,
+    /// How PLY frames are encoded.
+    pub ply: PlyOptions,
     /// Write `metrics.csv` and `report.png`.
     pub metrics: bool,
     /// Rendered previews.
@@ -212,6 +221,21 @@ pub struct OutputPlan {
     /// A program run for every written frame: the words of the command, `{path}` replaced by
     /// the frame's mesh file (appended when absent).
     pub command: Option<Vec<String>>,
+}
+
+impl OutputPlan {
+    /// The output of a config in the folder `base` that sets nothing: binary PLY frames with
+    /// float positions and the metrics, in `base/out`.
+    pub fn default_in(base: &Path) -> Self {
+        Self {
+            dir: base.join("out"),
+            mesh: vec![FileKind::Ply],
+            ply: PlyOptions::default(),
+            metrics: true,
+            preview: None,
+            command: None,
+        }
+    }
 }
 
 /// Rendered previews.
@@ -239,6 +263,25 @@ pub struct PreviewPlan {
     pub animation: bool,
 }
 
+impl Default for PreviewPlan {
+    /// EXR previews of 512 × 512 pixels, 30° round and 20° up, a 30° field of view, of every
+    /// frame, with the contact sheet and the animation.
+    fn default() -> Self {
+        Self {
+            exr: true,
+            png: false,
+            width: 512,
+            height: 512,
+            azimuth: 30.0,
+            elevation: 20.0,
+            fov: Some(30.0),
+            every: 1,
+            sheet: true,
+            animation: true,
+        }
+    }
+}
+
 /// A region of local interpolation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Region {
@@ -254,6 +297,21 @@ pub struct Region {
     pub end: f64,
     /// Extra full turns of the rotations inside the region (for turns beyond 360°).
     pub turns: i32,
+}
+
+impl Region {
+    /// A region selecting with `selection`, with the defaults: no falloff, a transition over the
+    /// whole sequence (`start = 0`, `end = 1`), no extra turns.
+    pub fn new(name: String, selection: Selection) -> Self {
+        Self {
+            name,
+            selection,
+            falloff: 0.0,
+            start: 0.0,
+            end: 1.0,
+            turns: 0,
+        }
+    }
 }
 
 /// How a region selects vertices.
@@ -277,42 +335,28 @@ pub enum Selection {
 pub struct Deformation {
     /// The edited copy of the reference model, absolute.
     pub edited: PathBuf,
-    /// The edit's weight over time: `(at, weight)` keyframes, sorted; one keyframe means a
-    /// constant.
-    pub weight: Vec<(f64, f64)>,
+    /// The edit's weight over time, sorted by time; one keyframe means a constant.
+    pub weight: Vec<Keyframe<f64>>,
 }
 
-/// Piecewise-linear interpolation of sorted `(at, value)` keyframes, constant beyond the ends.
-pub fn keyframe_value(keys: &[(f64, f64)], t: f64) -> f64 {
-    match keys {
-        [] => 0.0,
-        [(_, v)] => *v,
-        _ => {
-            let i = keys.partition_point(|(at, _)| *at <= t);
-            if i == 0 {
-                keys[0].1
-            } else if i == keys.len() {
-                keys[keys.len() - 1].1
-            } else {
-                let ((a, va), (b, vb)) = (keys[i - 1], keys[i]);
-                va + (vb - va) * (t - a) / (b - a)
-            }
-        }
-    }
-}
+/// The edit's weight when the config gives none: the whole edit, throughout.
+pub const DEFORMATION_WEIGHT: f64 = 1.0;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn keyframes_interpolate_and_clamp() {
-        let k = [(0.2, 1.0), (0.6, 3.0)];
-        assert_eq!(keyframe_value(&k, 0.0), 1.0);
-        assert_eq!(keyframe_value(&k, 0.4), 2.0);
-        assert_eq!(keyframe_value(&k, 1.0), 3.0);
-        assert_eq!(keyframe_value(&[(0.0, 0.5)], 0.9), 0.5);
-        assert_eq!(Easing::Smoothstep.apply(0.5), 0.5);
+    fn easings_start_and_stop_on_the_keys() {
+        assert_eq!(Easing::Smoothstep.apply(0.0), 0.0);
+        assert_eq!(Easing::Smoothstep.apply(0.25), 0.15625);
         assert_eq!(Easing::Smoothstep.apply(1.0), 1.0);
+        assert_eq!(Easing::Linear.apply(0.25), 0.25);
+    }
+
+    #[test]
+    fn even_times_span_the_sequence() {
+        assert_eq!(even_times(3), vec![0.0, 0.5, 1.0]);
+        assert_eq!(even_times(2), vec![0.0, 1.0]);
     }
 }

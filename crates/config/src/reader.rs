@@ -245,22 +245,51 @@ impl<'a, 'i> Section<'a, 'i> {
         }
     }
 
-    /// One of the names in `choices`.
-    pub(crate) fn choice(
+    /// One of the names of `choices`, as what it means.
+    pub(crate) fn choice<T: Copy>(
         &mut self,
         r: &mut Reader<'_>,
         key: &str,
-        choices: &[&str],
-    ) -> Option<(usize, Range<usize>)> {
+        choices: &Choices<T>,
+    ) -> Option<(T, Range<usize>)> {
         let (s, span) = self.string(r, key)?;
-        let path = self.key_path(key);
-        match choices.iter().position(|c| *c == s) {
-            Some(i) => Some((i, span)),
+        match choices.iter().find(|(name, _)| *name == s) {
+            Some((_, value)) => Some((*value, span)),
             None => {
-                r.error(span.clone(), &path, unknown_choice(&s, choices));
+                let path = self.key_path(key);
+                r.error(span.clone(), &path, unknown_choice(&s, &names(choices)));
                 None
             }
         }
+    }
+
+    /// An array of names of `choices`, each at most once, as what they mean.
+    pub(crate) fn choices<T: Copy>(
+        &mut self,
+        r: &mut Reader<'_>,
+        key: &str,
+        choices: &Choices<T>,
+    ) -> Option<Vec<T>> {
+        let (items, _) = self.array(r, key)?;
+        let path = self.key_path(key);
+        let mut seen: Vec<&str> = Vec::new();
+        let mut out = Vec::new();
+        for item in items {
+            let Some(v) = string(r, item, &path) else {
+                continue;
+            };
+            match choices.iter().find(|(name, _)| *name == v) {
+                Some((name, _)) if seen.contains(name) => {
+                    r.error(item.span(), &path, format!("\"{v}\" is listed twice"));
+                }
+                Some((name, value)) => {
+                    seen.push(name);
+                    out.push(*value);
+                }
+                None => r.error(item.span(), &path, unknown_choice(&v, &names(choices))),
+            }
+        }
+        Some(out)
     }
 
     /// Reports every key of this table that was not read, suggesting the closest known one.
@@ -276,7 +305,17 @@ impl<'a, 'i> Section<'a, 'i> {
     }
 }
 
-fn as_section<'a, 'i>(
+/// The names a key accepts and what each means, in the order messages list them.
+pub(crate) type Choices<T> = [(&'static str, T)];
+
+/// The names of `choices`.
+fn names<T>(choices: &Choices<T>) -> Vec<&'static str> {
+    choices.iter().map(|(name, _)| *name).collect()
+}
+
+/// The table `v` (an inline table, or an element of an array of tables) as a section named
+/// `path`; `None`, with an error, when `v` is something else.
+pub(crate) fn as_section<'a, 'i>(
     r: &mut Reader<'_>,
     v: &'a Value<'i>,
     path: String,

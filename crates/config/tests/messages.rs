@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use psi_config::{
-    Easing, MeshFormat, Mode, Rest, Selection, SolverPlan, Translation, WeightPolicy,
-};
+use psi_config::{Easing, InputRole, Keyframe, Mode, Rest, Selection, WeightPolicy};
+use psi_io::FileKind;
+use psi_morph::{SolverKind, Translation};
 
 /// A folder with two (empty) model files, `a.ply` and `b.ply`, and `c.ply`.
 struct Fixture {
@@ -54,9 +54,9 @@ fn minimal_config_gets_the_defaults() {
             easing: Easing::Linear
         }
     );
-    assert_eq!(plan.solver, SolverPlan::Cholesky);
+    assert_eq!(plan.solver, SolverKind::Cholesky);
     assert_eq!(plan.output.dir, f.dir.path().join("out"));
-    assert_eq!(plan.output.mesh, vec![MeshFormat::Ply]);
+    assert_eq!(plan.output.mesh, vec![FileKind::Ply]);
     assert!(plan.output.metrics && plan.output.preview.is_none());
     assert_eq!(plan.method.domain, 0);
     assert_eq!(plan.method.translation, None);
@@ -127,13 +127,13 @@ weight = [{{ at = 0.0, weight = 0.0 }}, {{ at = 1.0, weight = 1.0 }}]
     );
     assert_eq!(
         plan.solver,
-        SolverPlan::ConjugateGradient {
+        SolverKind::ConjugateGradient {
             tolerance: 1e-8,
             max_iterations: 20_000
         }
     );
     assert_eq!(plan.output.dir, f.dir.path().join("renders/run1"));
-    assert!(plan.output.ply_ascii && plan.output.double);
+    assert!(plan.output.ply.ascii && plan.output.ply.double);
     assert_eq!(
         plan.output.command.as_deref(),
         Some(&["echo".to_string(), "{path}".to_string()][..])
@@ -156,7 +156,16 @@ weight = [{{ at = 0.0, weight = 0.0 }}, {{ at = 1.0, weight = 1.0 }}]
     );
     assert_eq!(
         plan.deformation.unwrap().weight,
-        vec![(0.0, 0.0), (1.0, 1.0)]
+        vec![
+            Keyframe {
+                at: 0.0,
+                value: 0.0
+            },
+            Keyframe {
+                at: 1.0,
+                value: 1.0
+            }
+        ]
     );
 }
 
@@ -169,8 +178,8 @@ fn blend_weights_are_per_model() {
     match plan.sequence.mode {
         Mode::Blend { keyframes, policy } => {
             assert_eq!(policy, WeightPolicy::Strict);
-            assert_eq!(keyframes[0].weights, vec![1.0, 0.0, 0.0]);
-            assert_eq!(keyframes[1].weights, vec![0.2, 0.3, 0.5]);
+            assert_eq!(keyframes[0].value, vec![1.0, 0.0, 0.0]);
+            assert_eq!(keyframes[1].value, vec![0.2, 0.3, 0.5]);
         }
         other => panic!("{other:?}"),
     }
@@ -302,4 +311,39 @@ fn unreadable_file_is_reported() {
             .contains("/nonexistent/psi.toml: cannot read the configuration"),
         "{err}"
     );
+}
+
+#[test]
+fn inline_tables_get_the_same_suggestions() {
+    let f = Fixture::new();
+    let text = f.errors(&format!(
+        "{MODELS}[sequence]\nframes = 3\n[method]\ntranslation = {{ anchr = [1, 2] }}\n[deformation]\nedited = \"edit.ply\"\nweight = [{{ at = 0.0, wieght = 1.0 }}]\n"
+    ));
+    assert_eq!(
+        text,
+        "4 problems in the configuration:
+  <dir>/run.toml:8: method.translation.anchor: missing `anchor = [vertex ids]`
+  <dir>/run.toml:8: method.translation.anchr: unknown key (did you mean `anchor`?)
+  <dir>/run.toml:11: deformation.weight[0].wieght: unknown key (did you mean `weight`?)
+  <dir>/run.toml:11: deformation.weight[0]: each keyframe needs `at` and `weight`"
+    );
+}
+
+#[test]
+fn a_model_named_like_the_edit_is_another_input() {
+    let f = Fixture::new();
+    let plan = f.plan(
+        "[models]\nedited = \"a.ply\"\nb = \"b.ply\"\n[sequence]\nframes = 3\n[deformation]\nedited = \"edit.ply\"\n",
+    );
+    let inputs = plan.input_files();
+    let roles: Vec<_> = inputs.iter().map(|i| (i.name.as_str(), i.role)).collect();
+    assert_eq!(
+        roles,
+        [
+            ("edited", InputRole::Model(0)),
+            ("b", InputRole::Model(1)),
+            ("deformation.edited", InputRole::Edited)
+        ]
+    );
+    assert_eq!(inputs[2].path, f.dir.path().join("edit.ply"));
 }

@@ -12,8 +12,8 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-use psi_config::{MeshFormat, OutputPlan, PreviewPlan};
-use psi_io::{Encoded, FileKind, MeshEncoder, PlyOptions};
+use psi_config::{OutputPlan, PreviewPlan};
+use psi_io::{Encoded, MeshEncoder};
 use psi_mesh::DVec3;
 use psi_metrics::{Expected, FrameMetrics, Metrics, Sample, Surface, Thresholds};
 use psi_morph::SolveStats;
@@ -57,12 +57,19 @@ pub struct SolvedFrame<'a> {
     /// What the solve achieved.
     pub stats: SolveStats,
     /// The normals the frame's target gradient field asks for, one per face, not of unit
-    /// length (`psi_morph::Frame::normals`; `None` for the linear method).
+    /// length (`psi_morph::Frame::normals`): there when an exporter
+    /// [needs them](Exporter::needs_normals), except for the linear method.
     pub expected_normals: Option<&'a [DVec3]>,
 }
 
 /// One way of exporting frames.
 pub trait Exporter: Send + Sync {
+    /// Whether [`Exporter::frame`] reads [`SolvedFrame::expected_normals`] (the interpolator
+    /// computes them only when an exporter needs them).
+    fn needs_normals(&self) -> bool {
+        false
+    }
+
     /// The files of one frame (runs on worker threads, in any order).
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError>;
 
@@ -110,22 +117,14 @@ pub fn exporters(
     ctx: &ExportContext,
 ) -> Result<Vec<Box<dyn Exporter>>, PipelineError> {
     let mut out: Vec<Box<dyn Exporter>> = Vec::new();
-    for format in &output.mesh {
-        let kind = match format {
-            MeshFormat::Ply => FileKind::Ply,
-            MeshFormat::Obj => FileKind::Obj,
-        };
-        let options = PlyOptions {
-            ascii: output.ply_ascii,
-            double: output.double,
-        };
+    for &kind in &output.mesh {
         out.push(Box::new(MeshExporter {
             encoder: MeshEncoder::new(
                 kind,
                 ctx.vertex_count,
                 &ctx.faces,
                 &ctx.attributes,
-                options,
+                output.ply,
             )?,
         }));
     }
@@ -352,6 +351,11 @@ impl MetricsExporter {
 }
 
 impl Exporter for MetricsExporter {
+    /// Flipped faces are counted against the normals the frame's field asks for.
+    fn needs_normals(&self) -> bool {
+        true
+    }
+
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
         let row = self.metrics.frame(&Sample {
             frame: frame.index,

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use psi_config::InputFile;
 use psi_io::LoadedMesh;
 use psi_mesh::check_correspondence;
 
@@ -11,7 +12,7 @@ use crate::PipelineError;
 /// One input file, read.
 #[derive(Debug, Clone)]
 pub struct Input {
-    /// Name (the config key, or the file name).
+    /// Name for messages ([`InputFile::name`], or the file name).
     pub name: String,
     /// The file, absolute.
     pub path: PathBuf,
@@ -46,19 +47,16 @@ pub fn check_pair(reference: &Input, other: &Input) -> Result<(), PipelineError>
     })
 }
 
-/// Reads every model (name, file) and checks that each corresponds to the first.
+/// Reads every input file and checks that each corresponds to the first.
 ///
-/// Up to `threads` files are read at once; the first error in model order is returned.
-pub fn load_inputs(
-    models: &[(String, PathBuf)],
-    threads: usize,
-) -> Result<Vec<Input>, PipelineError> {
-    let mut inputs = Vec::with_capacity(models.len());
-    for chunk in models.chunks(threads.max(1)) {
+/// Up to `threads` files are read at once; the first error in input order is returned.
+pub fn load_inputs(files: &[InputFile], threads: usize) -> Result<Vec<Input>, PipelineError> {
+    let mut inputs = Vec::with_capacity(files.len());
+    for chunk in files.chunks(threads.max(1)) {
         let read: Vec<Result<Input, PipelineError>> = std::thread::scope(|s| {
             let handles: Vec<_> = chunk
                 .iter()
-                .map(|(name, path)| s.spawn(move || read_input(name, path)))
+                .map(|f| s.spawn(move || read_input(&f.name, &f.path)))
                 .collect();
             handles
                 .into_iter()

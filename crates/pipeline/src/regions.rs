@@ -1,11 +1,15 @@
-//! Regions of local interpolation: which vertices each region holds, and how strongly.
+//! Regions of local interpolation: which vertices each region holds, and how strongly
+//! ([`memberships`]), and the rules that follow from them: which faces turn with a region's
+//! extra turns ([`turns`]) and what a local interpolation's translation holds in place
+//! ([`translation`]).
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 use std::path::Path;
 
-use psi_config::{Region, Selection};
+use psi_config::{Region, Rest, Selection};
 use psi_mesh::TriMesh;
+use psi_morph::Translation;
 
 use crate::PipelineError;
 use crate::load::Input;
@@ -75,6 +79,56 @@ pub fn memberships(regions: &[Region], reference: &Input) -> Result<Vec<Vec<f64>
             }
         })
         .collect()
+}
+
+/// The faces that turn with each region's extra turns, with the turns (regions with
+/// `turns = 0` are left out): a face turns with a region when it is mostly inside it, that is
+/// when the memberships of its three corners add up to at least 1.5.
+pub fn turns(
+    regions: &[Region],
+    memberships: &[Vec<f64>],
+    faces: &[[u32; 3]],
+) -> Vec<(Vec<u32>, i32)> {
+    regions
+        .iter()
+        .zip(memberships)
+        .filter(|(region, _)| region.turns != 0)
+        .map(|(region, m)| {
+            let inside = (0..faces.len() as u32)
+                .filter(|&f| {
+                    faces[f as usize]
+                        .iter()
+                        .map(|&v| m[v as usize])
+                        .sum::<f64>()
+                        >= 1.5
+                })
+                .collect();
+            (inside, region.turns)
+        })
+        .collect()
+}
+
+/// The translation rule of a run: the configured one; else, for a local interpolation whose
+/// rest is frozen, the vertices outside every region anchored in place (they keep the source
+/// shape, so they stay exactly where they are); else the barycenter rule.
+pub fn translation(
+    configured: Option<&Translation>,
+    rest: Rest,
+    memberships: &[Vec<f64>],
+) -> Translation {
+    if let Some(t) = configured {
+        return t.clone();
+    }
+    let n = memberships.first().map_or(0, Vec::len);
+    let frozen: Vec<u32> = (0..n)
+        .filter(|&v| memberships.iter().all(|m| m[v] == 0.0))
+        .map(|v| v as u32)
+        .collect();
+    if rest == Rest::Frozen && !frozen.is_empty() {
+        Translation::Anchor(frozen)
+    } else {
+        Translation::Barycenter
+    }
 }
 
 /// Membership at distance `d` from a region: 1 at 0, smoothly down to 0 at `width`.
@@ -213,6 +267,38 @@ mod tests {
         assert_eq!(border(1.0, 1.0), 0.0);
         assert_eq!(border(0.5, 1.0), 0.5);
         assert_eq!(border(0.3, 0.0), 0.0);
+    }
+
+    #[test]
+    fn frozen_rests_anchor_the_vertices_outside_every_region() {
+        let member = vec![vec![1.0, 0.5, 0.0, 0.0], vec![0.0, 0.0, 0.0, 0.2]];
+        assert_eq!(
+            translation(None, Rest::Frozen, &member),
+            Translation::Anchor(vec![2])
+        );
+        assert_eq!(
+            translation(None, Rest::Global, &member),
+            Translation::Barycenter
+        );
+        assert_eq!(
+            translation(None, Rest::Frozen, &[]),
+            Translation::Barycenter
+        );
+        let anchor = Translation::Anchor(vec![0]);
+        assert_eq!(translation(Some(&anchor), Rest::Frozen, &member), anchor);
+    }
+
+    #[test]
+    fn faces_mostly_inside_turn_with_their_region() {
+        let mut region = Region::new("r".into(), Selection::Property("q".into()));
+        region.turns = 2;
+        let still = Region::new("s".into(), Selection::Property("q".into()));
+        let member = vec![vec![1.0, 1.0, 0.4, 0.0], vec![1.0; 4]];
+        let faces = [[0, 1, 2], [1, 2, 3], [0, 1, 3]];
+        assert_eq!(
+            turns(&[region, still], &member, &faces),
+            vec![(vec![0, 2], 2)]
+        );
     }
 
     #[test]

@@ -18,15 +18,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use crossbeam_channel::bounded;
-use psi_config::{Interpolator as Method, Plan, Rest, Rotation, SolverPlan, Translation};
+use psi_config::{InputRole, Plan};
 use psi_mesh::DVec3;
-use psi_morph::branches::RotationBranch;
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions, SolverKind};
 
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs};
 use crate::manifest::{FileEntry, Manifest};
-use crate::regions::memberships;
+use crate::regions::{self, memberships};
 use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
 use crate::{PipelineError, Reporter};
 
@@ -104,7 +103,8 @@ fn prepare_reusing(
     threads: usize,
     previous: Option<&Prepared>,
 ) -> Result<Prepared, PipelineError> {
-    let inputs = load_inputs(&plan.input_files(), threads)?;
+    let files = plan.input_files();
+    let inputs = load_inputs(&files, threads)?;
     let notes: Vec<String> = inputs
         .iter()
         .flat_map(|i| {
@@ -117,64 +117,17 @@ fn prepare_reusing(
     let mut warnings = Vec::new();
     let reference = &inputs[0];
     let member = memberships(&plan.regions, reference)?;
-    let translation = match &plan.method.translation {
-        Some(Translation::Barycenter) => psi_morph::Translation::Barycenter,
-        Some(Translation::Anchor(ids)) => psi_morph::Translation::Anchor(ids.clone()),
-        None if plan.sequence.rest == Rest::Frozen && !member.is_empty() => {
-            let frozen: Vec<u32> = (0..reference.loaded.mesh.vertex_count())
-                .filter(|&v| member.iter().all(|m| m[v] == 0.0))
-                .map(|v| v as u32)
-                .collect();
-            if frozen.is_empty() {
-                psi_morph::Translation::Barycenter
-            } else {
-                psi_morph::Translation::Anchor(frozen)
-            }
-        }
-        None => psi_morph::Translation::Barycenter,
-    };
-    // A region's extra turns apply to the faces mostly inside it.
-    let faces = reference.loaded.mesh.faces();
-    let turns = plan
-        .regions
-        .iter()
-        .zip(&member)
-        .filter(|(region, _)| region.turns != 0)
-        .map(|(region, m)| {
-            let inside = (0..faces.len() as u32)
-                .filter(|&f| {
-                    faces[f as usize]
-                        .iter()
-                        .map(|&v| m[v as usize])
-                        .sum::<f64>()
-                        >= 1.5
-                })
-                .collect();
-            (inside, region.turns)
-        })
-        .collect();
     let options = MorphOptions {
-        turns,
-        rotation: match plan.method.rotation {
-            Rotation::Shortest => RotationBranch::Shortest,
-            Rotation::Consistent => RotationBranch::Consistent,
-        },
+        turns: regions::turns(&plan.regions, &member, reference.loaded.mesh.faces()),
+        rotation: plan.method.rotation,
         domain: plan.method.domain,
-        method: match plan.method.interpolator {
-            Method::Poisson => psi_morph::Method::Poisson,
-            Method::Linear => psi_morph::Method::Linear,
-        },
-        translation,
-        solver: match plan.solver {
-            SolverPlan::Cholesky => SolverKind::Cholesky,
-            SolverPlan::ConjugateGradient {
-                tolerance,
-                max_iterations,
-            } => SolverKind::ConjugateGradient {
-                tolerance,
-                max_iterations,
-            },
-        },
+        method: plan.method.interpolator,
+        translation: regions::translation(
+            plan.method.translation.as_ref(),
+            plan.sequence.rest,
+            &member,
+        ),
+        solver: plan.solver,
     };
     let models: Vec<Model> = inputs
         .iter()
@@ -189,7 +142,8 @@ fn prepare_reusing(
     };
     warnings.extend(interpolator.warnings().iter().cloned());
     let blender = blender(plan, member);
-    let composer = composer(plan, plan.deformation.as_ref().map(|_| inputs.len() - 1));
+    let edited = files.iter().position(|f| f.role == InputRole::Edited);
+    let composer = composer(plan, edited);
     let mut pairs = blender.pairs();
     if let Some(d) = plan.deformation.as_ref().map(|_| inputs.len() - 1) {
         pairs.push((0, d));
@@ -233,8 +187,8 @@ pub struct Update {
     pub frames: Vec<usize>,
     /// True when the plan itself changed (every frame is written again).
     pub plan_changed: bool,
-    /// The names of the inputs whose files changed (empty when the plan changed).
-    pub changed: Vec<String>,
+    /// The files of the inputs that changed (empty when the plan changed).
+    pub changed: Vec<PathBuf>,
 }
 
 /// True when the frame of `spec` reads model `k`.
@@ -309,9 +263,9 @@ impl Prepared {
         let changed: Vec<usize> = (0..fresh.inputs.len())
             .filter(|&i| fresh.inputs[i].hash != self.inputs[i].hash)
             .collect();
-        let names = changed
+        let files = changed
             .iter()
-            .map(|&i| fresh.inputs[i].name.clone())
+            .map(|&i| fresh.inputs[i].path.clone())
             .collect();
         if changed.is_empty() {
             return Ok(Update {
@@ -340,7 +294,7 @@ impl Prepared {
             session: fresh,
             frames,
             plan_changed: false,
-            changed: names,
+            changed: files,
         })
     }
 
@@ -485,7 +439,7 @@ impl Prepared {
 
     /// True when the solver is conjugate gradient (whose warm starts chain frames).
     fn cg(&self) -> bool {
-        matches!(self.plan.solver, SolverPlan::ConjugateGradient { .. })
+        matches!(self.plan.solver, SolverKind::ConjugateGradient { .. })
     }
 
     /// Blends, composes, solves and exports one group of frames; frames outside `keep` were
@@ -493,7 +447,7 @@ impl Prepared {
     fn compute(&self, group: &[usize], keep: &[bool]) -> Vec<Result<Done, PipelineError>> {
         let total = self.plan.sequence.frames;
         let specs: Vec<FrameSpec> = group.iter().map(|&i| self.spec(i)).collect();
-        let computed = if self.plan.output.metrics {
+        let computed = if self.exporters.iter().any(|e| e.needs_normals()) {
             self.interpolator.frames_with_normals(&specs)
         } else {
             self.interpolator.frames(&specs)

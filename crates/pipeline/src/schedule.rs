@@ -4,8 +4,38 @@
 //! [`Composer`] says which edit it carries. Both are chosen by name from the plan in
 //! [`blender`] and [`composer`]: a new built-in is a new type and one line there.
 
-use psi_config::{Easing, Mode, Plan, Rest, WeightPolicy};
+use psi_config::{Easing, Keyframe, Mode, Plan, Rest, WeightPolicy};
 use psi_morph::{Edit, FrameSpec, Mix, Transition};
+
+/// The value of sorted `keyframes` at `t`: linear between the two keyframes around `t`, the
+/// first's before it and the last's after it (the only one's throughout; the default for none,
+/// which a plan never has).
+pub fn keyframed<T: Lerp>(keyframes: &[Keyframe<T>], t: f64) -> T {
+    let i = keyframes.partition_point(|k| k.at <= t);
+    match (i.checked_sub(1).map(|i| &keyframes[i]), keyframes.get(i)) {
+        (Some(a), Some(b)) => a.value.lerp(&b.value, (t - a.at) / (b.at - a.at)),
+        (Some(k), None) | (None, Some(k)) => k.value.clone(),
+        (None, None) => T::default(),
+    }
+}
+
+/// A value that [`keyframed`] interpolates.
+pub trait Lerp: Clone + Default {
+    /// `self + (other − self) s`.
+    fn lerp(&self, other: &Self, s: f64) -> Self;
+}
+
+impl Lerp for f64 {
+    fn lerp(&self, other: &Self, s: f64) -> Self {
+        self + (other - self) * s
+    }
+}
+
+impl Lerp for Vec<f64> {
+    fn lerp(&self, other: &Self, s: f64) -> Self {
+        self.iter().zip(other).map(|(a, b)| a.lerp(b, s)).collect()
+    }
+}
 
 /// The time of frame `i` of `frames`: `i / (frames − 1)`, and 0 for a single frame.
 pub fn frame_time(i: usize, frames: usize) -> f64 {
@@ -50,10 +80,7 @@ pub fn blender(plan: &Plan, memberships: Vec<Vec<f64>>) -> Box<dyn Blender> {
             }),
         }),
         Mode::Blend { keyframes, policy } => Box::new(WeightedBlend {
-            keyframes: keyframes
-                .iter()
-                .map(|k| (k.at, k.weights.clone()))
-                .collect(),
+            keyframes: keyframes.clone(),
             policy: *policy,
         }),
     }
@@ -154,23 +181,13 @@ impl Blender for KeySequence {
 
 /// A weighted blend of all models, weights interpolated linearly between keyframes.
 struct WeightedBlend {
-    keyframes: Vec<(f64, Vec<f64>)>,
+    keyframes: Vec<Keyframe<Vec<f64>>>,
     policy: WeightPolicy,
 }
 
 impl Blender for WeightedBlend {
     fn mix(&self, t: f64) -> Mix {
-        let k = &self.keyframes;
-        let i = k.partition_point(|(at, _)| *at <= t);
-        let mut weights = if i == 0 {
-            k[0].1.clone()
-        } else if i == k.len() {
-            k[k.len() - 1].1.clone()
-        } else {
-            let ((a, wa), (b, wb)) = (&k[i - 1], &k[i]);
-            let s = (t - a) / (b - a);
-            wa.iter().zip(wb).map(|(x, y)| x + (y - x) * s).collect()
-        };
+        let mut weights = keyframed(&self.keyframes, t);
         if self.policy == WeightPolicy::Normalize {
             let sum: f64 = weights.iter().sum();
             weights.iter_mut().for_each(|w| *w /= sum);
@@ -179,7 +196,7 @@ impl Blender for WeightedBlend {
     }
 
     fn pairs(&self) -> Vec<(usize, usize)> {
-        let n = self.keyframes.first().map_or(0, |(_, w)| w.len());
+        let n = self.keyframes.first().map_or(0, |k| k.value.len());
         (1..n).map(|k| (0, k)).collect()
     }
 }
@@ -187,14 +204,14 @@ impl Blender for WeightedBlend {
 /// An edit whose weight follows keyframes.
 struct KeyframedEdit {
     model: usize,
-    weight: Vec<(f64, f64)>,
+    weight: Vec<Keyframe<f64>>,
 }
 
 impl Composer for KeyframedEdit {
     fn edit(&self, t: f64) -> Option<Edit> {
         Some(Edit {
             model: self.model,
-            weight: psi_config::keyframe_value(&self.weight, t),
+            weight: keyframed(&self.weight, t),
         })
     }
 }
@@ -247,10 +264,24 @@ mod tests {
         assert_eq!(local.transition(1.0), vec![1.0, 0.5, 0.0, 1.0]);
     }
 
+    fn key<T>(at: f64, value: T) -> Keyframe<T> {
+        Keyframe { at, value }
+    }
+
+    #[test]
+    fn keyframes_interpolate_and_hold() {
+        let k = [key(0.2, 1.0), key(0.6, 3.0)];
+        assert_eq!(keyframed(&k, 0.0), 1.0);
+        assert_eq!(keyframed(&k, 0.4), 2.0);
+        assert_eq!(keyframed(&k, 1.0), 3.0);
+        assert_eq!(keyframed(&[key(0.0, 0.5)], 0.9), 0.5);
+        assert_eq!(keyframed(&[key(0.5, vec![1.0, 2.0])], 0.0), vec![1.0, 2.0]);
+    }
+
     #[test]
     fn blends_interpolate_and_normalise() {
         let b = WeightedBlend {
-            keyframes: vec![(0.0, vec![1.0, 0.0]), (1.0, vec![1.0, 1.0])],
+            keyframes: vec![key(0.0, vec![1.0, 0.0]), key(1.0, vec![1.0, 1.0])],
             policy: WeightPolicy::Normalize,
         };
         assert_eq!(

@@ -36,7 +36,9 @@ fn run(dir: &Path, body: &str) -> Vec<TriMesh> {
     );
     let path = dir.join("run.toml");
     std::fs::write(&path, &config).unwrap();
-    let plan = psi_config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let plan = psi_config::load(&path)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .plan;
     let frames = plan.sequence.frames;
     let session = prepare(&plan, 2).unwrap_or_else(|e| panic!("{e}"));
     session

@@ -50,7 +50,7 @@ fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 fn an_edited_key_rewrites_only_its_segment() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let config = setup(a.path());
-    let plan = psi_config::load(&config).unwrap();
+    let plan = psi_config::load(&config).unwrap().plan;
     let session = prepare(&plan, 2).unwrap();
     let all: Vec<usize> = (0..9).collect();
     session.run_frames(&all, 2, CONFIG, &Silent).unwrap();
@@ -72,7 +72,7 @@ fn an_edited_key_rewrites_only_its_segment() {
     )
     .unwrap();
     let update = session.update(&plan, 2).map_err(|b| b.1).unwrap();
-    assert_eq!(update.changed, vec!["bulged".to_string()]);
+    assert_eq!(update.changed, vec![a.path().join("bulged.ply")]);
     assert!(!update.plan_changed);
     // Frames 4..8 lie in the second segment (t ≥ 0.5); frame 4 is exactly the key "bent", whose
     // segment is bent → bulged.
@@ -85,7 +85,7 @@ fn an_edited_key_rewrites_only_its_segment() {
     // A fresh run on the final inputs writes the same bytes.
     let config_b = setup(b.path());
     std::fs::copy(a.path().join("bulged.ply"), b.path().join("bulged.ply")).unwrap();
-    let plan_b = psi_config::load(&config_b).unwrap();
+    let plan_b = psi_config::load(&config_b).unwrap().plan;
     prepare(&plan_b, 1)
         .unwrap()
         .run_frames(&all, 1, CONFIG, &Silent)
@@ -101,7 +101,7 @@ fn an_edited_key_rewrites_only_its_segment() {
 fn a_broken_edit_keeps_the_session() {
     let dir = tempfile::tempdir().unwrap();
     let config = setup(dir.path());
-    let plan = psi_config::load(&config).unwrap();
+    let plan = psi_config::load(&config).unwrap().plan;
     let session = prepare(&plan, 1).unwrap();
     std::fs::write(
         dir.path().join("bent.ply"),

@@ -28,11 +28,7 @@ impl Filter {
     /// The filter of `plan`: its config, its models and edited mesh (the inputs), the vertex
     /// lists of its regions (the extras) and its output folder.
     pub fn new(plan: &Plan) -> Self {
-        let inputs = plan
-            .input_files()
-            .into_iter()
-            .map(|(_, path)| path)
-            .collect();
+        let inputs = plan.input_files().into_iter().map(|f| f.path).collect();
         let extras = plan
             .regions
             .iter()

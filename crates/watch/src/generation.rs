@@ -13,14 +13,8 @@ use crate::filter::Filter;
 /// Reads and validates the config at `path`, returning the plan and the text it was built from
 /// (the manifest hashes the text).
 pub(crate) fn load_config(path: &Path) -> Result<(Plan, String), PipelineError> {
-    match std::fs::read_to_string(path) {
-        Ok(text) => Ok((psi_config::parse(&text, path)?, text)),
-        Err(_) => {
-            // psi-config words the error; should the file be back meanwhile, it is used.
-            let plan = psi_config::load(path)?;
-            Ok((plan, std::fs::read_to_string(path).unwrap_or_default()))
-        }
-    }
+    let config = psi_config::load(path)?;
+    Ok((config.plan, config.text))
 }
 
 /// What the watch loop keeps between generations, besides the session itself.
@@ -120,18 +114,14 @@ impl<'a> State<'a> {
         let Update {
             session,
             frames,
-            changed: names,
+            changed: inputs,
             ..
         } = update;
         self.config_pending = false;
         let mut changed: Vec<PathBuf> = if plan_changed {
             vec![config_path.clone()]
         } else {
-            names
-                .iter()
-                .filter_map(|n| session.inputs.iter().find(|i| &i.name == n))
-                .map(|i| i.path.clone())
-                .collect()
+            inputs
         };
         changed.extend(extras);
         if text != self.text && !plan_changed {

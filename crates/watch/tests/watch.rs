@@ -111,7 +111,7 @@ fn fresh(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     }
     let config = other.path().join("run.toml");
     let text = std::fs::read_to_string(&config).unwrap();
-    let plan = psi_config::load(&config).unwrap();
+    let plan = psi_config::load(&config).unwrap().plan;
     let all: Vec<usize> = (0..plan.sequence.frames).collect();
     psi_pipeline::prepare(&plan, 1)
         .unwrap()
