@@ -3,7 +3,7 @@
 use crate::attributes::{Attributes, Column, Property, ScalarType};
 use crate::encode::Part;
 use crate::error::{ErrorKind, ParseError, ParseResult};
-use crate::text::{self, Lines};
+use crate::text::{self, Lines, Tokens};
 use crate::{Format, Parsed, Triangulator};
 use psi_mesh::DVec3;
 use std::fmt::Write as _;
@@ -494,9 +494,15 @@ pub(crate) fn parse(data: &[u8]) -> ParseResult<Parsed> {
     };
 
     match header.encoding {
-        Encoding::Ascii => read_ascii(body, &header, &plans, &mut sink)?,
+        Encoding::Ascii => {
+            let mut source = AsciiSource::new(body, &header);
+            read_elements(&header, &plans, &mut sink, &mut source)?;
+            source.finish()?;
+        }
         Encoding::Little | Encoding::Big => {
-            let trailing = read_binary(body, &header, &plans, &mut sink)?;
+            let mut source = BinarySource::new(body, &header);
+            read_elements(&header, &plans, &mut sink, &mut source)?;
+            let trailing = source.cursor.remaining();
             if trailing > 0 {
                 notes.push(format!("{trailing} bytes after the last element ignored"));
             }
@@ -553,6 +559,365 @@ struct Sink {
     vertex_columns: Vec<Property>,
     face_columns: Vec<Property>,
     vertex_count: usize,
+}
+
+// ---------------------------------------------------------------- elements
+
+/// What a value being read is, for the message when it is missing.
+#[derive(Clone, Copy)]
+enum Slot<'a> {
+    /// Property `name` of the element; a coordinate of a vertex when `coordinate`.
+    Property { name: &'a str, coordinate: bool },
+    /// Corner `k` of a face declared with `n` corners.
+    Corner { n: i64, k: i64 },
+    /// Item `k` of the `n` of the skipped list `name`.
+    Item { name: &'a str, n: i64, k: i64 },
+}
+
+/// Where the values of the elements come from: the tokens of ascii lines, or binary bytes.
+/// [`read_elements`] reads every element the same way through it; a source only reads
+/// values, says where an element starts and ends, and places errors.
+trait Source<'h> {
+    /// Starts element `index` of `def`.
+    fn begin(&mut self, def: &'h ElementDef, index: u64) -> ParseResult<()>;
+    /// Ends the element.
+    fn end(&mut self) -> ParseResult<()>;
+    /// A scalar of type `t`, as a float.
+    fn real(&mut self, t: ScalarType, slot: Slot<'_>) -> ParseResult<f64>;
+    /// A value of integer type `t` (a list count or item).
+    fn int(&mut self, t: ScalarType, slot: Slot<'_>) -> ParseResult<i64>;
+    /// Appends a scalar of the column's type to `column`.
+    fn push(&mut self, column: &mut Column, t: ScalarType, slot: Slot<'_>) -> ParseResult<()>;
+    /// Skips a scalar of type `t`.
+    fn skip(&mut self, t: ScalarType, slot: Slot<'_>) -> ParseResult<()>;
+    /// Checks, before they are read, that `n` face corners of type `item` can be there.
+    fn corners(&mut self, n: i64, item: ScalarType) -> ParseResult<()>;
+    /// Skips the `n` items of type `item` of the list `name`.
+    fn skip_list(&mut self, n: i64, item: ScalarType, name: &str) -> ParseResult<()>;
+    /// An error about the element being read.
+    fn error(&self, kind: ErrorKind, message: String) -> ParseError;
+}
+
+/// Reads every element of the body from `source` into `sink`, following the plans.
+fn read_elements<'h, S: Source<'h>>(
+    header: &'h Header,
+    plans: &[ElementPlan],
+    sink: &mut Sink,
+    source: &mut S,
+) -> ParseResult<()> {
+    let mut corners: Vec<u32> = Vec::new();
+    for (def, plan) in header.elements.iter().zip(plans) {
+        if def.props.is_empty() {
+            continue;
+        }
+        let is_vertex = def.name == "vertex";
+        for index in 0..def.count {
+            source.begin(def, index)?;
+            let mut p = [0.0f64; 3];
+            for (pi, &(action, ty)) in plan.actions.iter().enumerate() {
+                let name = def.props.get(pi).map_or("?", |p| p.name.as_str());
+                let slot = Slot::Property {
+                    name,
+                    coordinate: matches!(action, Action::Coord(_)),
+                };
+                match (action, ty) {
+                    (Action::Coord(axis), PropType::Scalar(t)) => {
+                        let v = source.real(t, slot)?;
+                        if let Some(c) = p.get_mut(axis) {
+                            *c = v;
+                        }
+                    }
+                    (Action::Column(c), PropType::Scalar(t)) => {
+                        let columns = if is_vertex {
+                            &mut sink.vertex_columns
+                        } else {
+                            &mut sink.face_columns
+                        };
+                        if let Some(col) = columns.get_mut(c) {
+                            source.push(&mut col.values, t, slot)?;
+                        }
+                    }
+                    (Action::Indices, PropType::List { count, item }) => {
+                        let n = source.int(count, slot)?;
+                        if n < 3 {
+                            return Err(source.error(
+                                ErrorKind::TooFewCorners,
+                                format!("a face with {n} corners (at least 3 needed)"),
+                            ));
+                        }
+                        source.corners(n, item)?;
+                        corners.clear();
+                        for k in 0..n {
+                            let i = source.int(item, Slot::Corner { n, k })?;
+                            match u32::try_from(i)
+                                .ok()
+                                .filter(|&i| (i as usize) < sink.vertex_count)
+                            {
+                                Some(i) => corners.push(i),
+                                None => {
+                                    return Err(source.error(
+                                        ErrorKind::IndexOutOfRange,
+                                        format!(
+                                            "vertex index {i} out of range ({} vertices)",
+                                            sink.vertex_count
+                                        ),
+                                    ));
+                                }
+                            }
+                        }
+                        sink.tri.polygon(&corners).map_err(|v| {
+                            source.error(
+                                ErrorKind::RepeatedCorner,
+                                format!("the face uses vertex {v} twice"),
+                            )
+                        })?;
+                    }
+                    (_, PropType::Scalar(t)) => source.skip(t, slot)?,
+                    (_, PropType::List { count, item }) => {
+                        let n = source.int(count, slot)?;
+                        source.skip_list(n, item, name)?;
+                    }
+                }
+            }
+            source.end()?;
+            if is_vertex {
+                let v = DVec3::from_array(p);
+                if !v.is_finite() {
+                    return Err(source.error(
+                        ErrorKind::NonFinite,
+                        format!("non-finite coordinate ({}, {}, {})", p[0], p[1], p[2]),
+                    ));
+                }
+                sink.positions.push(v);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The values of a binary body.
+struct BinarySource<'h> {
+    cursor: Cursor<'h>,
+    /// Offset of the body in the file.
+    data_start: usize,
+    /// The element being read, its index and its first byte.
+    element: Option<(&'h ElementDef, u64, usize)>,
+}
+
+impl<'h> BinarySource<'h> {
+    fn new(body: &'h [u8], header: &Header) -> Self {
+        Self {
+            cursor: Cursor {
+                data: body,
+                pos: 0,
+                big: header.encoding == Encoding::Big,
+            },
+            data_start: header.data_start,
+            element: None,
+        }
+    }
+
+    fn truncated(&self) -> ParseError {
+        let (name, index, count) = self
+            .element
+            .map_or(("", 0, 0), |(def, i, _)| (def.name.as_str(), i, def.count));
+        self.error(
+            ErrorKind::Truncated,
+            format!("the data ends inside {name} {index} of {count}"),
+        )
+    }
+}
+
+impl<'h> Source<'h> for BinarySource<'h> {
+    fn begin(&mut self, def: &'h ElementDef, index: u64) -> ParseResult<()> {
+        self.element = Some((def, index, self.cursor.pos));
+        Ok(())
+    }
+
+    fn end(&mut self) -> ParseResult<()> {
+        Ok(())
+    }
+
+    fn real(&mut self, t: ScalarType, _slot: Slot<'_>) -> ParseResult<f64> {
+        self.cursor.f64(t).ok_or_else(|| self.truncated())
+    }
+
+    fn int(&mut self, t: ScalarType, _slot: Slot<'_>) -> ParseResult<i64> {
+        self.cursor.int(t).ok_or_else(|| self.truncated())
+    }
+
+    fn push(&mut self, column: &mut Column, _t: ScalarType, _slot: Slot<'_>) -> ParseResult<()> {
+        self.cursor.push(column).ok_or_else(|| self.truncated())
+    }
+
+    fn skip(&mut self, t: ScalarType, _slot: Slot<'_>) -> ParseResult<()> {
+        self.cursor.skip(t.size()).ok_or_else(|| self.truncated())
+    }
+
+    fn corners(&mut self, n: i64, item: ScalarType) -> ParseResult<()> {
+        let n = usize::try_from(n).unwrap_or(usize::MAX);
+        if n.saturating_mul(item.size()) > self.cursor.remaining() {
+            return Err(self.error(
+                ErrorKind::Truncated,
+                format!(
+                    "a face with {n} corners, but only {} bytes remain",
+                    self.cursor.remaining()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn skip_list(&mut self, n: i64, item: ScalarType, _name: &str) -> ParseResult<()> {
+        let n = usize::try_from(n)
+            .map_err(|_| self.error(ErrorKind::BadNumber, format!("a list with {n} items")))?;
+        self.cursor
+            .skip(n.saturating_mul(item.size()))
+            .ok_or_else(|| self.truncated())
+    }
+
+    fn error(&self, kind: ErrorKind, message: String) -> ParseError {
+        let (name, index, start) = self
+            .element
+            .map_or(("", 0, 0), |(def, i, start)| (def.name.as_str(), i, start));
+        ParseError::element(
+            kind,
+            name,
+            index,
+            format!("{message} (at byte {})", self.data_start + start),
+        )
+    }
+}
+
+/// The values of an ascii body: one line per element, one token per value.
+struct AsciiSource<'h> {
+    lines: Lines<'h>,
+    /// The rest of the element's line.
+    tokens: Tokens<'h>,
+    /// The element being read, its index and its line.
+    element: Option<(&'h ElementDef, u64, u64)>,
+}
+
+impl<'h> AsciiSource<'h> {
+    fn new(body: &'h [u8], header: &Header) -> Self {
+        Self {
+            lines: Lines::new(body, header.end_line + 1),
+            tokens: Tokens::default(),
+            element: None,
+        }
+    }
+
+    /// The next token, or the error for a missing `slot`.
+    fn token(&mut self, slot: Slot<'_>) -> ParseResult<&'h [u8]> {
+        if let Some(token) = self.tokens.next() {
+            return Ok(token);
+        }
+        let (kind, message) = match slot {
+            Slot::Property { name, coordinate } => (
+                if coordinate {
+                    ErrorKind::MissingCoordinate
+                } else {
+                    ErrorKind::Syntax
+                },
+                format!("no value for property '{name}' (the line ends early)"),
+            ),
+            Slot::Corner { n, k } => (
+                ErrorKind::Syntax,
+                format!("{n} corners declared, {k} found"),
+            ),
+            Slot::Item { name, n, k } => (
+                ErrorKind::Syntax,
+                format!("list '{name}' declares {n} items, {k} found"),
+            ),
+        };
+        Err(self.error(kind, message))
+    }
+
+    /// No line may follow the last element.
+    fn finish(mut self) -> ParseResult<()> {
+        match self.lines.next_nonblank() {
+            Some((line_no, line)) => Err(ParseError::line(
+                ErrorKind::Syntax,
+                line_no,
+                format!(
+                    "data after the last element: {} (do the header counts match?)",
+                    text::show(line)
+                ),
+            )),
+            None => Ok(()),
+        }
+    }
+}
+
+impl<'h> Source<'h> for AsciiSource<'h> {
+    fn begin(&mut self, def: &'h ElementDef, index: u64) -> ParseResult<()> {
+        let Some((line_no, line)) = self.lines.next_nonblank() else {
+            return Err(ParseError::line(
+                ErrorKind::Truncated,
+                self.lines.last_line() + 1,
+                format!(
+                    "the file ends after {index} of {} '{}' lines",
+                    def.count, def.name
+                ),
+            ));
+        };
+        self.tokens = text::tokens(line);
+        self.element = Some((def, index, line_no));
+        Ok(())
+    }
+
+    fn end(&mut self) -> ParseResult<()> {
+        match self.tokens.next() {
+            Some(extra) => {
+                let declared = self.element.map_or(0, |(def, ..)| def.props.len());
+                Err(self.error(
+                    ErrorKind::Syntax,
+                    format!(
+                        "unexpected {} after the {declared} declared properties",
+                        text::show(extra)
+                    ),
+                ))
+            }
+            None => Ok(()),
+        }
+    }
+
+    fn real(&mut self, t: ScalarType, slot: Slot<'_>) -> ParseResult<f64> {
+        let token = self.token(slot)?;
+        ascii_f64(t, token).ok_or_else(|| self.error(ErrorKind::BadNumber, not_a(token, t)))
+    }
+
+    fn int(&mut self, t: ScalarType, slot: Slot<'_>) -> ParseResult<i64> {
+        let token = self.token(slot)?;
+        ascii_int(t, token).ok_or_else(|| self.error(ErrorKind::BadNumber, not_a(token, t)))
+    }
+
+    fn push(&mut self, column: &mut Column, t: ScalarType, slot: Slot<'_>) -> ParseResult<()> {
+        let token = self.token(slot)?;
+        push_ascii(column, token).ok_or_else(|| self.error(ErrorKind::BadNumber, not_a(token, t)))
+    }
+
+    fn skip(&mut self, t: ScalarType, slot: Slot<'_>) -> ParseResult<()> {
+        self.real(t, slot).map(|_| ())
+    }
+
+    fn corners(&mut self, _n: i64, _item: ScalarType) -> ParseResult<()> {
+        Ok(())
+    }
+
+    fn skip_list(&mut self, n: i64, item: ScalarType, name: &str) -> ParseResult<()> {
+        for k in 0..n.max(0) {
+            self.real(item, Slot::Item { name, n, k })?;
+        }
+        Ok(())
+    }
+
+    fn error(&self, kind: ErrorKind, message: String) -> ParseError {
+        let (name, index, line) = self
+            .element
+            .map_or(("", 0, 0), |(def, i, line)| (def.name.as_str(), i, line));
+        ParseError::line(kind, line, format!("{name} {index}: {message}"))
+    }
 }
 
 // ---------------------------------------------------------------- binary
@@ -635,141 +1000,6 @@ impl Cursor<'_> {
     }
 }
 
-/// Reads the binary body; returns the number of bytes left after the last element.
-fn read_binary(
-    body: &[u8],
-    header: &Header,
-    plans: &[ElementPlan],
-    sink: &mut Sink,
-) -> ParseResult<usize> {
-    let mut cur = Cursor {
-        data: body,
-        pos: 0,
-        big: header.encoding == Encoding::Big,
-    };
-    let mut corners: Vec<u32> = Vec::new();
-    for (def, plan) in header.elements.iter().zip(plans) {
-        if def.props.is_empty() {
-            continue;
-        }
-        let is_vertex = def.name == "vertex";
-        for index in 0..def.count {
-            let err = |kind: ErrorKind, msg: String, pos: usize| {
-                ParseError::element(
-                    kind,
-                    &def.name,
-                    index,
-                    format!("{msg} (at byte {})", header.data_start + pos),
-                )
-            };
-            let truncated = |pos: usize| {
-                err(
-                    ErrorKind::Truncated,
-                    format!("the data ends inside {} {index} of {}", def.name, def.count),
-                    pos,
-                )
-            };
-            let start = cur.pos;
-            let mut p = [0.0f64; 3];
-            for &(action, ty) in &plan.actions {
-                match (action, ty) {
-                    (Action::Coord(axis), PropType::Scalar(t)) => {
-                        let v = cur.f64(t).ok_or_else(|| truncated(start))?;
-                        if let Some(slot) = p.get_mut(axis) {
-                            *slot = v;
-                        }
-                    }
-                    (Action::Column(c), PropType::Scalar(_)) => {
-                        let columns = if is_vertex {
-                            &mut sink.vertex_columns
-                        } else {
-                            &mut sink.face_columns
-                        };
-                        if let Some(col) = columns.get_mut(c) {
-                            cur.push(&mut col.values).ok_or_else(|| truncated(start))?;
-                        }
-                    }
-                    (Action::Indices, PropType::List { count, item }) => {
-                        let n = cur.int(count).ok_or_else(|| truncated(start))?;
-                        if n < 3 {
-                            return Err(err(
-                                ErrorKind::TooFewCorners,
-                                format!("a face with {n} corners (at least 3 needed)"),
-                                start,
-                            ));
-                        }
-                        let n = usize::try_from(n).unwrap_or(usize::MAX);
-                        if n.saturating_mul(item.size()) > cur.remaining() {
-                            return Err(err(
-                                ErrorKind::Truncated,
-                                format!(
-                                    "a face with {n} corners, but only {} bytes remain",
-                                    cur.remaining()
-                                ),
-                                start,
-                            ));
-                        }
-                        corners.clear();
-                        for _ in 0..n {
-                            let i = cur.int(item).ok_or_else(|| truncated(start))?;
-                            match u32::try_from(i)
-                                .ok()
-                                .filter(|&i| (i as usize) < sink.vertex_count)
-                            {
-                                Some(i) => corners.push(i),
-                                None => {
-                                    return Err(err(
-                                        ErrorKind::IndexOutOfRange,
-                                        format!(
-                                            "vertex index {i} out of range ({} vertices)",
-                                            sink.vertex_count
-                                        ),
-                                        start,
-                                    ));
-                                }
-                            }
-                        }
-                        sink.tri.polygon(&corners).map_err(|v| {
-                            err(
-                                ErrorKind::RepeatedCorner,
-                                format!("the face uses vertex {v} twice"),
-                                start,
-                            )
-                        })?;
-                    }
-                    (_, PropType::Scalar(t)) => {
-                        cur.skip(t.size()).ok_or_else(|| truncated(start))?;
-                    }
-                    (_, PropType::List { count, item }) => {
-                        let n = cur.int(count).ok_or_else(|| truncated(start))?;
-                        let n = usize::try_from(n).map_err(|_| {
-                            err(
-                                ErrorKind::BadNumber,
-                                format!("a list with {n} items"),
-                                start,
-                            )
-                        })?;
-                        cur.skip(n.saturating_mul(item.size()))
-                            .ok_or_else(|| truncated(start))?;
-                    }
-                }
-            }
-            if is_vertex {
-                let v = DVec3::from_array(p);
-                if !v.is_finite() {
-                    return Err(err(
-                        ErrorKind::NonFinite,
-                        format!("non-finite coordinate ({}, {}, {})", p[0], p[1], p[2]),
-                        start,
-                    ));
-                }
-                sink.positions.push(v);
-            }
-        }
-    }
-    Ok(cur.remaining())
-}
-
 // ---------------------------------------------------------------- ascii
 
 fn push_ascii(column: &mut Column, token: &[u8]) -> Option<()> {
@@ -817,164 +1047,6 @@ fn not_a(token: &[u8], t: ScalarType) -> String {
     } else {
         format!("{} is not a number", text::show(token))
     }
-}
-
-fn read_ascii(
-    body: &[u8],
-    header: &Header,
-    plans: &[ElementPlan],
-    sink: &mut Sink,
-) -> ParseResult<()> {
-    let mut lines = Lines::new(body, header.end_line + 1);
-    let mut corners: Vec<u32> = Vec::new();
-    for (def, plan) in header.elements.iter().zip(plans) {
-        if def.props.is_empty() {
-            continue;
-        }
-        let is_vertex = def.name == "vertex";
-        for index in 0..def.count {
-            let Some((line_no, line)) = lines.next_nonblank() else {
-                return Err(ParseError::line(
-                    ErrorKind::Truncated,
-                    lines.last_line() + 1,
-                    format!(
-                        "the file ends after {index} of {} '{}' lines",
-                        def.count, def.name
-                    ),
-                ));
-            };
-            let err = |kind: ErrorKind, msg: String| {
-                ParseError::line(kind, line_no, format!("{} {index}: {msg}", def.name))
-            };
-            let mut toks = text::tokens(line);
-            let mut p = [0.0f64; 3];
-            for (pi, &(action, ty)) in plan.actions.iter().enumerate() {
-                let name = def.props.get(pi).map_or("?", |p| p.name.as_str());
-                let Some(tok) = toks.next() else {
-                    let kind = if matches!(action, Action::Coord(_)) {
-                        ErrorKind::MissingCoordinate
-                    } else {
-                        ErrorKind::Syntax
-                    };
-                    return Err(err(
-                        kind,
-                        format!("no value for property '{name}' (the line ends early)"),
-                    ));
-                };
-                match (action, ty) {
-                    (Action::Coord(axis), PropType::Scalar(t)) => {
-                        let v = ascii_f64(t, tok)
-                            .ok_or_else(|| err(ErrorKind::BadNumber, not_a(tok, t)))?;
-                        if let Some(slot) = p.get_mut(axis) {
-                            *slot = v;
-                        }
-                    }
-                    (Action::Column(c), PropType::Scalar(t)) => {
-                        let columns = if is_vertex {
-                            &mut sink.vertex_columns
-                        } else {
-                            &mut sink.face_columns
-                        };
-                        if let Some(col) = columns.get_mut(c) {
-                            push_ascii(&mut col.values, tok)
-                                .ok_or_else(|| err(ErrorKind::BadNumber, not_a(tok, t)))?;
-                        }
-                    }
-                    (Action::Indices, PropType::List { count, item }) => {
-                        let n = ascii_int(count, tok)
-                            .ok_or_else(|| err(ErrorKind::BadNumber, not_a(tok, count)))?;
-                        if n < 3 {
-                            return Err(err(
-                                ErrorKind::TooFewCorners,
-                                format!("a face with {n} corners (at least 3 needed)"),
-                            ));
-                        }
-                        corners.clear();
-                        for k in 0..n {
-                            let Some(tok) = toks.next() else {
-                                return Err(err(
-                                    ErrorKind::Syntax,
-                                    format!("{n} corners declared, {k} found"),
-                                ));
-                            };
-                            let i = ascii_int(item, tok)
-                                .ok_or_else(|| err(ErrorKind::BadNumber, not_a(tok, item)))?;
-                            match u32::try_from(i)
-                                .ok()
-                                .filter(|&i| (i as usize) < sink.vertex_count)
-                            {
-                                Some(i) => corners.push(i),
-                                None => {
-                                    return Err(err(
-                                        ErrorKind::IndexOutOfRange,
-                                        format!(
-                                            "vertex index {i} out of range ({} vertices)",
-                                            sink.vertex_count
-                                        ),
-                                    ));
-                                }
-                            }
-                        }
-                        sink.tri.polygon(&corners).map_err(|v| {
-                            err(
-                                ErrorKind::RepeatedCorner,
-                                format!("the face uses vertex {v} twice"),
-                            )
-                        })?;
-                    }
-                    (_, PropType::Scalar(t)) => {
-                        ascii_f64(t, tok)
-                            .ok_or_else(|| err(ErrorKind::BadNumber, not_a(tok, t)))?;
-                    }
-                    (_, PropType::List { count, item }) => {
-                        let n = ascii_int(count, tok)
-                            .ok_or_else(|| err(ErrorKind::BadNumber, not_a(tok, count)))?;
-                        for k in 0..n.max(0) {
-                            let Some(tok) = toks.next() else {
-                                return Err(err(
-                                    ErrorKind::Syntax,
-                                    format!("list '{name}' declares {n} items, {k} found"),
-                                ));
-                            };
-                            ascii_f64(item, tok)
-                                .ok_or_else(|| err(ErrorKind::BadNumber, not_a(tok, item)))?;
-                        }
-                    }
-                }
-            }
-            if let Some(extra) = toks.next() {
-                return Err(err(
-                    ErrorKind::Syntax,
-                    format!(
-                        "unexpected {} after the {} declared properties",
-                        text::show(extra),
-                        def.props.len()
-                    ),
-                ));
-            }
-            if is_vertex {
-                let v = DVec3::from_array(p);
-                if !v.is_finite() {
-                    return Err(err(
-                        ErrorKind::NonFinite,
-                        format!("non-finite coordinate ({}, {}, {})", p[0], p[1], p[2]),
-                    ));
-                }
-                sink.positions.push(v);
-            }
-        }
-    }
-    if let Some((line_no, line)) = lines.next_nonblank() {
-        return Err(ParseError::line(
-            ErrorKind::Syntax,
-            line_no,
-            format!(
-                "data after the last element: {} (do the header counts match?)",
-                text::show(line)
-            ),
-        ));
-    }
-    Ok(())
 }
 
 // ---------------------------------------------------------------- writer

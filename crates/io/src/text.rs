@@ -55,9 +55,30 @@ impl<'a> Iterator for Lines<'a> {
 }
 
 /// Whitespace-separated tokens of a line.
-pub(crate) fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
-    line.split(|b| b.is_ascii_whitespace())
-        .filter(|t| !t.is_empty())
+pub(crate) fn tokens(line: &[u8]) -> Tokens<'_> {
+    Tokens { rest: line }
+}
+
+/// The tokens of a line ([`tokens`]).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Tokens<'a> {
+    rest: &'a [u8],
+}
+
+impl<'a> Iterator for Tokens<'a> {
+    type Item = &'a [u8];
+
+    fn next(&mut self) -> Option<&'a [u8]> {
+        let start = self.rest.iter().position(|b| !b.is_ascii_whitespace())?;
+        let rest = self.rest.get(start..).unwrap_or_default();
+        let end = rest
+            .iter()
+            .position(|b| b.is_ascii_whitespace())
+            .unwrap_or(rest.len());
+        let (token, tail) = rest.split_at(end);
+        self.rest = tail;
+        Some(token)
+    }
 }
 
 /// A token for an error message: quoted, lossy, at most 40 characters.
