@@ -1,15 +1,13 @@
-//! `psi check CONFIG | MESH…`.
+//! `psi check CONFIG | MESH…`: prints the report of [`psi_pipeline::check`].
 
 use std::process::ExitCode;
-
-use psi_mesh::ValidationReport;
-use psi_pipeline::load::{Input, check_pair, read_input};
 
 use crate::Failure;
 use crate::args::CheckArgs;
 use crate::run::pipeline_failure;
 
-/// Loads the inputs, prints a report per mesh and checks that they correspond.
+/// Loads the inputs, prints a report per mesh and whether they correspond; exits 1 when they
+/// do not.
 pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
     let is_config = args.inputs.len() == 1
         && args.inputs[0]
@@ -28,91 +26,41 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             .map(|p| (p.display().to_string(), p.clone()))
             .collect()
     };
-    let mut inputs: Vec<Input> = Vec::with_capacity(files.len());
-    for (name, path) in &files {
-        let input = read_input(name, path).map_err(pipeline_failure)?;
-        print_report(&input);
-        inputs.push(input);
-    }
-    let mut mismatched = 0;
-    if let Some((reference, rest)) = inputs.split_first() {
-        for other in rest {
-            if let Err(e) = check_pair(reference, other) {
-                println!("incompatible: {e}");
-                mismatched += 1;
-            }
+    let report = psi_pipeline::check(&files).map_err(pipeline_failure)?;
+    for mesh in &report.meshes {
+        println!("{} ({}):", mesh.path.display(), mesh.name);
+        for line in mesh.report.lines() {
+            println!("  {line}");
+        }
+        for note in &mesh.notes {
+            println!("  note: {note}");
         }
     }
-    if mismatched > 0 {
+    for mismatch in &report.mismatches {
+        println!("incompatible: {mismatch}");
+    }
+    if !report.mismatches.is_empty() {
         println!(
-            "{mismatched} of {} inputs do not correspond to {}",
-            inputs.len() - 1,
+            "{} of {} inputs do not correspond to {}",
+            report.mismatches.len(),
+            report.meshes.len() - 1,
             files[0].1.display()
         );
         return Ok(ExitCode::from(1));
     }
-    if inputs.len() > 1 {
+    if let Some(models) = &report.models {
         println!(
             "all {} inputs correspond (same vertex count and faces)",
-            inputs.len()
+            report.meshes.len()
         );
-        println!("{}", model_summary(&inputs));
-        for other in &inputs[1..] {
-            let turns = psi_morph::branches::large_turns(
-                &inputs[0].loaded.mesh,
-                &other.loaded.mesh,
-                psi_morph::branches::LARGE_TURN,
-            );
-            if turns.count > 0 {
-                println!(
-                    "warning: {} → {}: {turns}; such parts may tear with rotation = \"shortest\", try rotation = \"consistent\"",
-                    inputs[0].name, other.name
-                );
-            }
-        }
+        println!("models against the first: {models}");
+    }
+    let first = report.meshes.first().map_or("", |m| m.name.as_str());
+    for turns in &report.turns {
+        println!(
+            "warning: {first} → {}: {}; such parts may tear with rotation = \"shortest\", try rotation = \"consistent\"",
+            turns.model, turns.summary
+        );
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// How far the models already are from the first: the range of their volumes relative to it
-/// and the largest distortion of a face against it (both as `psi run` measures frames).
-fn model_summary(inputs: &[Input]) -> String {
-    let domain = &inputs[0].loaded.mesh;
-    let geometry = psi_ops::FaceGeometry::new(domain);
-    let v0 = psi_metrics::signed_volume(domain.positions(), domain.faces());
-    let mut range = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut worst = (0.0, "");
-    for input in inputs {
-        let p = input.loaded.mesh.positions();
-        let ratio = psi_metrics::signed_volume(p, domain.faces()) / v0;
-        range = (range.0.min(ratio), range.1.max(ratio));
-        let d = psi_metrics::distortion(&geometry, domain.faces(), p).max;
-        if d > worst.0 {
-            worst = (d, input.name.as_str());
-        }
-    }
-    format!(
-        "models against the first: volume {:.3}–{:.3} of it, largest face distortion {:.3}{}",
-        range.0,
-        range.1,
-        worst.0,
-        if worst.1.is_empty() {
-            String::new()
-        } else {
-            format!(" ({})", worst.1)
-        }
-    )
-}
-
-fn print_report(input: &Input) {
-    println!("{} ({}):", input.path.display(), input.name);
-    for line in ValidationReport::new(&input.loaded.mesh)
-        .to_string()
-        .lines()
-    {
-        println!("  {line}");
-    }
-    for note in &input.loaded.notes {
-        println!("  note: {note}");
-    }
 }

@@ -19,6 +19,7 @@
 
 #![deny(missing_docs)]
 
+mod check;
 mod error;
 pub mod export;
 pub mod load;
@@ -27,6 +28,7 @@ pub mod regions;
 pub mod runtime;
 pub mod schedule;
 
+pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check};
 pub use error::PipelineError;
 pub use manifest::FileEntry;
 pub use runtime::{Prepared, RunReport, Selection, Update, frame_stem, prepare};
