@@ -6,28 +6,18 @@
 //! same torus twisted about the x axis.
 //!
 //! Columns: vertices; faces; [`Metrics::frame`] as the pipeline calls it (volume and area of the
-//! frame and of the linear blend, distortion, flips against the normals of the frame's target
-//! gradient field, [`Expected::Normals`]); [`Metrics::new`], once per run; the linear blend the
+//! frame and of the linear blend, distortion, the distortion added beyond the two keys', flips
+//! against the normals of the frame's target gradient field, [`Expected::Normals`]); [`Metrics::new`], once per run; the linear blend the
 //! metrics need (`Interpolator::linear_positions`); one Poisson frame alone; per frame in a
 //! batch of 16, without and with the expected normals (`Interpolator::frames_with_normals`);
 //! and the metrics with those normals' cost as a share of the batched frame.
 //!
-//! On the two-core development machine, shared with another engineer's builds (load 2.1–2.6),
-//! five runs at 25k and two at 100k:
-//!
-//! | vertices | faces | metrics ms | setup ms | linear blend ms | 1 frame ms | per frame in batch of 16 ms | metrics / batched frame |
-//! |---:|---:|---:|---:|---:|---:|---:|---:|
-//! | 24964 | 49928 | 0.77–1.25 | 0.61–1.13 | 0.03–0.06 | 5.5–8.6 | 4.2–6.6 | 18–26 % |
-//! | 99856 | 199712 | 3.5–4.0 | 4.2–4.6 | 0.25 | 26.9–27.7 | 17.4–17.5 | 20–23 % |
-//!
-//! Before the one-pass metrics (seven passes, a Jacobian and a tangent basis per face, the
-//! field normals as a separate vector) the same runs gave 3.8–5.1 ms plus 0.7–1.1 ms for the
-//! field normals at 25k, and 16.5 plus 2.7 ms at 100k.
+//! The README gives the latest figures, with the command and the machine.
 
 use std::time::Instant;
 
 use psi_mesh::shapes;
-use psi_metrics::{Expected, Metrics, Sample};
+use psi_metrics::{Expected, Metrics, Sample, face_distortions};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 
 const BATCH: usize = 16;
@@ -83,12 +73,16 @@ fn main() {
             std::hint::black_box(Metrics::new(geometry, a.faces()));
         });
         let metrics = Metrics::new(geometry, a.faces());
+        let source = face_distortions(geometry, a.faces(), interp.models()[0].mesh.positions());
+        let target = face_distortions(geometry, a.faces(), interp.models()[1].mesh.positions());
         let sample = Sample {
             frame: 0,
             t: 0.37,
             positions: &frame.positions,
             linear: &frame.linear,
             expected: Expected::Normals(frame.normals.as_deref().expect("normals were asked for")),
+            keys: &[&source, &target],
+            edit: None,
             residual: frame.stats.residual,
         };
         let measure = median_ms(runs, || {

@@ -7,7 +7,7 @@ use psi_mesh::EdgeTopology;
 use crate::FrameMetrics;
 
 /// The column names of `metrics.csv`, in order.
-pub const COLUMNS: [&str; 10] = [
+pub const COLUMNS: [&str; 11] = [
     "frame",
     "t",
     "volume",
@@ -16,6 +16,7 @@ pub const COLUMNS: [&str; 10] = [
     "linear_area",
     "distortion_mean",
     "distortion_max",
+    "distortion_added",
     "flipped_faces",
     "residual",
 ];
@@ -64,6 +65,7 @@ fn header(surface: Surface) -> String {
         "  linear_area      surface area of that linear blend",
         "  distortion_mean  area-weighted mean over the domain faces of |s1 - s2| / sqrt(2 (s1^2 + s2^2)), s1 >= s2 the singular values of the face's Jacobian on the domain mesh: its relative distance to the nearest rotation times scale (0 for a similarity, 0.707 for a face collapsed to a segment)",
         "  distortion_max   largest per-face distortion",
+        "  distortion_added largest amount by which a face's distortion exceeds that face's largest distortion in the models the frame lies between (0 if none does): what the interpolation adds",
         "  flipped_faces    faces whose normal points against the normal the morph asked for",
         "  residual         solver residual (largest Jacobi-scaled residual, a length; 0 for the linear method)",
         "numbers are in Rust's shortest round-trip scientific notation",
@@ -87,7 +89,7 @@ pub fn csv(rows: &[FrameMetrics], surface: Surface) -> String {
     for r in order {
         writeln!(
             out,
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e}",
+            "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e}",
             r.frame,
             r.t,
             r.volume,
@@ -96,6 +98,7 @@ pub fn csv(rows: &[FrameMetrics], surface: Surface) -> String {
             r.linear_area,
             r.distortion_mean,
             r.distortion_max,
+            r.distortion_added,
             r.flipped.count,
             r.residual
         )

@@ -4,13 +4,16 @@ use std::fmt;
 
 use crate::FrameMetrics;
 
-/// Limits beyond which a frame is flagged ([`Thresholds::flags`]).
+/// Limits beyond which a frame is flagged ([`Thresholds::flags`]): what the interpolation
+/// adds to the models it interpolates, not what the models already have.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Thresholds {
-    /// Largest acceptable per-face distortion ([`crate::face_distortion`]). Default 0.45: a
-    /// face stretched about three times more in one direction than in the other
-    /// (`(k − 1) / √(2 (k² + 1))` is 0.447 for `k = 3`).
-    pub distortion_max: f64,
+    /// Largest acceptable distortion added by the interpolation
+    /// ([`FrameMetrics::distortion_added`]: a face's [`crate::face_distortion`] beyond its
+    /// largest in the frame's keys). Default 0.1: for a face that is a similarity in the keys,
+    /// a stretch about 1.3 times more in one direction than in the other
+    /// (`(k − 1) / √(2 (k² + 1))` is 0.106 for `k = 1.3`).
+    pub distortion_added: f64,
     /// Largest acceptable number of flipped faces. Default 0: any flip is flagged.
     pub flipped_faces: usize,
     /// Largest acceptable solver residual, a length. Default infinite (off): a sensible limit
@@ -21,7 +24,7 @@ pub struct Thresholds {
 impl Default for Thresholds {
     fn default() -> Self {
         Self {
-            distortion_max: 0.45,
+            distortion_added: 0.1,
             flipped_faces: 0,
             residual: f64::INFINITY,
         }
@@ -36,10 +39,10 @@ pub enum Flag {
         /// Number of flipped faces.
         faces: usize,
     },
-    /// A face's distortion is above [`Thresholds::distortion_max`].
+    /// The interpolation adds more distortion than [`Thresholds::distortion_added`].
     Distorted {
-        /// The frame's largest distortion.
-        max: f64,
+        /// The frame's [`FrameMetrics::distortion_added`].
+        added: f64,
         /// The threshold.
         limit: f64,
     },
@@ -57,7 +60,9 @@ impl fmt::Display for Flag {
         match self {
             Flag::Flipped { faces: 1 } => write!(f, "1 flipped face"),
             Flag::Flipped { faces } => write!(f, "{faces} flipped faces"),
-            Flag::Distorted { max, limit } => write!(f, "distortion {max:.3} > {limit}"),
+            Flag::Distorted { added, limit } => {
+                write!(f, "distortion {added:.3} beyond the keys' > {limit}")
+            }
             Flag::Residual { residual, limit } => write!(f, "residual {residual:e} > {limit:e}"),
         }
     }
@@ -73,10 +78,10 @@ impl Thresholds {
                 faces: row.flipped.count,
             });
         }
-        if exceeds(row.distortion_max, self.distortion_max) {
+        if exceeds(row.distortion_added, self.distortion_added) {
             flags.push(Flag::Distorted {
-                max: row.distortion_max,
-                limit: self.distortion_max,
+                added: row.distortion_added,
+                limit: self.distortion_added,
             });
         }
         if exceeds(row.residual, self.residual) {

@@ -27,6 +27,10 @@ pub struct FrameMetrics {
     pub distortion_mean: f64,
     /// Largest per-face distortion.
     pub distortion_max: f64,
+    /// The distortion the interpolation adds: the largest amount by which a face's distortion
+    /// exceeds the largest distortion that face has in the frame's keys ([`Sample::keys`]),
+    /// 0 when no face exceeds it.
+    pub distortion_added: f64,
     /// Faces whose normal points against the expected one ([`crate::flipped_faces`]).
     pub flipped: Flips,
     /// The solver's residual for this frame ([`psi_ops::SolveStats::residual`]; 0 for the linear
@@ -61,12 +65,19 @@ pub struct Sample<'a> {
     pub linear: &'a [DVec3],
     /// The normals the faces should have.
     pub expected: Expected<'a>,
+    /// The models the frame lies between, as their distortions face by face
+    /// ([`crate::face_distortions`]): [`FrameMetrics::distortion_added`] is measured beyond the
+    /// largest of them, face by face (beyond 0 when there are none).
+    pub keys: &'a [&'a [f64]],
+    /// An edit composed on top of the frame: the edited model's distortions face by face and
+    /// the edit's weight; the weighted distortion of the edit is allowed on top of the keys'.
+    pub edit: Option<(&'a [f64], f64)>,
     /// The solver's residual.
     pub residual: f64,
 }
 
-/// Faces that [`Metrics::frame`] takes at a time: a multiple of every vector width. 16 was
-/// faster than 8, 32, 64 and 128 on the benchmark torus (by 10–25 % at 25k and 100k vertices).
+/// Faces that [`Metrics::frame`] takes at a time: a multiple of every vector width (the fastest
+/// of 8 to 128 on the benchmark torus).
 const CHUNK: usize = 16;
 
 /// What [`Metrics`] keeps of [`CHUNK`] consecutive domain faces, by entry (`[i]` is face `i` of
@@ -85,6 +96,29 @@ struct DomainChunk {
     alpha: [[f64; CHUNK]; 2],
     /// [`TangentMap::beta`], by entry.
     beta: [[f64; CHUNK]; 2],
+}
+
+/// The distortion the faces of chunk `k` (of `len` faces) may have, by entry: the largest in
+/// any of the sample's keys, plus the weighted edit's (0 past the chunk's end).
+#[inline(always)]
+fn allowed(sample: &Sample<'_>, k: usize, len: usize) -> [f64; CHUNK] {
+    let mut out = [0.0; CHUNK];
+    let range = k * CHUNK..k * CHUNK + len;
+    for key in sample.keys {
+        if let Some(values) = key.get(range.clone()) {
+            for (o, &d) in out.iter_mut().zip(values) {
+                *o = f64::max(*o, d);
+            }
+        }
+    }
+    if let Some((values, weight)) = sample.edit
+        && let Some(values) = values.get(range)
+    {
+        for (o, &d) in out.iter_mut().zip(values) {
+            *o += weight.abs() * d;
+        }
+    }
+    out
 }
 
 impl DomainChunk {
@@ -173,9 +207,12 @@ impl Metrics {
     /// bits do not depend on the vector width.
     ///
     /// # Panics
-    /// If the expected normals are not one per face or a face index is out of range for the
-    /// positions.
+    /// If the expected normals or a key's distortions are not one per face, or a face index is
+    /// out of range for the positions.
     pub fn frame(&self, sample: &Sample<'_>) -> FrameMetrics {
+        for key in sample.keys.iter().chain(sample.edit.as_ref().map(|e| &e.0)) {
+            assert_eq!(key.len(), self.faces, "one key distortion per face");
+        }
         let arch = pulp::Arch::new();
         match sample.expected {
             Expected::Domain => arch.dispatch(Measure {
@@ -200,9 +237,7 @@ impl Metrics {
     /// coordinate; everything per face is computed, entry by entry, in a loop without branches
     /// that runs on vector registers, square roots and divisions included (four faces at a time
     /// with AVX2, eight with AVX-512, where a loop of whole faces would wait for each face's square roots); the
-    /// results are added up in face order, so the sums are those of the public functions. The
-    /// copy is about a third of the instructions (callgrind, 25k vertices: 145 per face in
-    /// all), the vector loop less than half.
+    /// results are added up in face order, so the sums are those of the public functions.
     #[inline(always)]
     fn measure<E: ExpectedNormals>(&self, sample: &Sample<'_>, expected: E) -> FrameMetrics {
         let (apex, linear_apex) = (
@@ -211,6 +246,7 @@ impl Metrics {
         );
         let (mut shape, mut linear) = (Shape::default(), Shape::default());
         let mut distortion = DistortionSum::default();
+        let mut added = 0.0f64;
         let mut flipped = Flips::default();
         let mut lanes = Lanes::default();
         // Both embeddings cut to one length: one bounds check per corner for the two.
@@ -222,6 +258,7 @@ impl Metrics {
                 lanes.linear.set(i, blend, corners);
             }
             let field = expected.chunk(k);
+            let allowed = allowed(sample, k, chunk.len);
             let out = &mut lanes.out;
             for i in 0..CHUNK {
                 let tri = Triangle::of(lanes.frame.corners(i));
@@ -233,12 +270,14 @@ impl Metrics {
                 // An inactive face has no distortion (and adds 0 with its area 0).
                 let d = chunk.map(i).distortion(&tri);
                 out.distortion[i] = if chunk.area[i] > 0.0 { d } else { 0.0 };
+                out.added[i] = out.distortion[i] - allowed[i];
                 out.facing[i] = E::facing(field, i, &tri, chunk.normal(i));
             }
             for i in 0..chunk.len {
                 shape.add(out.twice_area[i], out.six_cone[i]);
                 linear.add(out.linear_twice_area[i], out.linear_six_cone[i]);
                 distortion.add(out.distortion[i], chunk.area[i]);
+                added = added.max(out.added[i]);
             }
             for i in 0..chunk.len {
                 flipped.record(k * CHUNK + i, out.facing[i]);
@@ -254,6 +293,7 @@ impl Metrics {
             linear_area: linear.area(),
             distortion_mean: d.mean,
             distortion_max: d.max,
+            distortion_added: added,
             flipped,
             residual: sample.residual,
         }
@@ -373,6 +413,7 @@ struct Out {
     six_cone: [f64; CHUNK],
     linear_six_cone: [f64; CHUNK],
     distortion: [f64; CHUNK],
+    added: [f64; CHUNK],
     facing: [f64; CHUNK],
 }
 
@@ -396,6 +437,7 @@ impl Default for Lanes {
                 six_cone: zero,
                 linear_six_cone: zero,
                 distortion: zero,
+                added: zero,
                 facing: zero,
             },
         }

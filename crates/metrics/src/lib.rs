@@ -14,13 +14,18 @@
 //!   which of the two the numbers are, see [`Surface`]).
 //! - [`face_distortion`]: how far a face's Jacobian on the domain mesh is from a rotation times
 //!   a scale, `|σ1 − σ2| / √(2 (σ1² + σ2²))`, from a closed form in the face's tangent plane
-//!   (no SVD); [`distortion`] gives its area-weighted mean and its maximum.
+//!   (no SVD); [`distortion`] gives its area-weighted mean and its maximum, [`face_distortions`]
+//!   its value face by face.
+//! - What the interpolation adds: models are often far from the domain themselves (a face that
+//!   opens its jaw stretches the faces around the mouth), so a frame is judged against the
+//!   models it lies between, face by face: [`FrameMetrics::distortion_added`] is the most a
+//!   face's distortion exceeds that face's largest in the frame's keys ([`Sample::keys`]).
 //! - [`flipped_faces`]: faces whose normal points against the one the morph asked for (that of
 //!   the target gradient field, [`Expected::Normals`], or the domain normal).
 //! - [`Metrics`] measures a whole frame ([`Sample`] in, [`FrameMetrics`] out), [`Thresholds`]
-//!   turns a row into [`Flag`]s, [`csv`] writes the rows as exact, deterministic text,
-//!   [`summary`] makes the one-line report and [`report_png_rgb`] draws the Fig. 7-style plot
-//!   into an RGB buffer.
+//!   turns a row into [`Flag`]s (added distortion, flips, residual), [`csv`] writes the rows as
+//!   exact, deterministic text, [`summary`] makes the one-line report and [`report_png_rgb`]
+//!   draws the Fig. 7-style plot into an RGB buffer.
 //!
 //! Everything here computes and formats; nothing reads or writes files (the pipeline writes
 //! them, atomically). The Jacobians come from the hat gradients of [`psi_ops::FaceGeometry`],
@@ -32,16 +37,8 @@
 //! frame's edges); [`Metrics::frame`] is then one pass over the faces, a chunk of them at a
 //! time, that computes each face's edges once for the volume, the area, the distortion and the
 //! flip test against the expected normals (which the interpolator computes with the field), on
-//! vector registers (AVX-512 or AVX2 where the processor has them). `benches/metrics.rs` measures it. On the
-//! two-core development machine, shared with another engineer's builds (load 2.1–2.6), at 25k
-//! vertices (50k faces) a frame's metrics against the field's normals took 0.77–1.25 ms (median
-//! of 9, five runs, when this crate still derived those normals from the field's matrices),
-//! against 3.8–5.1 ms plus 0.7–1.1 ms for the field normals before, and
-//! 3.5–4.0 ms at 100k (16.5 plus 2.7 before): a fifth of a frame in a batch of 16 (4.2–6.6 ms
-//! and 17.5 ms there), where it was most of one. About 145 instructions per face (callgrind):
-//! a third copy the corners for the vector loop, less than half are the vector loop. In
-//! `psi run configs/heads.toml --threads 1` (11k vertices, 61 frames) the metrics are now
-//! within the run-to-run noise of the CPU time.
+//! vector registers (AVX-512 or AVX2 where the processor has them). `benches/metrics.rs`
+//! measures it; the README gives the figures.
 //!
 //! The plot is drawn by plotters without its system-font backend (font-kit, fontconfig,
 //! freetype): the labels are rasterised by `ab_glyph` from DejaVu Sans, which the `dejavu`
@@ -62,8 +59,8 @@ pub use csv::{COLUMNS, Surface, csv};
 pub use flags::{Flag, Thresholds};
 pub use frame::{Expected, FrameMetrics, Metrics, Sample};
 pub use measure::{
-    Distortion, Flips, LISTED_FLIPS, distortion, face_distortion, flipped_faces, signed_volume,
-    surface_area, vertex_centroid,
+    Distortion, Flips, LISTED_FLIPS, distortion, face_distortion, face_distortions, flipped_faces,
+    signed_volume, surface_area, vertex_centroid,
 };
 pub use plot::{MAX_SIZE, MIN_SIZE, PlotError, report_png_rgb};
 pub use summary::summary;

@@ -255,15 +255,40 @@ pub struct Distortion {
 /// # Panics
 /// If `faces` and `geometry` differ in length or a face index is out of range for `positions`.
 pub fn distortion(geometry: &FaceGeometry, faces: &[[u32; 3]], positions: &[DVec3]) -> Distortion {
-    assert_eq!(faces.len(), geometry.face_count(), "one face per face");
     let mut sum = DistortionSum::default();
-    for (f, &tri) in faces.iter().enumerate() {
-        if geometry.is_active(f) {
-            let d = TangentMap::new(geometry, f).distortion(&Triangle::new(positions, tri));
-            sum.add(d, geometry.areas()[f]);
-        }
+    for (d, area) in face_distortions(geometry, faces, positions)
+        .into_iter()
+        .zip(geometry.areas())
+    {
+        sum.add(d, *area);
     }
     sum.finish(domain_area(geometry))
+}
+
+/// [`face_distortion`] of the embedding `positions` on each face of the domain (`geometry` and
+/// its `faces`), in face order; 0 on an inactive (degenerate) domain face, which has no
+/// Jacobian. What a model's faces already have against the domain: the frames between models
+/// are measured beyond it ([`crate::Sample::keys`]).
+///
+/// # Panics
+/// If `faces` and `geometry` differ in length or a face index is out of range for `positions`.
+pub fn face_distortions(
+    geometry: &FaceGeometry,
+    faces: &[[u32; 3]],
+    positions: &[DVec3],
+) -> Vec<f64> {
+    assert_eq!(faces.len(), geometry.face_count(), "one face per face");
+    faces
+        .iter()
+        .enumerate()
+        .map(|(f, &tri)| {
+            if geometry.is_active(f) {
+                TangentMap::new(geometry, f).distortion(&Triangle::new(positions, tri))
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 /// Running area-weighted sum and maximum of [`face_distortion`], in the order the faces are

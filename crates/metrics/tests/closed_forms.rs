@@ -7,7 +7,7 @@ use glam::{DMat3, DVec3};
 use psi_mesh::{TriMesh, shapes};
 use psi_metrics::{
     Expected, FrameMetrics, LISTED_FLIPS, Metrics, Sample, Surface, distortion, face_distortion,
-    flipped_faces, signed_volume, surface_area,
+    face_distortions, flipped_faces, signed_volume, surface_area,
 };
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 use psi_ops::FaceGeometry;
@@ -204,6 +204,8 @@ fn a_vertex_pushed_through_an_edge_flips_exactly_the_faces_it_crosses() {
         positions: &p,
         linear: grid.positions(),
         expected: Expected::Domain,
+        keys: &[],
+        edit: None,
         residual: 0.0,
     });
     assert_eq!(row.flipped.faces, vec![3, 6]);
@@ -253,6 +255,8 @@ fn frame_against_field(
         positions,
         linear: positions,
         expected: Expected::Normals(&normals),
+        keys: &[],
+        edit: None,
         residual: 0.0,
     })
 }
@@ -330,6 +334,8 @@ fn one_pass_measures_what_the_separate_functions_measure() {
     .unwrap();
     let geometry = interp.geometry();
     let metrics = Metrics::new(geometry, faces);
+    let source = face_distortions(geometry, faces, a.positions());
+    let target = face_distortions(geometry, faces, interp.models()[1].mesh.positions());
     for t in [0.0, 0.37, 1.0] {
         let frame = interp
             .frames_with_normals(&[FrameSpec::pair(0, 1, t)])
@@ -347,8 +353,24 @@ fn one_pass_measures_what_the_separate_functions_measure() {
                 positions: p,
                 linear,
                 expected,
+                keys: &[&source, &target],
+                edit: None,
                 residual: 0.5,
             });
+            let added = face_distortions(geometry, faces, p)
+                .iter()
+                .zip(source.iter().zip(&target))
+                .map(|(d, (s, t))| d - s.max(*t))
+                .fold(0.0, f64::max);
+            assert_eq!(row.distortion_added, added, "t = {t}");
+            // The keys are reproduced to solver precision: they add nothing.
+            if t == 0.0 || t == 1.0 {
+                assert!(
+                    row.distortion_added < 1e-9,
+                    "t = {t}: {}",
+                    row.distortion_added
+                );
+            }
             let d = distortion(geometry, faces, p);
             for (fused, separate) in [
                 (row.volume, signed_volume(p, faces)),
@@ -405,6 +427,8 @@ fn inactive_domain_faces_are_left_out_of_the_distortion() {
         positions: &frame,
         linear: &frame,
         expected: Expected::Domain,
+        keys: &[],
+        edit: None,
         residual: 0.0,
     });
     let d = distortion(&g, domain.faces(), &frame);
@@ -457,6 +481,8 @@ fn rigid_turn_keeps_the_poisson_volume_and_collapses_the_linear_one() {
                 positions: &frame.positions,
                 linear: &linear,
                 expected: Expected::Normals(&normals),
+                keys: &[],
+                edit: None,
                 residual: frame.stats.residual,
             })
         })

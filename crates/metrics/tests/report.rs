@@ -7,7 +7,7 @@ use psi_metrics::{
 
 /// A morph of 11 frames in the manner of the paper's Fig. 7: the Poisson volume stays at 2, the
 /// linear one dips to a fraction at t = 0.5; frame 6 has two flipped faces and frame 8 a large
-/// distortion.
+/// distortion, most of it added by the interpolation.
 fn rows() -> Vec<FrameMetrics> {
     (0..=10)
         .map(|i| {
@@ -22,6 +22,7 @@ fn rows() -> Vec<FrameMetrics> {
                 linear_area: 9.0 * (0.6 + 0.4 * dip),
                 distortion_mean: 0.01 * t,
                 distortion_max: if i == 8 { 0.6 } else { 0.05 * t },
+                distortion_added: if i == 8 { 0.4 } else { 0.01 * t },
                 flipped: if i == 6 {
                     Flips {
                         count: 2,
@@ -37,7 +38,7 @@ fn rows() -> Vec<FrameMetrics> {
 }
 
 /// The numbers of a row, as the CSV has them.
-fn fields(r: &FrameMetrics) -> [f64; 10] {
+fn fields(r: &FrameMetrics) -> [f64; 11] {
     [
         r.frame as f64,
         r.t,
@@ -47,6 +48,7 @@ fn fields(r: &FrameMetrics) -> [f64; 10] {
         r.linear_area,
         r.distortion_mean,
         r.distortion_max,
+        r.distortion_added,
         r.flipped.count as f64,
         r.residual,
     ]
@@ -86,7 +88,7 @@ fn csv_is_deterministic_ordered_and_parses_back_exactly() {
     let header = text.lines().nth(comments.len()).unwrap();
     assert_eq!(
         header,
-        "frame,t,volume,area,linear_volume,linear_area,distortion_mean,distortion_max,flipped_faces,residual"
+        "frame,t,volume,area,linear_volume,linear_area,distortion_mean,distortion_max,distortion_added,flipped_faces,residual"
     );
     let body: Vec<&str> = lines.collect();
     assert_eq!(body.len(), rows.len());
@@ -118,14 +120,17 @@ fn flags_name_the_limits_a_frame_exceeds() {
     assert_eq!(
         th.flags(&rows[8]),
         vec![Flag::Distorted {
-            max: 0.6,
-            limit: 0.45
+            added: 0.4,
+            limit: 0.1
         }]
     );
     assert_eq!(th.flags(&rows[6])[0].to_string(), "2 flipped faces");
-    assert_eq!(th.flags(&rows[8])[0].to_string(), "distortion 0.600 > 0.45");
+    assert_eq!(
+        th.flags(&rows[8])[0].to_string(),
+        "distortion 0.400 beyond the keys' > 0.1"
+    );
     let strict = Thresholds {
-        distortion_max: 0.01,
+        distortion_added: 0.001,
         flipped_faces: 2,
         residual: 5e-15,
     };
@@ -143,7 +148,7 @@ fn flags_name_the_limits_a_frame_exceeds() {
         }
     );
     let mut broken = rows[0].clone();
-    broken.distortion_max = f64::NAN;
+    broken.distortion_added = f64::NAN;
     assert_eq!(th.flags(&broken).len(), 1);
 }
 
@@ -151,27 +156,28 @@ fn flags_name_the_limits_a_frame_exceeds() {
 fn summary_names_the_worst_frame_and_the_volume_ranges() {
     let rows = rows();
     assert_eq!(
-        summary(&rows),
-        "worst frame 6 (t = 0.600): distortion 0.030, 2 flipped faces; volume 1.000–1.000 of frame 0 (linear 0.070–1.000)"
+        summary(&rows, &Thresholds::default()),
+        "worst frame 6 (t = 0.600): distortion 0.030 (0.006 beyond the keys'), 2 flipped faces; volume 1.000–1.000 of frame 0 (linear 0.070–1.000); 2 of 11 frames flagged (first: frame 6, 2 flipped faces)"
     );
     let calm: Vec<FrameMetrics> = rows
         .iter()
         .filter(|r| r.flipped.count == 0)
         .cloned()
         .collect();
-    assert!(
-        summary(&calm).starts_with("worst frame 8 (t = 0.800): distortion 0.600, 0 flipped faces;")
-    );
-    assert_eq!(summary(&[]), "no frames");
+    assert!(summary(&calm, &Thresholds::default()).starts_with(
+        "worst frame 8 (t = 0.800): distortion 0.600 (0.400 beyond the keys'), 0 flipped faces;"
+    ));
+    assert_eq!(summary(&[], &Thresholds::default()), "no frames");
     let mut flat = rows[..2].to_vec();
     for r in &mut flat {
         r.volume = 0.0;
         r.linear_volume = 0.0;
     }
     assert!(
-        summary(&flat).ends_with("volume 0.0000e0–0.0000e0 (linear 0.0000e0–0.0000e0)"),
+        summary(&flat, &Thresholds::default())
+            .ends_with("volume 0.0000e0–0.0000e0 (linear 0.0000e0–0.0000e0); no frame flagged"),
         "{}",
-        summary(&flat)
+        summary(&flat, &Thresholds::default())
     );
 }
 
@@ -204,7 +210,7 @@ fn plot_fills_a_buffer_of_the_right_size_with_curves_and_marks() {
 
     // Nothing flagged: no red.
     let lenient = Thresholds {
-        distortion_max: 1.0,
+        distortion_added: 1.0,
         flipped_faces: 10,
         ..Thresholds::default()
     };

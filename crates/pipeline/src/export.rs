@@ -16,7 +16,7 @@ use psi_config::{OutputPlan, PreviewPlan};
 use psi_io::{Encoded, MeshEncoder};
 use psi_mesh::DVec3;
 use psi_metrics::{Expected, FrameMetrics, Metrics, Sample, Surface, Thresholds};
-use psi_morph::SolveStats;
+use psi_morph::{FrameSpec, Mix, SolveStats};
 use psi_ops::FaceGeometry;
 use psi_render::{Camera, CameraSettings, Projection, Style};
 
@@ -48,6 +48,8 @@ pub struct SolvedFrame<'a> {
     pub index: usize,
     /// Its time.
     pub t: f64,
+    /// What it mixes.
+    pub spec: &'a FrameSpec,
     /// The file stem shared by the frame's files (`0007`).
     pub stem: &'a str,
     /// The computed positions.
@@ -89,6 +91,11 @@ pub trait Exporter: Send + Sync {
         Ok(Vec::new())
     }
 
+    /// The inputs of the run changed, but not the reference model nor the domain (a session
+    /// updated for new inputs keeps its exporters and their per-frame state); `inputs` are
+    /// every input's new positions, in input order.
+    fn inputs_changed(&mut self, _inputs: &[&[DVec3]]) {}
+
     /// A one-line summary for the end of the run, if the exporter has one.
     fn summary(&self) -> Option<String> {
         None
@@ -96,7 +103,9 @@ pub trait Exporter: Send + Sync {
 }
 
 /// What every exporter may need of the reference model and the sequence.
-pub struct ExportContext {
+pub struct ExportContext<'a> {
+    /// Every input's positions, in input order (the models, then the edited mesh).
+    pub inputs: Vec<&'a [DVec3]>,
     /// The reference model's faces.
     pub faces: Arc<Vec<[u32; 3]>>,
     /// The reference model's attributes (carried to every output).
@@ -114,7 +123,7 @@ pub struct ExportContext {
 /// The exporters an output plan asks for, in the order their files are listed.
 pub fn exporters(
     output: &OutputPlan,
-    ctx: &ExportContext,
+    ctx: &ExportContext<'_>,
 ) -> Result<Vec<Box<dyn Exporter>>, PipelineError> {
     let mut out: Vec<Box<dyn Exporter>> = Vec::new();
     for &kind in &output.mesh {
@@ -132,11 +141,15 @@ pub fn exporters(
         out.push(Box::new(PreviewExporter::new(preview, ctx)?));
     }
     if output.metrics {
-        out.push(Box::new(MetricsExporter {
+        let mut metrics = MetricsExporter {
             metrics: Metrics::new(&ctx.geometry, &ctx.faces),
+            geometry: ctx.geometry.clone(),
+            keys: Vec::new(),
             faces: ctx.faces.clone(),
             rows: Mutex::new(BTreeMap::new()),
-        }));
+        };
+        metrics.inputs_changed(&ctx.inputs);
+        out.push(Box::new(metrics));
     }
     if let Some(words) = &output.command {
         out.push(Box::new(CommandExporter {
@@ -190,7 +203,7 @@ struct Kept {
 }
 
 impl PreviewExporter {
-    fn new(plan: &PreviewPlan, ctx: &ExportContext) -> Result<Self, PipelineError> {
+    fn new(plan: &PreviewPlan, ctx: &ExportContext<'_>) -> Result<Self, PipelineError> {
         let settings = |width: u32, height: u32| CameraSettings {
             azimuth_deg: plan.azimuth,
             elevation_deg: plan.elevation,
@@ -336,6 +349,10 @@ const REPORT_SIZE: (u32, u32) = (960, 720);
 struct MetricsExporter {
     /// What every frame's metrics need of the domain, computed once.
     metrics: Metrics,
+    /// The domain's geometry.
+    geometry: Arc<FaceGeometry>,
+    /// Every input's distortions face by face, which the frames between them may have.
+    keys: Vec<Vec<f64>>,
     faces: Arc<Vec<[u32; 3]>>,
     rows: Mutex<BTreeMap<usize, FrameMetrics>>,
 }
@@ -357,7 +374,17 @@ impl Exporter for MetricsExporter {
     }
 
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
+        let keys: Vec<&[f64]> = keys(frame.spec)
+            .into_iter()
+            .filter_map(|k| self.keys.get(k).map(Vec::as_slice))
+            .collect();
+        let edit = frame
+            .spec
+            .edit
+            .and_then(|e| Some((self.keys.get(e.model)?.as_slice(), e.weight)));
         let row = self.metrics.frame(&Sample {
+            keys: &keys,
+            edit,
             frame: frame.index,
             t: frame.t,
             positions: frame.positions,
@@ -372,6 +399,13 @@ impl Exporter for MetricsExporter {
             rows.insert(frame.index, row);
         }
         Ok(Vec::new())
+    }
+
+    fn inputs_changed(&mut self, inputs: &[&[DVec3]]) {
+        self.keys = inputs
+            .iter()
+            .map(|p| psi_metrics::face_distortions(&self.geometry, &self.faces, p))
+            .collect();
     }
 
     fn finish(
@@ -407,7 +441,16 @@ impl Exporter for MetricsExporter {
 
     fn summary(&self) -> Option<String> {
         let rows = self.rows().ok()?;
-        (!rows.is_empty()).then(|| psi_metrics::summary(&rows))
+        (!rows.is_empty()).then(|| psi_metrics::summary(&rows, &Thresholds::default()))
+    }
+}
+
+/// The models a frame lies between, whose distortions its faces may have: a pair's source and
+/// target, the models a blend weighs (an edit on top is allowed its own, `Sample::edit`).
+fn keys(spec: &FrameSpec) -> Vec<usize> {
+    match &spec.mix {
+        Mix::Pair { source, target, .. } => vec![*source, *target],
+        Mix::Blend { weights } => (0..weights.len()).filter(|&k| weights[k] != 0.0).collect(),
     }
 }
 

@@ -156,6 +156,7 @@ fn prepare_reusing(
         .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
         .unwrap_or((DVec3::ZERO, DVec3::ONE));
     let ctx = ExportContext {
+        inputs: inputs.iter().map(|i| i.loaded.mesh.positions()).collect(),
         faces: Arc::new(reference.loaded.mesh.faces().to_vec()),
         attributes: Arc::new(reference.loaded.attributes.clone()),
         vertex_count: reference.loaded.mesh.vertex_count(),
@@ -282,6 +283,14 @@ impl Prepared {
             all
         } else {
             fresh.exporters = self.exporters;
+            let positions: Vec<&[DVec3]> = fresh
+                .inputs
+                .iter()
+                .map(|i| i.loaded.mesh.positions())
+                .collect();
+            for exporter in &mut fresh.exporters {
+                exporter.inputs_changed(&positions);
+            }
             fresh.written = self.written;
             all.into_iter()
                 .filter(|&f| {
@@ -460,12 +469,14 @@ impl Prepared {
             .iter()
             .copied()
             .zip(frames)
-            .filter(|(i, _)| keep[*i])
-            .map(|(index, frame)| {
+            .zip(&specs)
+            .filter(|((i, _), _)| keep[*i])
+            .map(|((index, frame), spec)| {
                 let stem = frame_stem(index, total);
                 let solved = SolvedFrame {
                     index,
                     t: frame_time(index, total),
+                    spec,
                     stem: &stem,
                     positions: &frame.positions,
                     linear: &frame.linear,
