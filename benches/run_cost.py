@@ -7,7 +7,7 @@ thread, binary PLY frames:
     per frame = (CPU of a 300-frame run - CPU of a 2-frame run) / 298      (user + sys)
 
 for poisson with metrics on (the default), poisson with metrics off and linear with metrics off,
-and the peak resident memory of 300 frames against 100 (poisson, metrics on). Every measured
+and the peak resident memory of 300 frames against 100 (poisson with metrics, and linear). Every measured
 run is a separate `psi run` process; its CPU times and peak RSS come from wait4(2). Runs of the
 different kinds alternate, so a change in the machine's load spreads over all of them; the
 figures are the median over `--runs` repetitions, with the range in brackets.
@@ -102,7 +102,7 @@ def main() -> None:
     }
     per_frame = {k: [] for k in kinds}
     user_sys = {k: [] for k in kinds}
-    peaks = {LONG: [], MEMORY: []}
+    peaks = {(kind, n): [] for kind in ("poisson", "linear") for n in (LONG, MEMORY)}
     with tempfile.TemporaryDirectory(dir=args.keep) as tmp:
         work = Path(tmp)
         for run in range(args.runs):
@@ -114,23 +114,30 @@ def main() -> None:
                 user_sys[name].append(
                     (1000 * (long[1] - short[1]) / (LONG - SHORT), 1000 * (long[2] - short[2]) / (LONG - SHORT))
                 )
-                if (method, metrics) == ("poisson", True):
-                    peaks[LONG].append(long[3])
-                    peaks[MEMORY].append(run_once(psi, work, MEMORY, method, metrics)[3])
-                print(f"  run {run + 1}: {name}: {ms:.2f} ms per frame", file=sys.stderr)
+                if (method, metrics) in (("poisson", True), ("linear", False)):
+                    peaks[(method, LONG)].append(long[3])
+                    peaks[(method, MEMORY)].append(run_once(psi, work, MEMORY, method, metrics)[3])
+                print(f"  run {run + 1}: {name}: {ms:.2f} ms per frame", file=sys.stderr, flush=True)
     print(f"psi run --threads 1, dt-elephant (42,321 vertices), binary PLY, {args.runs} runs each")
     print("per frame = (CPU of 300 frames - CPU of 2 frames) / 298, user + sys; median [range]")
     for name in kinds:
         user = statistics.median(u for u, _ in user_sys[name])
         system = statistics.median(s for _, s in user_sys[name])
         print(f"  {name:22} {describe(per_frame[name], 'ms')}  (user {user:.2f}, sys {system:.2f})")
-    print(f"  peak RSS, 300 frames   {describe(peaks[LONG], 'MiB', 0)}")
-    print(f"  peak RSS, 100 frames   {describe(peaks[MEMORY], 'MiB', 0)}")
+    for kind in ("poisson", "linear"):
+        for n in (LONG, MEMORY):
+            print(f"  peak RSS, {kind:7} {n} frames   {describe(peaks[(kind, n)], 'MiB', 0)}")
     med = {k: statistics.median(v) for k, v in per_frame.items()}
     ratios = [
         ("metrics on / metrics off", med["poisson, metrics on"] / med["poisson, metrics off"], 1.15),
         ("linear / poisson", med["linear, metrics off"] / med["poisson, metrics off"], 0.35),
-        ("peak RSS 300 / 100 frames", statistics.median(peaks[LONG]) / statistics.median(peaks[MEMORY]), 1.1),
+    ] + [
+        (
+            f"peak RSS 300 / 100, {kind}",
+            statistics.median(peaks[(kind, LONG)]) / statistics.median(peaks[(kind, MEMORY)]),
+            1.1,
+        )
+        for kind in ("poisson", "linear")
     ]
     print("goals (medians):")
     for name, ratio, goal in ratios:
