@@ -60,12 +60,13 @@ impl Plan {
 
 /// The name [`Plan::input_files`] gives the edited mesh, for messages: the key that names it.
 /// Inputs are told apart by their [`InputRole`], never by name (a model may have any name).
-pub const EDITED_NAME: &str = "deformation.edited";
+pub(crate) const EDITED_NAME: &str = "deformation.edited";
 
 /// A mesh file a plan reads.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct InputFile {
-    /// A name for messages: the model's name in `[models]`, or [`EDITED_NAME`].
+    /// A name for messages: the model's name in `[models]`, or `deformation.edited` for the
+    /// edited mesh.
     pub name: String,
     /// The file, absolute.
     pub path: PathBuf,
@@ -127,7 +128,7 @@ pub enum Mode {
 
 /// The times of `n` keys spread evenly over the sequence (`0, 1/(n−1), …, 1`): the times of a
 /// key sequence whose config gives none.
-pub fn even_times(n: usize) -> Vec<f64> {
+pub(crate) fn even_times(n: usize) -> Vec<f64> {
     (0..n).map(|i| i as f64 / (n.max(2) - 1) as f64).collect()
 }
 
@@ -200,10 +201,10 @@ pub struct MethodPlan {
 
 /// The conjugate gradient's tolerance when the config gives none (relative to the bounding-box
 /// diagonal).
-pub const CG_TOLERANCE: f64 = 1e-6;
+pub(crate) const CG_TOLERANCE: f64 = 1e-6;
 
 /// The conjugate gradient's iteration cap when the config gives none.
-pub const CG_MAX_ITERATIONS: usize = 20_000;
+pub(crate) const CG_MAX_ITERATIONS: usize = 20_000;
 
 /// What is written where.
 #[derive(Debug, Clone, PartialEq)]
@@ -226,7 +227,7 @@ pub struct OutputPlan {
 impl OutputPlan {
     /// The output of a config in the folder `base` that sets nothing: binary PLY frames with
     /// float positions and the metrics, in `base/out`.
-    pub fn default_in(base: &Path) -> Self {
+    pub(crate) fn default_in(base: &Path) -> Self {
         Self {
             dir: base.join("out"),
             mesh: vec![FileKind::Ply],
@@ -340,7 +341,7 @@ pub struct Deformation {
 }
 
 /// The edit's weight when the config gives none: the whole edit, throughout.
-pub const DEFORMATION_WEIGHT: f64 = 1.0;
+pub(crate) const DEFORMATION_WEIGHT: f64 = 1.0;
 
 #[cfg(test)]
 mod tests {

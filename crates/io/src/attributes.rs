@@ -327,7 +327,7 @@ impl Attributes {
 
     /// Checks that the attributes fit a mesh of `vertex_count` vertices and `face_count`
     /// triangles (writers call this before writing anything).
-    pub fn check_fits(
+    pub(crate) fn check_fits(
         &self,
         path: &Path,
         vertex_count: usize,

@@ -140,7 +140,7 @@ impl FileKind {
 
     /// The kind that the first bytes of a file show: `ply` magic, an OFF keyword, or OBJ
     /// statements.
-    pub fn sniff(bytes: &[u8]) -> Option<Self> {
+    pub(crate) fn sniff(bytes: &[u8]) -> Option<Self> {
         if bytes.starts_with(b"ply\n") || bytes.starts_with(b"ply\r\n") {
             return Some(FileKind::Ply);
         }

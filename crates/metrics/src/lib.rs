@@ -60,7 +60,7 @@ pub use flags::{Flag, Thresholds};
 pub use frame::{Expected, FrameMetrics, Metrics, Sample};
 pub use measure::{
     Distortion, Flips, LISTED_FLIPS, distortion, face_distortion, face_distortions, flipped_faces,
-    signed_volume, surface_area, vertex_centroid,
+    signed_volume, surface_area,
 };
 pub use plot::{MAX_SIZE, MIN_SIZE, PlotError, report_png_rgb};
 pub use summary::summary;

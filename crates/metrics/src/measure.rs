@@ -12,7 +12,7 @@ pub const LISTED_FLIPS: usize = 16;
 
 /// The mean of the vertex positions: the apex of the cones that [`signed_volume`] adds up.
 /// Every vertex counts, also one that no face uses. Zero for an empty point set.
-pub fn vertex_centroid(positions: &[DVec3]) -> DVec3 {
+pub(crate) fn vertex_centroid(positions: &[DVec3]) -> DVec3 {
     if positions.is_empty() {
         return DVec3::ZERO;
     }
@@ -117,7 +117,7 @@ impl Shape {
 }
 
 /// Signed volume by the divergence theorem: the sum over the faces of the signed volumes of the
-/// tetrahedra from the vertex centroid ([`vertex_centroid`]) to each face.
+/// tetrahedra from the vertex centroid (the mean of every vertex position) to each face.
 ///
 /// For a closed, consistently oriented surface this is the enclosed volume (positive when the
 /// faces are counter-clockwise seen from outside), and the apex does not matter: the cones of a

@@ -24,16 +24,16 @@ use crate::PipelineError;
 
 /// A file to write, relative to the output folder.
 #[derive(Debug, Clone)]
-pub struct Artifact {
+pub(crate) struct Artifact {
     /// Path relative to the output folder (`frames/0007.ply`).
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
     /// The file's content.
-    pub content: Encoded,
+    pub(crate) content: Encoded,
 }
 
 impl Artifact {
     /// The file `path` with the bytes `bytes`.
-    pub fn new(path: impl Into<PathBuf>, bytes: impl Into<Encoded>) -> Self {
+    pub(crate) fn new(path: impl Into<PathBuf>, bytes: impl Into<Encoded>) -> Self {
         Self {
             path: path.into(),
             content: bytes.into(),
@@ -43,29 +43,29 @@ impl Artifact {
 
 /// A computed frame, as exporters see it.
 #[derive(Debug, Clone, Copy)]
-pub struct SolvedFrame<'a> {
+pub(crate) struct SolvedFrame<'a> {
     /// Frame index in the whole sequence.
-    pub index: usize,
+    pub(crate) index: usize,
     /// Its time.
-    pub t: f64,
+    pub(crate) t: f64,
     /// What it mixes.
-    pub spec: &'a FrameSpec,
+    pub(crate) spec: &'a FrameSpec,
     /// The file stem shared by the frame's files (`0007`).
-    pub stem: &'a str,
+    pub(crate) stem: &'a str,
     /// The computed positions.
-    pub positions: &'a [DVec3],
+    pub(crate) positions: &'a [DVec3],
     /// The vertex-wise linear blend at the same time.
-    pub linear: &'a [DVec3],
+    pub(crate) linear: &'a [DVec3],
     /// What the solve achieved.
-    pub stats: SolveStats,
+    pub(crate) stats: SolveStats,
     /// The normals the frame's target gradient field asks for, one per face, not of unit
     /// length (`psi_morph::Frame::normals`): there when an exporter
     /// [needs them](Exporter::needs_normals), except for the linear method.
-    pub expected_normals: Option<&'a [DVec3]>,
+    pub(crate) expected_normals: Option<&'a [DVec3]>,
 }
 
 /// One way of exporting frames.
-pub trait Exporter: Send + Sync {
+pub(crate) trait Exporter: Send + Sync {
     /// Whether [`Exporter::frame`] reads [`SolvedFrame::expected_normals`] (the interpolator
     /// computes them only when an exporter needs them).
     fn needs_normals(&self) -> bool {
@@ -103,25 +103,25 @@ pub trait Exporter: Send + Sync {
 }
 
 /// What every exporter may need of the reference model and the sequence.
-pub struct ExportContext<'a> {
+pub(crate) struct ExportContext<'a> {
     /// Every input's positions, in input order (the models, then the edited mesh).
-    pub inputs: Vec<&'a [DVec3]>,
+    pub(crate) inputs: Vec<&'a [DVec3]>,
     /// The reference model's faces.
-    pub faces: Arc<Vec<[u32; 3]>>,
+    pub(crate) faces: Arc<Vec<[u32; 3]>>,
     /// The reference model's attributes (carried to every output).
-    pub attributes: Arc<psi_io::Attributes>,
+    pub(crate) attributes: Arc<psi_io::Attributes>,
     /// The number of vertices of every model.
-    pub vertex_count: usize,
+    pub(crate) vertex_count: usize,
     /// The union of the bounds of every input model.
-    pub bounds: (DVec3, DVec3),
+    pub(crate) bounds: (DVec3, DVec3),
     /// Number of frames in the sequence.
-    pub frame_count: usize,
+    pub(crate) frame_count: usize,
     /// The domain's per-face geometry (for metrics).
-    pub geometry: Arc<FaceGeometry>,
+    pub(crate) geometry: Arc<FaceGeometry>,
 }
 
 /// The exporters an output plan asks for, in the order their files are listed.
-pub fn exporters(
+pub(crate) fn exporters(
     output: &OutputPlan,
     ctx: &ExportContext<'_>,
 ) -> Result<Vec<Box<dyn Exporter>>, PipelineError> {

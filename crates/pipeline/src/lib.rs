@@ -21,17 +21,16 @@
 
 mod check;
 mod error;
-pub mod export;
-pub mod load;
+mod export;
+mod load;
 mod manifest;
-pub mod regions;
-pub mod runtime;
-pub mod schedule;
+mod regions;
+mod runtime;
+mod schedule;
 
 pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check};
 pub use error::PipelineError;
-pub use manifest::FileEntry;
-pub use runtime::{Prepared, RunReport, Selection, Update, frame_stem, prepare};
+pub use runtime::{Prepared, RunReport, Selection, Update, prepare};
 
 /// Where the pipeline reports progress and warnings (a progress bar, plain lines, or nothing).
 pub trait Reporter: Sync {

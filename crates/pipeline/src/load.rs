@@ -11,19 +11,19 @@ use crate::PipelineError;
 
 /// One input file, read.
 #[derive(Debug, Clone)]
-pub struct Input {
+pub(crate) struct Input {
     /// Name for messages ([`InputFile::name`], or the file name).
-    pub name: String,
+    pub(crate) name: String,
     /// The file, absolute.
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
     /// The mesh and its attributes.
-    pub loaded: LoadedMesh,
+    pub(crate) loaded: LoadedMesh,
     /// BLAKE3 hash of the file's bytes, hex.
-    pub hash: String,
+    pub(crate) hash: String,
 }
 
 /// Reads one mesh file and hashes its bytes (one read for both).
-pub fn read_input(name: &str, path: &Path) -> Result<Input, PipelineError> {
+pub(crate) fn read_input(name: &str, path: &Path) -> Result<Input, PipelineError> {
     let bytes =
         std::fs::read(path).map_err(|e| psi_io::IoError::from_io(path, "cannot read", e))?;
     let hash = blake3::hash(&bytes).to_hex().to_string();
@@ -37,7 +37,7 @@ pub fn read_input(name: &str, path: &Path) -> Result<Input, PipelineError> {
 }
 
 /// Checks that `other` shares the connectivity of `reference`, naming both files otherwise.
-pub fn check_pair(reference: &Input, other: &Input) -> Result<(), PipelineError> {
+pub(crate) fn check_pair(reference: &Input, other: &Input) -> Result<(), PipelineError> {
     check_correspondence(&reference.loaded.mesh, &other.loaded.mesh).map_err(|mismatch| {
         PipelineError::Mismatch {
             reference: reference.path.clone(),
@@ -50,7 +50,10 @@ pub fn check_pair(reference: &Input, other: &Input) -> Result<(), PipelineError>
 /// Reads every input file and checks that each corresponds to the first.
 ///
 /// Up to `threads` files are read at once; the first error in input order is returned.
-pub fn load_inputs(files: &[InputFile], threads: usize) -> Result<Vec<Input>, PipelineError> {
+pub(crate) fn load_inputs(
+    files: &[InputFile],
+    threads: usize,
+) -> Result<Vec<Input>, PipelineError> {
     let mut inputs = Vec::with_capacity(files.len());
     for chunk in files.chunks(threads.max(1)) {
         let read: Vec<Result<Input, PipelineError>> = std::thread::scope(|s| {

@@ -11,18 +11,18 @@ use crate::load::Input;
 
 /// One written file.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
-pub struct FileEntry {
+pub(crate) struct FileEntry {
     /// Path relative to the output folder, with `/` separators.
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
     /// Size in bytes.
-    pub bytes: usize,
+    pub(crate) bytes: usize,
     /// BLAKE3 hash of the content, hex.
     pub blake3: String,
 }
 
 impl FileEntry {
     /// The entry of a file with this content.
-    pub fn new(path: &Path, content: &Encoded) -> Self {
+    pub(crate) fn new(path: &Path, content: &Encoded) -> Self {
         Self {
             path: path.to_path_buf(),
             bytes: content.len(),
@@ -48,7 +48,7 @@ struct ConfigEntry {
 /// and every written file with its hash. Its bytes depend only on the inputs and the selected
 /// frames, never on the number of threads.
 #[derive(Debug, Serialize)]
-pub struct Manifest<'a> {
+pub(crate) struct Manifest<'a> {
     psi_version: &'static str,
     config: ConfigEntry,
     inputs: Vec<InputEntry<'a>>,
@@ -59,7 +59,7 @@ pub struct Manifest<'a> {
 
 impl<'a> Manifest<'a> {
     /// The manifest of a run of `plan` over `frames` that wrote `files`.
-    pub fn new(
+    pub(crate) fn new(
         plan: &Plan,
         config_text: &str,
         inputs: &'a [Input],
@@ -87,7 +87,7 @@ impl<'a> Manifest<'a> {
     }
 
     /// Pretty JSON with a final newline.
-    pub fn to_json(&self) -> Vec<u8> {
+    pub(crate) fn to_json(&self) -> Vec<u8> {
         let mut bytes = serde_json::to_vec_pretty(self).unwrap_or_default();
         bytes.push(b'\n');
         bytes

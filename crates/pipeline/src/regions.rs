@@ -21,7 +21,10 @@ use crate::load::Input;
 /// the reference model), so a border does not jump across a gap to a nearby but unconnected
 /// part; sphere regions measure it in space from the sphere's surface; property regions take
 /// the property's value as the membership (their `falloff` is not used).
-pub fn memberships(regions: &[Region], reference: &Input) -> Result<Vec<Vec<f64>>, PipelineError> {
+pub(crate) fn memberships(
+    regions: &[Region],
+    reference: &Input,
+) -> Result<Vec<Vec<f64>>, PipelineError> {
     let mesh = &reference.loaded.mesh;
     let diag = mesh.bbox_diagonal();
     let mut graph = None;
@@ -84,7 +87,7 @@ pub fn memberships(regions: &[Region], reference: &Input) -> Result<Vec<Vec<f64>
 /// The faces that turn with each region's extra turns, with the turns (regions with
 /// `turns = 0` are left out): a face turns with a region when it is mostly inside it, that is
 /// when the memberships of its three corners add up to at least 1.5.
-pub fn turns(
+pub(crate) fn turns(
     regions: &[Region],
     memberships: &[Vec<f64>],
     faces: &[[u32; 3]],
@@ -111,7 +114,7 @@ pub fn turns(
 /// The translation rule of a run: the configured one; else, for a local interpolation whose
 /// rest is frozen, the vertices outside every region anchored in place (they keep the source
 /// shape, so they stay exactly where they are); else the barycenter rule.
-pub fn translation(
+pub(crate) fn translation(
     configured: Option<&Translation>,
     rest: Rest,
     memberships: &[Vec<f64>],

@@ -74,7 +74,7 @@ pub struct Prepared {
     /// The plan.
     pub plan: Plan,
     /// The models (and the edited mesh last, when there is one).
-    pub inputs: Vec<Input>,
+    pub(crate) inputs: Vec<Input>,
     /// Warnings worth showing (degenerate faces, faces blended linearly, …).
     pub warnings: Vec<String>,
     /// What the readers noted about the inputs (triangulated polygons, skipped elements, …).
@@ -216,7 +216,7 @@ pub struct RunReport {
 
 /// The file stem of frame `i` of `total`: four digits, more when there are 10,000 frames or
 /// more.
-pub fn frame_stem(i: usize, total: usize) -> String {
+pub(crate) fn frame_stem(i: usize, total: usize) -> String {
     let width = total.saturating_sub(1).to_string().len().max(4);
     format!("{i:0width$}")
 }
@@ -230,7 +230,7 @@ struct Done {
 
 impl Prepared {
     /// The spec of frame `i`.
-    pub fn spec(&self, i: usize) -> FrameSpec {
+    pub(crate) fn spec(&self, i: usize) -> FrameSpec {
         let t = frame_time(i, self.plan.sequence.frames);
         frame_spec(self.blender.as_ref(), self.composer.as_deref(), t)
     }
@@ -305,11 +305,6 @@ impl Prepared {
             plan_changed: false,
             changed: files,
         })
-    }
-
-    /// The interpolator (per-model work done).
-    pub fn interpolator(&self) -> &Interpolator {
-        &self.interpolator
     }
 
     /// Computes and writes the selected frames with `threads` workers; `config_text` is

@@ -10,7 +10,7 @@ use psi_morph::{Edit, FrameSpec, Mix, Transition};
 /// The value of sorted `keyframes` at `t`: linear between the two keyframes around `t`, the
 /// first's before it and the last's after it (the only one's throughout; the default for none,
 /// which a plan never has).
-pub fn keyframed<T: Lerp>(keyframes: &[Keyframe<T>], t: f64) -> T {
+pub(crate) fn keyframed<T: Lerp>(keyframes: &[Keyframe<T>], t: f64) -> T {
     let i = keyframes.partition_point(|k| k.at <= t);
     match (i.checked_sub(1).map(|i| &keyframes[i]), keyframes.get(i)) {
         (Some(a), Some(b)) => a.value.lerp(&b.value, (t - a.at) / (b.at - a.at)),
@@ -20,7 +20,7 @@ pub fn keyframed<T: Lerp>(keyframes: &[Keyframe<T>], t: f64) -> T {
 }
 
 /// A value that [`keyframed`] interpolates.
-pub trait Lerp: Clone + Default {
+pub(crate) trait Lerp: Clone + Default {
     /// `self + (other − self) s`.
     fn lerp(&self, other: &Self, s: f64) -> Self;
 }
@@ -38,7 +38,7 @@ impl Lerp for Vec<f64> {
 }
 
 /// The time of frame `i` of `frames`: `i / (frames − 1)`, and 0 for a single frame.
-pub fn frame_time(i: usize, frames: usize) -> f64 {
+pub(crate) fn frame_time(i: usize, frames: usize) -> f64 {
     if frames <= 1 {
         0.0
     } else {
@@ -47,7 +47,7 @@ pub fn frame_time(i: usize, frames: usize) -> f64 {
 }
 
 /// Multi-model blending: the mix of models at time `t`.
-pub trait Blender: Send + Sync {
+pub(crate) trait Blender: Send + Sync {
     /// The models mixed at `t ∈ [0, 1]`.
     fn mix(&self, t: f64) -> Mix;
     /// The `(source, target)` model pairs whose per-face transforms the frames use (computed
@@ -56,13 +56,13 @@ pub trait Blender: Send + Sync {
 }
 
 /// Deformation composition: the edit a frame at time `t` carries.
-pub trait Composer: Send + Sync {
+pub(crate) trait Composer: Send + Sync {
     /// The edit at `t`, if any.
     fn edit(&self, t: f64) -> Option<Edit>;
 }
 
 /// The blender a plan asks for (the registration point of the built-ins).
-pub fn blender(plan: &Plan, memberships: Vec<Vec<f64>>) -> Box<dyn Blender> {
+pub(crate) fn blender(plan: &Plan, memberships: Vec<Vec<f64>>) -> Box<dyn Blender> {
     match &plan.sequence.mode {
         Mode::Keys {
             keys,
@@ -87,7 +87,7 @@ pub fn blender(plan: &Plan, memberships: Vec<Vec<f64>>) -> Box<dyn Blender> {
 }
 
 /// The composer a plan asks for; `edited` is the index of the edited mesh among the models.
-pub fn composer(plan: &Plan, edited: Option<usize>) -> Option<Box<dyn Composer>> {
+pub(crate) fn composer(plan: &Plan, edited: Option<usize>) -> Option<Box<dyn Composer>> {
     let (d, model) = (plan.deformation.as_ref()?, edited?);
     Some(Box::new(KeyframedEdit {
         model,
@@ -96,7 +96,11 @@ pub fn composer(plan: &Plan, edited: Option<usize>) -> Option<Box<dyn Composer>>
 }
 
 /// The spec of the frame at `t`: the blender's mix and the composer's edit.
-pub fn frame_spec(blender: &dyn Blender, composer: Option<&dyn Composer>, t: f64) -> FrameSpec {
+pub(crate) fn frame_spec(
+    blender: &dyn Blender,
+    composer: Option<&dyn Composer>,
+    t: f64,
+) -> FrameSpec {
     FrameSpec {
         mix: blender.mix(t),
         edit: composer.and_then(|c| c.edit(t)),

@@ -113,7 +113,6 @@ fn a_broken_edit_keeps_the_session() {
         Ok(_) => panic!("a broken mesh was accepted"),
     };
     assert!(error.to_string().contains("bent.ply"), "{error}");
-    assert_eq!(kept.inputs.len(), 3);
     // Nothing changed: no frames to write.
     std::fs::copy(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/meshes/bar/bent.ply"),
