@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use psi_config::InputFile;
 use psi_io::LoadedMesh;
 use psi_mesh::check_correspondence;
 
@@ -10,19 +11,19 @@ use crate::PipelineError;
 
 /// One input file, read.
 #[derive(Debug, Clone)]
-pub struct Input {
-    /// Name (the config key, or the file name).
-    pub name: String,
+pub(crate) struct Input {
+    /// Name for messages ([`InputFile::name`], or the file name).
+    pub(crate) name: String,
     /// The file, absolute.
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
     /// The mesh and its attributes.
-    pub loaded: LoadedMesh,
+    pub(crate) loaded: LoadedMesh,
     /// BLAKE3 hash of the file's bytes, hex.
-    pub hash: String,
+    pub(crate) hash: String,
 }
 
 /// Reads one mesh file and hashes its bytes (one read for both).
-pub fn read_input(name: &str, path: &Path) -> Result<Input, PipelineError> {
+pub(crate) fn read_input(name: &str, path: &Path) -> Result<Input, PipelineError> {
     let bytes =
         std::fs::read(path).map_err(|e| psi_io::IoError::from_io(path, "cannot read", e))?;
     let hash = blake3::hash(&bytes).to_hex().to_string();
@@ -36,7 +37,7 @@ pub fn read_input(name: &str, path: &Path) -> Result<Input, PipelineError> {
 }
 
 /// Checks that `other` shares the connectivity of `reference`, naming both files otherwise.
-pub fn check_pair(reference: &Input, other: &Input) -> Result<(), PipelineError> {
+pub(crate) fn check_pair(reference: &Input, other: &Input) -> Result<(), PipelineError> {
     check_correspondence(&reference.loaded.mesh, &other.loaded.mesh).map_err(|mismatch| {
         PipelineError::Mismatch {
             reference: reference.path.clone(),
@@ -46,19 +47,19 @@ pub fn check_pair(reference: &Input, other: &Input) -> Result<(), PipelineError>
     })
 }
 
-/// Reads every model (name, file) and checks that each corresponds to the first.
+/// Reads every input file and checks that each corresponds to the first.
 ///
-/// Up to `threads` files are read at once; the first error in model order is returned.
-pub fn load_inputs(
-    models: &[(String, PathBuf)],
+/// Up to `threads` files are read at once; the first error in input order is returned.
+pub(crate) fn load_inputs(
+    files: &[InputFile],
     threads: usize,
 ) -> Result<Vec<Input>, PipelineError> {
-    let mut inputs = Vec::with_capacity(models.len());
-    for chunk in models.chunks(threads.max(1)) {
+    let mut inputs = Vec::with_capacity(files.len());
+    for chunk in files.chunks(threads.max(1)) {
         let read: Vec<Result<Input, PipelineError>> = std::thread::scope(|s| {
             let handles: Vec<_> = chunk
                 .iter()
-                .map(|(name, path)| s.spawn(move || read_input(name, path)))
+                .map(|f| s.spawn(move || read_input(&f.name, &f.path)))
                 .collect();
             handles
                 .into_iter()

@@ -18,15 +18,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use crossbeam_channel::bounded;
-use psi_config::{Interpolator as Method, Plan, Rest, Rotation, SolverPlan, Translation};
+use psi_config::{InputRole, Plan};
 use psi_mesh::DVec3;
-use psi_morph::branches::RotationBranch;
-use psi_morph::{FrameSpec, Interpolator, Model, MorphError, MorphOptions, SolverKind};
+use psi_morph::{FrameSpec, Interpolator, Model, MorphError, MorphOptions};
 
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs};
 use crate::manifest::{FileEntry, Manifest};
-use crate::regions::memberships;
+use crate::regions::{self, memberships};
 use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
 use crate::{PipelineError, Reporter};
 
@@ -75,7 +74,7 @@ pub struct Prepared {
     /// The plan.
     pub plan: Plan,
     /// The models (and the edited mesh last, when there is one).
-    pub inputs: Vec<Input>,
+    pub(crate) inputs: Vec<Input>,
     /// Warnings worth showing (degenerate faces, faces blended linearly, …).
     pub warnings: Vec<String>,
     /// What the readers noted about the inputs (triangulated polygons, skipped elements, …).
@@ -104,7 +103,8 @@ fn prepare_reusing(
     threads: usize,
     previous: Option<&Prepared>,
 ) -> Result<Prepared, PipelineError> {
-    let inputs = load_inputs(&plan.input_files(), threads)?;
+    let files = plan.input_files();
+    let inputs = load_inputs(&files, threads)?;
     let notes: Vec<String> = inputs
         .iter()
         .flat_map(|i| {
@@ -117,64 +117,17 @@ fn prepare_reusing(
     let mut warnings = Vec::new();
     let reference = &inputs[0];
     let member = memberships(&plan.regions, reference)?;
-    let translation = match &plan.method.translation {
-        Some(Translation::Barycenter) => psi_morph::Translation::Barycenter,
-        Some(Translation::Anchor(ids)) => psi_morph::Translation::Anchor(ids.clone()),
-        None if plan.sequence.rest == Rest::Frozen && !member.is_empty() => {
-            let frozen: Vec<u32> = (0..reference.loaded.mesh.vertex_count())
-                .filter(|&v| member.iter().all(|m| m[v] == 0.0))
-                .map(|v| v as u32)
-                .collect();
-            if frozen.is_empty() {
-                psi_morph::Translation::Barycenter
-            } else {
-                psi_morph::Translation::Anchor(frozen)
-            }
-        }
-        None => psi_morph::Translation::Barycenter,
-    };
-    // A region's extra turns apply to the faces mostly inside it.
-    let faces = reference.loaded.mesh.faces();
-    let turns = plan
-        .regions
-        .iter()
-        .zip(&member)
-        .filter(|(region, _)| region.turns != 0)
-        .map(|(region, m)| {
-            let inside = (0..faces.len() as u32)
-                .filter(|&f| {
-                    faces[f as usize]
-                        .iter()
-                        .map(|&v| m[v as usize])
-                        .sum::<f64>()
-                        >= 1.5
-                })
-                .collect();
-            (inside, region.turns)
-        })
-        .collect();
     let options = MorphOptions {
-        turns,
-        rotation: match plan.method.rotation {
-            Rotation::Shortest => RotationBranch::Shortest,
-            Rotation::Consistent => RotationBranch::Consistent,
-        },
+        turns: regions::turns(&plan.regions, &member, reference.loaded.mesh.faces()),
+        rotation: plan.method.rotation,
         domain: plan.method.domain,
-        method: match plan.method.interpolator {
-            Method::Poisson => psi_morph::Method::Poisson,
-            Method::Linear => psi_morph::Method::Linear,
-        },
-        translation,
-        solver: match plan.solver {
-            SolverPlan::Cholesky => SolverKind::Cholesky,
-            SolverPlan::ConjugateGradient {
-                tolerance,
-                max_iterations,
-            } => SolverKind::ConjugateGradient {
-                tolerance,
-                max_iterations,
-            },
-        },
+        method: plan.method.interpolator,
+        translation: regions::translation(
+            plan.method.translation.as_ref(),
+            plan.sequence.rest,
+            &member,
+        ),
+        solver: plan.solver,
     };
     let models: Vec<Model> = inputs
         .iter()
@@ -200,7 +153,8 @@ fn prepare_reusing(
     })?;
     warnings.extend(interpolator.warnings().iter().cloned());
     let blender = blender(plan, member);
-    let composer = composer(plan, plan.deformation.as_ref().map(|_| inputs.len() - 1));
+    let edited = files.iter().position(|f| f.role == InputRole::Edited);
+    let composer = composer(plan, edited);
     // The key sequence's pairs in order (consistent branches follow it in time), then every
     // other pair a frame reads.
     let mut pairs = blender.pairs();
@@ -220,8 +174,10 @@ fn prepare_reusing(
         .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
         .unwrap_or((DVec3::ZERO, DVec3::ONE));
     let ctx = ExportContext {
+        inputs: inputs.iter().map(|i| i.loaded.mesh.positions()).collect(),
         faces: Arc::new(reference.loaded.mesh.faces().to_vec()),
         attributes: Arc::new(reference.loaded.attributes.clone()),
+        vertex_count: reference.loaded.mesh.vertex_count(),
         bounds,
         frame_count: plan.sequence.frames,
         geometry: interpolator.geometry().clone(),
@@ -250,8 +206,8 @@ pub struct Update {
     pub frames: Vec<usize>,
     /// True when the plan itself changed (every frame is written again).
     pub plan_changed: bool,
-    /// The names of the inputs whose files changed (empty when the plan changed).
-    pub changed: Vec<String>,
+    /// The files of the inputs that changed (empty when the plan changed).
+    pub changed: Vec<PathBuf>,
 }
 
 /// What a run did.
@@ -269,20 +225,21 @@ pub struct RunReport {
 
 /// The file stem of frame `i` of `total`: four digits, more when there are 10,000 frames or
 /// more.
-pub fn frame_stem(i: usize, total: usize) -> String {
+pub(crate) fn frame_stem(i: usize, total: usize) -> String {
     let width = total.saturating_sub(1).to_string().len().max(4);
     format!("{i:0width$}")
 }
 
-/// One computed frame travelling from a worker to the writer.
+/// One computed frame travelling from a worker to the writer: its files with their manifest
+/// entries (hashed on the worker).
 struct Done {
     index: usize,
-    files: Vec<Artifact>,
+    files: Vec<(Artifact, FileEntry)>,
 }
 
 impl Prepared {
     /// The spec of frame `i`.
-    pub fn spec(&self, i: usize) -> FrameSpec {
+    pub(crate) fn spec(&self, i: usize) -> FrameSpec {
         let t = frame_time(i, self.plan.sequence.frames);
         frame_spec(self.blender.as_ref(), self.composer.as_deref(), t)
     }
@@ -316,9 +273,9 @@ impl Prepared {
         let changed: Vec<usize> = (0..fresh.inputs.len())
             .filter(|&i| fresh.inputs[i].hash != self.inputs[i].hash)
             .collect();
-        let names = changed
+        let files = changed
             .iter()
-            .map(|&i| fresh.inputs[i].name.clone())
+            .map(|&i| fresh.inputs[i].path.clone())
             .collect();
         if changed.is_empty() {
             return Ok(Update {
@@ -335,6 +292,14 @@ impl Prepared {
             all
         } else {
             fresh.exporters = self.exporters;
+            let positions: Vec<&[DVec3]> = fresh
+                .inputs
+                .iter()
+                .map(|i| i.loaded.mesh.positions())
+                .collect();
+            for exporter in &mut fresh.exporters {
+                exporter.inputs_changed(&positions);
+            }
             fresh.written = self.written;
             all.into_iter()
                 .filter(|&f| {
@@ -347,13 +312,8 @@ impl Prepared {
             session: fresh,
             frames,
             plan_changed: false,
-            changed: names,
+            changed: files,
         })
-    }
-
-    /// The interpolator (per-model work done).
-    pub fn interpolator(&self) -> &Interpolator {
-        &self.interpolator
     }
 
     /// Computes and writes the selected frames with `threads` workers; `config_text` is
@@ -458,7 +418,8 @@ impl Prepared {
         let mut summaries = Vec::new();
         for exporter in &self.exporters {
             for artifact in exporter.finish(&range, complete)? {
-                files.push(write_artifact(out, &artifact)?);
+                write_artifact(out, &artifact)?;
+                files.push(FileEntry::new(&artifact.path, &artifact.content));
             }
             summaries.extend(exporter.summary());
         }
@@ -488,7 +449,7 @@ impl Prepared {
     fn compute(&self, group: &[usize]) -> Vec<Result<Done, PipelineError>> {
         let total = self.plan.sequence.frames;
         let specs: Vec<FrameSpec> = group.iter().map(|&i| self.spec(i)).collect();
-        let computed = if self.plan.output.metrics {
+        let computed = if self.exporters.iter().any(|e| e.needs_normals()) {
             self.interpolator.frames_with_normals(&specs)
         } else {
             self.interpolator.frames(&specs)
@@ -501,11 +462,13 @@ impl Prepared {
             .iter()
             .copied()
             .zip(frames)
-            .map(|(index, frame)| {
+            .zip(&specs)
+            .map(|((index, frame), spec)| {
                 let stem = frame_stem(index, total);
                 let solved = SolvedFrame {
                     index,
                     t: frame_time(index, total),
+                    spec,
                     stem: &stem,
                     positions: &frame.positions,
                     linear: &frame.linear,
@@ -514,7 +477,10 @@ impl Prepared {
                 };
                 let mut files = Vec::new();
                 for exporter in &self.exporters {
-                    files.extend(exporter.frame(&solved)?);
+                    for artifact in exporter.frame(&solved)? {
+                        let entry = FileEntry::new(&artifact.path, &artifact.content);
+                        files.push((artifact, entry));
+                    }
                 }
                 self.interpolator.recycle(frame);
                 Ok(Done { index, files })
@@ -543,8 +509,8 @@ impl Prepared {
             while let Some(frame) = next.peek().and_then(|i| pending.remove(i)) {
                 let mut paths = Vec::with_capacity(frame.files.len());
                 let mut entries = Vec::with_capacity(frame.files.len());
-                for artifact in &frame.files {
-                    let entry = write_artifact(out, artifact)?;
+                for (artifact, entry) in frame.files {
+                    write_artifact(out, &artifact)?;
                     paths.push(out.join(&entry.path));
                     entries.push(entry);
                 }
@@ -562,10 +528,10 @@ impl Prepared {
     }
 }
 
-/// Writes one artifact atomically and returns its manifest entry.
-fn write_artifact(out: &Path, artifact: &Artifact) -> Result<FileEntry, PipelineError> {
-    psi_io::write_atomic_bytes(out.join(&artifact.path), &artifact.bytes)?;
-    Ok(FileEntry::new(&artifact.path, &artifact.bytes))
+/// Writes one artifact atomically.
+fn write_artifact(out: &Path, artifact: &Artifact) -> Result<(), PipelineError> {
+    psi_io::write_atomic(out.join(&artifact.path), |w| artifact.content.write_to(w))?;
+    Ok(())
 }
 
 /// The groups of frames solved together: frames with the same index divided by [`GROUP`]

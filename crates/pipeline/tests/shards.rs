@@ -44,8 +44,7 @@ fn shards_write_the_bytes_of_the_whole_run_with_either_solver() {
     for solver in SOLVERS {
         let whole = tempfile::tempdir().unwrap();
         let path = config(whole.path(), solver);
-        let plan = psi_config::load(&path).unwrap();
-        let text = std::fs::read_to_string(&path).unwrap();
+        let psi_config::Config { text, plan } = psi_config::load(&path).unwrap();
         prepare(&plan, 2)
             .unwrap()
             .run(&Selection::default(), 2, &text, &Silent)
@@ -56,7 +55,7 @@ fn shards_write_the_bytes_of_the_whole_run_with_either_solver() {
         for i in 1..=3 {
             let dir = tempfile::tempdir().unwrap();
             let path = config(dir.path(), solver);
-            let plan = psi_config::load(&path).unwrap();
+            let plan = psi_config::load(&path).unwrap().plan;
             let selection = Selection {
                 frames: None,
                 shard: Some((i, 3)),

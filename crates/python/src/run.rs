@@ -4,12 +4,10 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use psi_mesh::ValidationReport;
-use psi_pipeline::load::{Input, check_pair, read_input};
 use psi_pipeline::{Reporter, Selection};
-use pyo3::exceptions::PyOSError;
+use pyo3::exceptions::{PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyRange, PyString};
+use pyo3::types::{PyRange, PyString};
 
 use crate::errors::{input, no_panic, pipeline};
 
@@ -130,8 +128,8 @@ pub fn run<'py>(
     };
     let manifest: PathBuf = py.detach(|| {
         no_panic(|| {
-            let text = std::fs::read_to_string(&config).unwrap_or_default();
-            let mut plan = psi_config::load(&config).map_err(|e| input(e.to_string()))?;
+            let psi_config::Config { text, mut plan } =
+                psi_config::load(&config).map_err(|e| input(e.to_string()))?;
             if let Some(out) = &out {
                 plan.output.dir = std::path::absolute(out).map_err(|e| {
                     PyOSError::new_err(format!("{}: cannot resolve: {e}", out.display()))
@@ -171,25 +169,6 @@ pub fn run<'py>(
     py.import("json")?.call_method1("loads", (text,))
 }
 
-/// The `psi check` findings about one mesh.
-fn mesh_report<'py>(py: Python<'py>, input: &Input) -> PyResult<Bound<'py, PyDict>> {
-    let r = ValidationReport::new(&input.loaded.mesh);
-    let d = PyDict::new(py);
-    d.set_item("name", &input.name)?;
-    d.set_item("path", input.path.display().to_string())?;
-    d.set_item("blake3", &input.hash)?;
-    d.set_item("vertices", r.vertices)?;
-    d.set_item("faces", r.faces)?;
-    d.set_item("components", r.components)?;
-    d.set_item("boundary_loops", r.boundary_loops)?;
-    d.set_item("non_manifold_edges", r.non_manifold_edges)?;
-    d.set_item("degenerate_faces", r.degenerate_faces)?;
-    d.set_item("duplicate_faces", r.duplicate_faces)?;
-    d.set_item("unreferenced_vertices", r.unreferenced_vertices)?;
-    d.set_item("notes", &input.loaded.notes)?;
-    Ok(d)
-}
-
 /// Inputs to check: (name, file) pairs.
 type Files = Vec<(String, PathBuf)>;
 
@@ -202,8 +181,15 @@ fn check_inputs(paths: &[PathBuf]) -> PyResult<(Option<PathBuf>, Files)> {
     };
     match paths {
         [config] if is_config(config) => {
-            let plan = psi_config::load(config).map_err(|e| input(e.to_string()))?;
-            Ok((Some(plan.config_path.clone()), plan.input_files()))
+            let plan = psi_config::load(config)
+                .map_err(|e| input(e.to_string()))?
+                .plan;
+            let files = plan
+                .input_files()
+                .into_iter()
+                .map(|f| (f.name, f.path))
+                .collect();
+            Ok((Some(plan.config_path), files))
         }
         _ => Ok((
             None,
@@ -219,14 +205,19 @@ fn check_inputs(paths: &[PathBuf]) -> PyResult<(Option<PathBuf>, Files)> {
 ///
 /// ``paths`` is a list of mesh files (or one path); a single ``.toml`` path is a config, which
 /// is validated and whose inputs are checked. Returns a dictionary: ``config`` (its absolute
-/// path, or ``None``), ``meshes`` (per mesh: ``name``, ``path``, ``blake3``, ``vertices``,
-/// ``faces``, ``components``, ``boundary_loops``, ``non_manifold_edges``, ``degenerate_faces``,
-/// ``duplicate_faces``, ``unreferenced_vertices``, ``notes``), ``mismatches`` (one message per
-/// input that does not correspond to the first, naming the first differing face or both vertex
-/// counts) and ``correspond`` (whether every input corresponds to the first). A file that cannot
-/// be read, or an invalid config, raises ``InputError`` (``OSError`` when the system refused).
+/// path, or ``None``), ``meshes`` (per mesh: ``name``, ``path``, ``blake3``, ``report`` (the
+/// validation report's text), ``vertices``, ``faces``, ``components``, ``boundary_loops``,
+/// ``non_manifold_edges``, ``degenerate_faces``, ``duplicate_faces``,
+/// ``unreferenced_vertices``, ``notes``), ``mismatches`` (one message per input that does not
+/// correspond to the first, naming the first differing face or both vertex counts),
+/// ``correspond`` (whether every input corresponds to the first), ``models`` (when there are
+/// several and all correspond: ``volume``, the smallest and largest volume relative to the
+/// first's, ``distortion_max`` and ``most_distorted``; else ``None``) and ``turns`` (per model
+/// with faces turning beyond 170° from the first: ``model``, ``faces``,
+/// ``max_angle_degrees``, ``summary``). A file that cannot be read, or an invalid config,
+/// raises ``InputError`` (``OSError`` when the system refused).
 #[pyfunction]
-pub fn check<'py>(py: Python<'py>, paths: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+pub fn check<'py>(py: Python<'py>, paths: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let paths: Vec<PathBuf> =
         if paths.is_instance_of::<PyString>() || paths.hasattr("__fspath__")? {
             vec![paths.extract()?]
@@ -238,32 +229,16 @@ pub fn check<'py>(py: Python<'py>, paths: &Bound<'py, PyAny>) -> PyResult<Bound<
     if paths.is_empty() {
         return Err(input("paths: no mesh or config given"));
     }
-    let (config, inputs) = py.detach(|| {
+    let json = py.detach(|| {
         no_panic(|| {
             let (config, files) = check_inputs(&paths)?;
-            let inputs = files
-                .iter()
-                .map(|(name, path)| read_input(name, path).map_err(pipeline))
-                .collect::<PyResult<Vec<Input>>>()?;
-            Ok((config, inputs))
+            let report = psi_pipeline::check(&files).map_err(pipeline)?;
+            let mut json = serde_json::to_value(&report)
+                .map_err(|e| PyRuntimeError::new_err(format!("check report: {e}")))?;
+            json["config"] = config.map(|c| c.display().to_string()).into();
+            json["correspond"] = report.mismatches.is_empty().into();
+            Ok(json.to_string())
         })
     })?;
-    let meshes = PyList::empty(py);
-    for i in &inputs {
-        meshes.append(mesh_report(py, i)?)?;
-    }
-    let mismatches: Vec<String> = match inputs.split_first() {
-        Some((reference, rest)) => rest
-            .iter()
-            .filter_map(|other| check_pair(reference, other).err())
-            .map(|e| e.to_string())
-            .collect(),
-        None => Vec::new(),
-    };
-    let report = PyDict::new(py);
-    report.set_item("config", config.map(|c| c.display().to_string()))?;
-    report.set_item("meshes", meshes)?;
-    report.set_item("correspond", mismatches.is_empty())?;
-    report.set_item("mismatches", mismatches)?;
-    Ok(report)
+    py.import("json")?.call_method1("loads", (json,))
 }
