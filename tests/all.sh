@@ -4,10 +4,22 @@
 # the farm test starts (tests/farm/slurm.sh install: Debian's slurm-wlm and munge), runs the Rust
 # workspace's tests, then the Python module's pytest suite against the module installed (built in
 # release by maturin) into the virtual environment .venv.
+#
+# The installs mostly wait on downloads and the build on the CPU, so the installs run in the
+# background while the tests compile; their output is shown when they end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash .ci/install-clients.sh
-bash tests/farm/slurm.sh install
+log=$(mktemp)
+(bash .ci/install-clients.sh && bash tests/farm/slurm.sh install) >"$log" 2>&1 &
+installs=$!
+trap 'kill "$installs" 2>/dev/null; rm -f "$log"' EXIT
+cargo test --workspace --no-run
+if ! wait "$installs"; then
+    cat "$log" >&2
+    echo "tests/all.sh: installing the test clients failed (above)" >&2
+    exit 1
+fi
+cat "$log"
 cargo test --workspace
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --disable-pip-version-check \

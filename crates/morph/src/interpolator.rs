@@ -348,9 +348,12 @@ impl Interpolator {
             return Ok(specs
                 .iter()
                 .map(|spec| {
-                    let linear = self.linear_positions(spec);
+                    let mut linear = self.scratch.take();
+                    self.fields.linear_into(spec, &mut linear);
+                    let mut positions = self.scratch.take();
+                    positions.extend_from_slice(&linear);
                     Frame {
-                        positions: linear.clone(),
+                        positions,
                         linear,
                         stats: SolveStats::default(),
                         normals: None,
@@ -399,7 +402,8 @@ impl Interpolator {
     /// Gives a frame's buffers back for reuse by later calls of this interpolator, from any
     /// thread. Optional: a caller that computes many frames and is done with each (as the
     /// pipeline is once a frame is exported) saves the page faults of freshly allocated
-    /// buffers.
+    /// buffers. Every method takes its frames' buffers from the ones given back, so the pool
+    /// holds at most the buffers of the frames that were in flight at once.
     pub fn recycle(&self, frame: Frame) {
         self.scratch.give(frame.positions);
         self.scratch.give(frame.linear);
@@ -522,6 +526,35 @@ mod tests {
                     assert!(result == *portable.as_ref().unwrap(), "{level:?}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn recycled_frames_are_reused_by_either_method() {
+        let bar = shapes::bar(6, 8, 0.3, 3.0, true);
+        let bent = shapes::bend_bar(&bar, 3.0, 2.0);
+        for method in [Method::Linear, Method::Poisson] {
+            let options = MorphOptions {
+                method,
+                ..MorphOptions::default()
+            };
+            let interp = Interpolator::new(
+                vec![model("a", bar.clone()), model("b", bent.clone())],
+                &options,
+            )
+            .unwrap();
+            interp.prepare(&[(0, 1)]).unwrap();
+            let mut held = Vec::new();
+            for i in 0..12 {
+                for frame in interp
+                    .frames(&[FrameSpec::pair(0, 1, i as f64 / 11.0)])
+                    .unwrap()
+                {
+                    interp.recycle(frame);
+                }
+                held.push(interp.scratch.held());
+            }
+            assert!(held[11] == held[1], "{method:?}: pool held {held:?}");
         }
     }
 

@@ -28,6 +28,14 @@ impl ScratchPool {
         vector
     }
 
+    /// How many vectors the pool holds.
+    pub fn held(&self) -> usize {
+        self.free
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .len()
+    }
+
     /// Keeps `vector` for a later [`ScratchPool::take`].
     pub fn give<T: Send + 'static>(&self, vector: Vec<T>) {
         self.free
@@ -39,13 +47,8 @@ impl ScratchPool {
 
 impl std::fmt::Debug for ScratchPool {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let count = self
-            .free
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .len();
         f.debug_struct("ScratchPool")
-            .field("buffers", &count)
+            .field("buffers", &self.held())
             .finish()
     }
 }

@@ -7,15 +7,36 @@
 //!      → deformation composition → Poisson solve → export
 //! ```
 //!
-//! The first three are per-model work and run once, in [`prepare`]: every input is read
-//! ([`load`]), hashed and checked against the reference; the interpolator extracts the per-face
-//! transforms of the pairs the sequence uses and factors the domain's Laplacian. The last four
-//! are per-frame work and stream through [`Prepared::run`]: a [`schedule::Blender`] decides what
-//! each frame mixes (a key sequence, possibly local, or a weighted blend), a
-//! [`schedule::Composer`] adds the edit, the interpolator solves, and the
-//! [`export::Exporter`]s encode files. The runtime ([`runtime`]) owns the threads and the
-//! bounded channels; components never see them. Output is byte-identical for any number of
-//! threads and any split of the frames into shards.
+//! The first three are per-model work and run once, in [`prepare`]; the last four are per-frame
+//! work and stream through [`Prepared::run`] on worker threads. Output is byte-identical for
+//! any number of threads and any split of the frames into shards.
+//!
+//! # One frame, file by file
+//!
+//! 1. `psi-config`, `lib.rs` and `plan.rs`: the TOML file becomes a validated
+//!    [`Plan`](psi_config::Plan) (every name ↔ value table and every default is there; errors
+//!    name file, line and key).
+//! 2. `load.rs`: every input file is read once (`psi-io`), hashed, and checked against the
+//!    reference model's connectivity.
+//! 3. `runtime.rs`, `prepare`: the models become a [`psi_morph::Interpolator`], which extracts
+//!    the per-face transforms of the pairs the sequence reads ([`psi_morph::FrameSpec::pairs`])
+//!    and factors the domain's Laplacian once (`psi-ops`, `solver/`). Region memberships and
+//!    their rules come from `regions.rs`.
+//! 4. `schedule.rs`: for frame `i` at time `t`, the `Blender` says what the frame
+//!    mixes (a key sequence, possibly local, or a weighted blend) and the composer adds the
+//!    edit: a [`psi_morph::FrameSpec`].
+//! 5. `runtime.rs`, `Prepared::run`: a producer sends groups of frames to the workers over a
+//!    bounded channel; a worker hands its group's specs to the interpolator (`psi-morph`:
+//!    `spec.rs` validates, `field.rs` builds each face's target gradient, `panel.rs` and
+//!    `assembly.rs` assemble the right-hand sides side by side, `psi-ops` `solver/` sweeps
+//!    them through the factor, `translation.rs` places the result).
+//! 6. `export.rs`: on the same worker, each exporter turns the solved frame into encoded files
+//!    (meshes through `psi-io`'s `MeshEncoder`, previews through `psi-render`, a metrics row
+//!    through `psi-metrics`), hashed as they are encoded.
+//! 7. `runtime.rs`, the writer: frames arrive over a second bounded channel, are put back in
+//!    frame order and written atomically; after the last frame the exporters write the
+//!    sequence's files (metrics, report, contact sheet, GIF) and `manifest.rs` writes the
+//!    manifest last.
 
 #![deny(missing_docs)]
 

@@ -277,11 +277,7 @@ impl Interpolator {
             for (p, o) in frame.positions.iter().zip(out.chunks_exact_mut(3)) {
                 o.copy_from_slice(&p.to_array());
             }
-            // The Poisson method takes its buffers from the ones given back; the linear method
-            // allocates its frames and would only pile them up.
-            if self.inner.method() == Method::Poisson {
-                self.inner.recycle(frame);
-            }
+            self.inner.recycle(frame);
         }
         Ok(())
     }
