@@ -9,20 +9,9 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The shared data folder (`PSI_DATA`, or `../shared/data` beside the repository), if present.
+/// The shared data folder, if present ([`psi_testdata::dir`]).
 pub fn data() -> Option<PathBuf> {
-    let dir = std::env::var_os("PSI_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("../shared/data"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipped: no shared data at {} (set PSI_DATA)",
-            dir.display()
-        );
-        None
-    }
+    psi_testdata::dir()
 }
 
 /// Runs `psi` with `args` in `cwd`.

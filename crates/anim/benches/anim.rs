@@ -13,7 +13,7 @@
 
 use psi_anim::{Animations, DVec3, Format, GlbWriter, GltfOptions, Header};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 /// CPU time of this process so far (user + system), from `/proc/self/stat`.
@@ -34,12 +34,6 @@ fn cpu_time() -> Duration {
     Duration::from_millis((ticks(11) + ticks(12)) * 1000 / hz)
 }
 
-fn data_dir() -> PathBuf {
-    std::env::var_os("PSI_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-}
-
 fn main() {
     let mut frames = 96usize;
     let mut runs = 3usize;
@@ -50,7 +44,7 @@ fn main() {
             frames = n;
         }
     }
-    let set = data_dir().join("dt-elephant-poses");
+    let set = psi_testdata::location().join("dt-elephant-poses");
     let (Ok(a), Ok(b)) = (
         psi_io::read_mesh(set.join("elephant-poses.obj")),
         psi_io::read_mesh(set.join("1.obj")),

@@ -6,14 +6,6 @@
 use psi_io::{FileKind, read_mesh};
 use std::path::{Path, PathBuf};
 
-fn data_dir() -> Option<PathBuf> {
-    let dir = match std::env::var_os("PSI_DATA") {
-        Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
-    };
-    dir.join("README.md").is_file().then_some(dir)
-}
-
 /// `(set, meshes, vertices, faces)` rows of the README table.
 fn readme_rows(dir: &Path) -> Vec<(String, usize, usize, String)> {
     let text = std::fs::read_to_string(dir.join("README.md")).unwrap();
@@ -43,8 +35,7 @@ fn mesh_files(dir: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn every_shared_mesh_loads_with_its_readme_counts() {
-    let Some(dir) = data_dir() else {
-        eprintln!("shared/data not found (set PSI_DATA): skipping");
+    let Some(dir) = psi_testdata::dir() else {
         return;
     };
     let rows = readme_rows(&dir);
@@ -113,8 +104,7 @@ fn every_shared_mesh_loads_with_its_readme_counts() {
 
 #[test]
 fn derived_head_is_the_fan_of_the_raw_quads() {
-    let Some(dir) = data_dir() else {
-        eprintln!("shared/data not found (set PSI_DATA): skipping");
+    let Some(dir) = psi_testdata::dir() else {
         return;
     };
     let raw = read_mesh(dir.join("ict-facekit/jawOpen.obj")).unwrap();

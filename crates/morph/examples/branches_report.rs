@@ -199,8 +199,7 @@ fn main() {
     let dir = args
         .next()
         .map(PathBuf::from)
-        .or_else(|| std::env::var_os("PSI_DATA").map(PathBuf::from))
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
+        .unwrap_or_else(psi_testdata::location);
     let only: Vec<String> = args.collect();
     let subfolders = |d: &Path| -> Vec<PathBuf> {
         let mut v: Vec<PathBuf> = std::fs::read_dir(d)

@@ -57,6 +57,6 @@ mod translation;
 pub use error::MorphError;
 pub use interpolator::{Frame, Interpolator, Method, Model, MorphOptions};
 pub use psi_ops::{FRAMES_PER_PANEL, SolveStats, SolverKind};
-pub use spec::{Edit, FrameSpec, Mix, Transition};
+pub use spec::{Edit, FrameSpec, Mix, Transition, key_segment};
 pub use transforms::FaceTransforms;
 pub use translation::Translation;

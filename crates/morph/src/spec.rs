@@ -72,6 +72,17 @@ pub struct FrameSpec {
     pub edit: Option<Edit>,
 }
 
+/// Where time `t` falls in a key sequence whose keys are at `times` (increasing, at least two):
+/// the segment `i` (from key `i` to key `i + 1`) and `t`'s place in it, 0 at its start and 1 at
+/// its end. Before the first key it is the first segment with a place below 0, after the last
+/// the last segment with a place above 1 (a caller clamps, or extrapolates).
+pub fn key_segment(times: &[f64], t: f64) -> (usize, f64) {
+    let last = times.len() - 1;
+    let segment = times[1..last].partition_point(|&k| k <= t).min(last - 1);
+    let (t0, t1) = (times[segment], times[segment + 1]);
+    (segment, (t - t0) / (t1 - t0))
+}
+
 impl FrameSpec {
     /// Global two-model interpolation at `t`.
     pub fn pair(source: usize, target: usize, t: f64) -> Self {
@@ -199,6 +210,18 @@ impl FrameSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn key_segments_hold_their_times_and_extrapolate_outside() {
+        let times = [0.0, 0.25, 1.0];
+        assert_eq!(key_segment(&times, 0.0), (0, 0.0));
+        assert_eq!(key_segment(&times, 0.125), (0, 0.5));
+        assert_eq!(key_segment(&times, 0.25), (1, 0.0));
+        assert_eq!(key_segment(&times, 1.0), (1, 1.0));
+        assert_eq!(key_segment(&times, -0.25), (0, -1.0));
+        assert_eq!(key_segment(&times, 1.75), (1, 2.0));
+        assert_eq!(key_segment(&[0.0, 1.0], 0.5), (0, 0.5));
+    }
 
     fn edited(mix: Mix, model: usize, weight: f64) -> FrameSpec {
         FrameSpec {

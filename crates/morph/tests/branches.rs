@@ -3,7 +3,6 @@
 //! near half a turn, both choices give the same frames, bit for bit.
 
 use std::f64::consts::{PI, TAU};
-use std::path::PathBuf;
 
 use glam::DVec3;
 use psi_mesh::{Adjacency, TriMesh, shapes};
@@ -284,21 +283,12 @@ fn large_turns_are_counted_and_located() {
     );
 }
 
-fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("PSI_DATA").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"),
-        PathBuf::from,
-    );
-    dir.is_dir().then_some(dir)
-}
-
 /// Real pose pairs: where no face turns beyond 170°, the consistent choice leaves every rotation
 /// vector unchanged, bit for bit, and so gives the same frames as the shortest one. Where faces
 /// do turn that far (cfg-avatars 001 → 008), the end point is still exact.
 #[test]
 fn real_pairs_give_the_same_frames_where_nothing_turns_near_half_a_turn() {
-    let Some(dir) = data_dir() else {
-        eprintln!("skipped: no data folder (set PSI_DATA or put it at ../shared/data)");
+    let Some(dir) = psi_testdata::dir() else {
         return;
     };
     let pairs = [

@@ -161,12 +161,8 @@ impl Local {
 
 impl Blender for KeySequence {
     fn mix(&self, t: f64) -> Mix {
-        let last = self.keys.len() - 1;
-        let segment = self.times[1..last]
-            .partition_point(|&k| k <= t)
-            .min(last - 1);
-        let (t0, t1) = (self.times[segment], self.times[segment + 1]);
-        let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+        let (segment, s) = psi_morph::key_segment(&self.times, t);
+        let s = s.clamp(0.0, 1.0);
         let h = match &self.local {
             Some(local) => Transition::PerVertex(local.transition(t)),
             None => Transition::Uniform(self.easing.apply(s)),

@@ -180,8 +180,7 @@ impl Interpolator {
             return FrameSpec::pair(0, 0, t);
         }
         let times: Vec<f64> = (0..=last).map(|i| i as f64 / last as f64).collect();
-        let segment = times[1..last].partition_point(|&k| k <= t).min(last - 1);
-        let s = (t - times[segment]) / (times[segment + 1] - times[segment]);
+        let (segment, s) = psi_morph::key_segment(&times, t);
         FrameSpec::pair(segment, segment + 1, s)
     }
 
