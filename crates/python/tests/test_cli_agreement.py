@@ -70,3 +70,13 @@ def test_check_reports_what_psi_check_prints(repo, psi_bin):
     config = psi.check(repo / "configs" / "heads.toml")
     assert config["config"] == str(repo / "configs" / "heads.toml")
     assert [m["name"] for m in config["meshes"]] == ["neutral", "jaw", "smile"]
+    models = config["models"]
+    cli = subprocess.run(
+        [psi_bin, "check", repo / "configs" / "heads.toml"], capture_output=True, text=True, check=True
+    )
+    low, high = models["volume"]
+    assert (
+        f"volume {low:.3f}–{high:.3f} of it, largest face distortion "
+        f"{models['distortion_max']:.3f} ({models['most_distorted']})" in cli.stdout
+    )
+    assert config["turns"] == [] and all(len(m["blake3"]) == 64 for m in config["meshes"])

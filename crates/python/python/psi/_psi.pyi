@@ -232,12 +232,16 @@ def check(paths: Union[PathLike, Sequence[PathLike]]) -> Dict[str, Any]:
     ``paths`` is a list of mesh files (or one path); a single ``.toml`` path is a config,
     which is validated and whose inputs are checked. Returns a dictionary: ``config`` (its
     absolute path, or ``None``), ``meshes`` (per mesh: ``name``, ``path``, ``blake3``,
-    ``vertices``, ``faces``, ``components``, ``boundary_loops``, ``non_manifold_edges``,
-    ``degenerate_faces``, ``duplicate_faces``, ``unreferenced_vertices``, ``notes``),
-    ``mismatches`` (one message per input that does not correspond to the first, naming the
-    first differing face or both vertex counts) and ``correspond`` (whether every input
-    corresponds to the first). A file that cannot be read, or an invalid config, raises
-    ``InputError`` (``OSError`` when the system refused)."""
+    ``report`` (the validation report's text), ``vertices``, ``faces``, ``components``,
+    ``boundary_loops``, ``non_manifold_edges``, ``degenerate_faces``, ``duplicate_faces``,
+    ``unreferenced_vertices``, ``notes``), ``mismatches`` (one message per input that does
+    not correspond to the first, naming the first differing face or both vertex counts),
+    ``correspond`` (whether every input corresponds to the first), ``models`` (when there
+    are several and all correspond: ``volume``, the smallest and largest volume relative to
+    the first's, ``distortion_max`` and ``most_distorted``; else ``None``) and ``turns``
+    (per model with faces turning beyond 170° from the first: ``model``, ``faces``,
+    ``max_angle_degrees``, ``summary``). A file that cannot be read, or an invalid config,
+    raises ``InputError`` (``OSError`` when the system refused)."""
 
 def bar(
     around: int, along: int, radius: float, length: float, capped: bool = True
