@@ -41,6 +41,9 @@ const OUTPUT: &[&str] = &[
     "metrics",
     "preview",
     "command",
+    "animation",
+    "fps",
+    "first_frame",
 ];
 const PREVIEW: &[&str] = &[
     "format",
@@ -86,6 +89,12 @@ enum SolverName {
 const SOLVERS: &Choices<SolverName> = &[
     ("cholesky", SolverName::Cholesky),
     ("cg", SolverName::ConjugateGradient),
+];
+const ANIMATION_FORMATS: &Choices<psi_anim::Format> = &[
+    ("usd", psi_anim::Format::Usd),
+    ("pc2", psi_anim::Format::Pc2),
+    ("mdd", psi_anim::Format::Mdd),
+    ("gltf", psi_anim::Format::Gltf),
 ];
 const MESH_FORMATS: &Choices<FileKind> = &[("ply", FileKind::Ply), ("obj", FileKind::Obj)];
 /// `output.ply`: whether PLY is ascii.
@@ -176,6 +185,17 @@ pub(crate) fn build(
             r.error_nowhere(
                 "method.rotation",
                 "rotation = \"consistent\" needs interpolator = \"poisson\"",
+            );
+        }
+    }
+    if let (Some(sequence), Some(output)) = (&sequence, &output) {
+        let last = output.first_frame.saturating_add(sequence.frames - 1);
+        if last >= MAX_FRAME_NUMBER {
+            r.error_nowhere(
+                "output.first_frame",
+                format!(
+                    "the last frame would be number {last}; frame numbers must stay below {MAX_FRAME_NUMBER} (PC2 stores them as 32-bit floats)"
+                ),
             );
         }
     }
@@ -661,6 +681,56 @@ fn output(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Option
     }
     if let Some(p) = o.table(r, "preview") {
         plan.preview = preview(r, p);
+    }
+    if let Some(formats) = o.choices(r, "animation", ANIMATION_FORMATS) {
+        plan.animation = formats;
+    }
+    let from_frames = [
+        (!plan.animation.is_empty(), "animation files"),
+        (
+            plan.preview.as_ref().is_some_and(|p| p.sheet),
+            "contact sheet",
+        ),
+        (
+            plan.preview.as_ref().is_some_and(|p| p.animation),
+            "animated preview",
+        ),
+    ];
+    if plan.mesh.is_empty() {
+        let wanted: Vec<&str> = from_frames.iter().filter(|w| w.0).map(|w| w.1).collect();
+        if !wanted.is_empty() {
+            r.error(
+                o.span(),
+                &o.key_path("mesh"),
+                format!(
+                    "mesh = [] writes no frame files, but the {} are made from them",
+                    wanted.join(" and ")
+                ),
+            );
+        }
+    }
+    if let Some((fps, sp)) = o.float(r, "fps") {
+        if fps > 0.0 && fps <= 1000.0 {
+            plan.fps = fps;
+        } else {
+            r.error(
+                sp,
+                &o.key_path("fps"),
+                "fps must be a number of frames per second above 0 and at most 1000",
+            );
+        }
+    }
+    if let Some((first, sp)) = o.count(r, "first_frame") {
+        match usize::try_from(first) {
+            Ok(f) if f < MAX_FRAME_NUMBER => plan.first_frame = f,
+            _ => r.error(
+                sp,
+                &o.key_path("first_frame"),
+                format!(
+                    "first_frame must be below {MAX_FRAME_NUMBER} (PC2 stores frame numbers as 32-bit floats)"
+                ),
+            ),
+        }
     }
     o.finish(r, OUTPUT);
     Some(plan)

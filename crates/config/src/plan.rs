@@ -222,7 +222,19 @@ pub struct OutputPlan {
     /// A program run for every written frame: the words of the command, `{path}` replaced by
     /// the frame's mesh file (appended when absent).
     pub command: Option<Vec<String>>,
+    /// One-file animations of the whole sequence at the top of the folder (default: none),
+    /// in the order the config names them, without repeats.
+    pub animation: Vec<psi_anim::Format>,
+    /// Frames per second of the animation files (default [`psi_anim::DEFAULT_FPS`]).
+    pub fps: f64,
+    /// The frame number of frame 0 (default 0): it names the frame files, counts `--frames`
+    /// and is the first time code of the animation files.
+    pub first_frame: usize,
 }
+
+/// The largest `[output] first_frame`: PC2 stores the start frame as a 32-bit float, exact for
+/// integers up to 2^24, and the last frame number must stay below that.
+pub const MAX_FRAME_NUMBER: usize = 1 << 24;
 
 impl OutputPlan {
     /// The output of a config in the folder `base` that sets nothing: binary PLY frames with
@@ -235,6 +247,9 @@ impl OutputPlan {
             metrics: true,
             preview: None,
             command: None,
+            animation: Vec::new(),
+            fps: psi_anim::DEFAULT_FPS,
+            first_frame: 0,
         }
     }
 }

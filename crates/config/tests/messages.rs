@@ -347,3 +347,48 @@ fn a_model_named_like_the_edit_is_another_input() {
     );
     assert_eq!(inputs[2].path, f.dir.path().join("edit.ply"));
 }
+
+#[test]
+fn animation_output_is_read_and_its_errors_named() {
+    let f = Fixture::new();
+    let plan = f.plan(&format!("{MODELS}[sequence]\nframes = 10\n"));
+    assert!(plan.output.animation.is_empty());
+    assert_eq!((plan.output.fps, plan.output.first_frame), (24.0, 0));
+    let plan = f.plan(&format!(
+        "{MODELS}[sequence]\nframes = 10\n[output]\nanimation = [\"gltf\", \"usd\", \"pc2\", \"mdd\"]\nfps = 30\nfirst_frame = 1001\n"
+    ));
+    use psi_anim::Format;
+    assert_eq!(
+        plan.output.animation,
+        vec![Format::Gltf, Format::Usd, Format::Pc2, Format::Mdd]
+    );
+    assert_eq!((plan.output.fps, plan.output.first_frame), (30.0, 1001));
+    assert_eq!(
+        f.errors(&format!(
+            "{MODELS}[sequence]\nframes = 10\n[output]\nanimation = [\"usda\"]\nfps = 0\nfirst_frame = -1\n"
+        )),
+        "3 problems in the configuration:
+  <dir>/run.toml:8: output.animation: unknown value \"usda\" (did you mean \"usd\"?)
+  <dir>/run.toml:9: output.fps: fps must be a number of frames per second above 0 and at most 1000
+  <dir>/run.toml:10: output.first_frame: expected a non-negative integer, found -1"
+    );
+    assert_eq!(
+        f.errors(&format!(
+            "{MODELS}[sequence]\nframes = 10\n[output]\nfirst_frame = 16777210\n"
+        )),
+        "1 problem in the configuration:
+  <dir>/run.toml: output.first_frame: the last frame would be number 16777219; frame numbers must stay below 16777216 (PC2 stores them as 32-bit floats)"
+    );
+}
+
+#[test]
+fn files_made_from_the_frames_need_frame_files() {
+    let f = Fixture::new();
+    let text = f.errors(&format!(
+        "{MODELS}[sequence]\nframes = 10\n[output]\nmesh = []\nanimation = [\"pc2\"]\n"
+    ));
+    assert!(
+        text.ends_with("output.mesh: mesh = [] writes no frame files, but the animation files are made from them"),
+        "{text}"
+    );
+}
