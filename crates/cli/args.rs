@@ -28,6 +28,22 @@ pub enum Command {
     Fit(crate::fit::FitArgs),
     /// Run a config, then regenerate the frames that depend on every saved change until Ctrl-C.
     Watch(WatchArgs),
+    /// Make the parts of a farm run (`psi run --shard I/N` into one folder) into the whole
+    /// run: check them, then write the manifest, metrics, previews and animation files.
+    Finish(FinishArgs),
+}
+
+/// `psi finish`.
+#[derive(Debug, clap::Args)]
+pub struct FinishArgs {
+    /// The config file the shards ran.
+    pub config: PathBuf,
+    /// The folder the shards wrote to, instead of the config's `[output] dir`.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Thread and output options.
+    #[command(flatten)]
+    pub common: Common,
 }
 
 /// Options every frame-writing command shares.
@@ -46,8 +62,9 @@ pub struct Common {
 pub struct RunArgs {
     /// The config file.
     pub config: PathBuf,
-    /// Only these frames, `A..B` (B excluded) or a single frame `A`.
-    #[arg(long, value_name = "A..B", value_parser = parse_frames)]
+    /// Only these frames, by frame number (counted from `[output] first_frame`): `A..B` (B
+    /// excluded), `A-B` (B included, as farms hand out chunks) or a single frame `A`.
+    #[arg(long, value_name = "A..B|A-B", value_parser = parse_frames)]
     pub frames: Option<Range<usize>>,
     /// Only shard I of N (1-based): the union of all shards equals one run. `auto` takes I and
     /// N from a Slurm job array; `auto/N` takes I from the scheduler (a Slurm array of N
@@ -122,19 +139,22 @@ fn parse_frames(s: &str) -> Result<Range<usize>, String> {
             .parse::<usize>()
             .map_err(|_| format!("\"{t}\" is not a frame number"))
     };
-    match s.split_once("..") {
-        Some((a, b)) => {
-            let (a, b) = (number(a)?, number(b)?);
-            if a >= b {
-                return Err(format!("the range {a}..{b} is empty"));
-            }
-            Ok(a..b)
+    if let Some((a, b)) = s.split_once("..") {
+        let (a, b) = (number(a)?, number(b)?);
+        if a >= b {
+            return Err(format!("the range {a}..{b} is empty"));
         }
-        None => {
-            let a = number(s)?;
-            Ok(a..a + 1)
-        }
+        return Ok(a..b);
     }
+    if let Some((a, b)) = s.split_once('-') {
+        let (a, b) = (number(a)?, number(b)?);
+        if a > b {
+            return Err(format!("the range {a}-{b} is empty (A-B includes both ends)"));
+        }
+        return Ok(a..b + 1);
+    }
+    let a = number(s)?;
+    Ok(a..a + 1)
 }
 
 impl Common {
@@ -155,6 +175,10 @@ mod tests {
         assert_eq!(parse_frames("3..7"), Ok(3..7));
         assert_eq!(parse_frames("5"), Ok(5..6));
         assert!(parse_frames("7..3").is_err());
+        assert_eq!(parse_frames("1001-1010"), Ok(1001..1011));
+        assert_eq!(parse_frames("4-4"), Ok(4..5));
+        assert!(parse_frames("7-3").is_err());
+        assert!(parse_frames("-3").is_err());
     }
 
     #[test]

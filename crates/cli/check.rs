@@ -13,18 +13,24 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
         && args.inputs[0]
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    let files: Vec<(String, std::path::PathBuf)> = if is_config {
+    let plan = if is_config {
         let plan = psi_config::load(&args.inputs[0])?.plan;
         println!("{}: configuration is valid", plan.config_path.display());
-        plan.input_files()
+        Some(plan)
+    } else {
+        None
+    };
+    let files: Vec<(String, std::path::PathBuf)> = match &plan {
+        Some(plan) => plan
+            .input_files()
             .into_iter()
             .map(|f| (f.name, f.path))
-            .collect()
-    } else {
-        args.inputs
+            .collect(),
+        None => args
+            .inputs
             .iter()
             .map(|p| (p.display().to_string(), p.clone()))
-            .collect()
+            .collect(),
     };
     let report = psi_pipeline::check(&files).map_err(pipeline_failure)?;
     for mesh in &report.meshes {
@@ -54,6 +60,12 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             report.meshes.len()
         );
         println!("models against the first: {models}");
+    }
+    if let Some(plan) = &plan {
+        println!("a run writes to {}:", plan.output.dir.display());
+        for line in psi_pipeline::planned_files(plan).map_err(pipeline_failure)? {
+            println!("  {line}");
+        }
     }
     let first = report.meshes.first().map_or("", |m| m.name.as_str());
     for turns in &report.turns {

@@ -7,6 +7,7 @@
 
 mod args;
 mod check;
+mod finish;
 mod fit;
 mod morph;
 mod report;
@@ -43,6 +44,7 @@ fn main() -> ExitCode {
         args::Command::Morph(a) => morph::morph(&a),
         args::Command::Fit(a) => fit::fit(&a),
         args::Command::Watch(a) => watch::watch(&a),
+        args::Command::Finish(a) => finish::finish(&a),
     };
     match outcome {
         Ok(code) => code,

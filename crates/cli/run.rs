@@ -50,6 +50,9 @@ pub fn execute(
     for summary in &report.summaries {
         console.info(summary);
     }
+    for note in &report.notes {
+        console.info(&format!("note: {note}"));
+    }
     console.info(&format!(
         "wrote frames {}..{} ({} files) to {} in {:.1} s; manifest {}",
         report.frames.start,

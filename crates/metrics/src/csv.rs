@@ -4,7 +4,7 @@ use std::fmt::Write;
 
 use psi_mesh::EdgeTopology;
 
-use crate::FrameMetrics;
+use crate::{Flips, FrameMetrics};
 
 /// The column names of `metrics.csv`, in order.
 pub const COLUMNS: [&str; 11] = [
@@ -73,6 +73,58 @@ fn header(surface: Surface) -> String {
     lines.iter().map(|l| format!("# {l}\n")).collect()
 }
 
+/// The rows of a text [`csv`] wrote, in file order: each row exactly as it was (the numbers
+/// parse back to the same `f64`), except [`Flips::faces`], which the file does not hold (it is
+/// empty). An error names the 1-based line and what is wrong with it.
+pub fn parse_csv(text: &str) -> Result<Vec<FrameMetrics>, String> {
+    let mut lines = text.lines().enumerate().skip_while(|(_, l)| l.starts_with('#'));
+    let columns = COLUMNS.join(",");
+    match lines.next() {
+        Some((_, l)) if l == columns => {}
+        Some((n, _)) => return Err(format!("line {}: expected the columns {columns}", n + 1)),
+        None => return Err("no column line".into()),
+    }
+    lines
+        .map(|(n, line)| {
+            let bad = |what: &str| format!("line {}: {what}", n + 1);
+            let cells: Vec<&str> = line.split(',').collect();
+            if cells.len() != COLUMNS.len() {
+                return Err(bad(&format!(
+                    "{} values, expected {}",
+                    cells.len(),
+                    COLUMNS.len()
+                )));
+            }
+            let int = |i: usize| {
+                cells[i]
+                    .parse::<usize>()
+                    .map_err(|_| bad(&format!("{}: \"{}\" is not a count", COLUMNS[i], cells[i])))
+            };
+            let num = |i: usize| {
+                cells[i]
+                    .parse::<f64>()
+                    .map_err(|_| bad(&format!("{}: \"{}\" is not a number", COLUMNS[i], cells[i])))
+            };
+            Ok(FrameMetrics {
+                frame: int(0)?,
+                t: num(1)?,
+                volume: num(2)?,
+                area: num(3)?,
+                linear_volume: num(4)?,
+                linear_area: num(5)?,
+                distortion_mean: num(6)?,
+                distortion_max: num(7)?,
+                distortion_added: num(8)?,
+                flipped: Flips {
+                    count: int(9)?,
+                    faces: Vec::new(),
+                },
+                residual: num(10)?,
+            })
+        })
+        .collect()
+}
+
 /// The text of `metrics.csv`: the header comment (each line starting with `#`), the column
 /// names ([`COLUMNS`]), then one row per frame in increasing frame order (the order of `rows`
 /// does not matter; frames with the same number keep their order).
@@ -105,4 +157,39 @@ pub fn csv(rows: &[FrameMetrics], surface: Surface) -> String {
         .expect("writing to a String cannot fail");
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_read_back_exactly() {
+        let row = |frame: usize, x: f64| FrameMetrics {
+            frame,
+            t: x / 3.0,
+            volume: -0.0,
+            area: f64::INFINITY,
+            linear_volume: 1e-300 * x,
+            linear_area: std::f64::consts::PI,
+            distortion_mean: f64::NAN,
+            distortion_max: 0.1 + 0.2,
+            distortion_added: 5e-324,
+            flipped: Flips {
+                count: 3,
+                faces: Vec::new(),
+            },
+            residual: 1.0 / 7.0,
+        };
+        let rows = vec![row(1001, 1.0), row(1002, 2.0)];
+        let text = csv(&rows, Surface::Closed);
+        let back = parse_csv(&text).unwrap();
+        assert_eq!(csv(&back, Surface::Closed), text);
+        assert_eq!(back[1].residual, rows[1].residual);
+        assert!(back[0].volume.is_sign_negative() && back[0].distortion_mean.is_nan());
+        let broken = text.replace("1002,", "x,");
+        let err = parse_csv(&broken).unwrap_err();
+        assert!(err.ends_with("frame: \"x\" is not a count"), "{err}");
+        assert!(err.starts_with(&format!("line {}:", text.lines().count())), "{err}");
+    }
 }

@@ -55,7 +55,7 @@ mod measure;
 mod plot;
 mod summary;
 
-pub use csv::{COLUMNS, Surface, csv};
+pub use csv::{COLUMNS, Surface, csv, parse_csv};
 pub use flags::{Flag, Thresholds};
 pub use frame::{Expected, FrameMetrics, Metrics, Sample};
 pub use measure::{

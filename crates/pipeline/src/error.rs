@@ -56,9 +56,27 @@ pub enum PipelineError {
     /// The frame selection (`--frames`, `--shard`) does not fit the sequence.
     #[error("{0}")]
     Selection(String),
+    /// `psi finish` found parts missing, mismatched or corrupt (one line each, with the
+    /// command that redoes them); nothing was written.
+    #[error("{} in {}; nothing written:\n  {}", count(.problems.len()), .dir.display(), .problems.join("\n  "))]
+    Finish {
+        /// The output folder.
+        dir: PathBuf,
+        /// What is wrong, one line each.
+        problems: Vec<String>,
+    },
     /// A worker thread failed unexpectedly.
     #[error("internal error: {0}")]
     Internal(String),
+}
+
+/// "1 problem", "3 problems".
+fn count(n: usize) -> String {
+    if n == 1 {
+        "1 problem".into()
+    } else {
+        format!("{n} problems")
+    }
 }
 
 impl PipelineError {

@@ -4,8 +4,9 @@
 //! threads and turns a frame into [`Artifact`]s (encoded bytes, not yet written): meshes,
 //! previews, metrics. The runtime then writes every artifact atomically, in frame order, on one
 //! thread, and calls [`Exporter::after_write`] (where the `command` exporter runs its program).
-//! [`Exporter::finish`] makes the sequence-level files (contact sheet, animation, metrics table)
-//! after the last frame. Built-ins are chosen by name in [`exporters`].
+//! [`Exporter::partial`] makes the files of a partial run (its metrics rows); the files of the
+//! whole sequence are made from the frames as written ([`crate::sequence`]). Built-ins are
+//! chosen by name in [`exporters`].
 
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -46,6 +47,8 @@ impl Artifact {
 pub(crate) struct SolvedFrame<'a> {
     /// Frame index in the whole sequence.
     pub(crate) index: usize,
+    /// Frame number (`[output] first_frame` + index).
+    pub(crate) number: usize,
     /// Its time.
     pub(crate) t: f64,
     /// What it mixes.
@@ -81,14 +84,15 @@ pub(crate) trait Exporter: Send + Sync {
         Ok(())
     }
 
-    /// Sequence-level files, once the selected `frames` are exported; `complete` tells
-    /// whether they are the whole sequence.
-    fn finish(
-        &self,
-        _frames: &Range<usize>,
-        _complete: bool,
-    ) -> Result<Vec<Artifact>, PipelineError> {
+    /// The files of a partial run of the frames numbered `frames` (the sequence's own files
+    /// are [`crate::sequence`]'s, made from the frames as written).
+    fn partial(&self, _frames: &Range<usize>) -> Result<Vec<Artifact>, PipelineError> {
         Ok(Vec::new())
+    }
+
+    /// Every frame's metrics kept so far, in frame order (the metrics exporter's).
+    fn rows(&self) -> Option<Vec<FrameMetrics>> {
+        None
     }
 
     /// The inputs of the run changed, but not the reference model nor the domain (a session
@@ -114,8 +118,6 @@ pub(crate) struct ExportContext<'a> {
     pub(crate) vertex_count: usize,
     /// The union of the bounds of every input model.
     pub(crate) bounds: (DVec3, DVec3),
-    /// Number of frames in the sequence.
-    pub(crate) frame_count: usize,
     /// The domain's per-face geometry (for metrics).
     pub(crate) geometry: Arc<FaceGeometry>,
 }
@@ -174,37 +176,18 @@ impl Exporter for MeshExporter {
     }
 }
 
-/// Largest side of the animated preview's frames.
-const ANIMATION_SIDE: u32 = 256;
-/// Most frames in the animated preview (evenly picked).
-const ANIMATION_FRAMES: usize = 240;
-/// Tiles on the contact sheet.
-const SHEET_TILES: usize = 16;
-
-/// Rendered previews: `preview/NNNN.exr`, `preview/NNNN.png`, and at the end
-/// `preview/sheet.png` and `preview/animation.gif`.
+/// Rendered previews of every `every`-th frame: `preview/NNNN.exr`, `preview/NNNN.png`. (The
+/// sheet and the GIF are the sequence's files, [`crate::sequence`].)
 struct PreviewExporter {
     plan: PreviewPlan,
     camera: Camera,
-    small: Option<Camera>,
     style: Style,
     faces: Arc<Vec<[u32; 3]>>,
-    sheet_frames: Vec<usize>,
-    animation_frames: Vec<usize>,
-    kept: Mutex<BTreeMap<usize, Kept>>,
-}
-
-/// What the sequence-level previews keep of a frame.
-#[derive(Default)]
-struct Kept {
-    t: f64,
-    sheet: Option<Vec<u8>>,
-    animation: Option<Vec<u8>>,
 }
 
 impl PreviewExporter {
     fn new(plan: &PreviewPlan, ctx: &ExportContext<'_>) -> Result<Self, PipelineError> {
-        let settings = |width: u32, height: u32| CameraSettings {
+        let settings = CameraSettings {
             azimuth_deg: plan.azimuth,
             elevation_deg: plan.elevation,
             projection: match plan.fov {
@@ -212,51 +195,15 @@ impl PreviewExporter {
                 None => Projection::Orthographic,
             },
             padding: CameraSettings::default().padding,
-            width,
-            height,
-        };
-        let camera = Camera::try_new(&settings(plan.width, plan.height), ctx.bounds)?;
-        let rendered: Vec<usize> = (0..ctx.frame_count).step_by(plan.every).collect();
-        let pick = |tiles: usize| -> Vec<usize> {
-            psi_render::sheet_picks(rendered.len(), tiles)
-                .into_iter()
-                .map(|i| rendered[i])
-                .collect()
-        };
-        let scale = (f64::from(ANIMATION_SIDE) / f64::from(plan.width.max(plan.height))).min(1.0);
-        let small = if plan.animation && scale < 1.0 {
-            let (w, h) = (
-                ((f64::from(plan.width) * scale).round() as u32).max(1),
-                ((f64::from(plan.height) * scale).round() as u32).max(1),
-            );
-            Some(Camera::try_new(&settings(w, h), ctx.bounds)?)
-        } else {
-            None
+            width: plan.width,
+            height: plan.height,
         };
         Ok(Self {
             plan: plan.clone(),
-            camera,
-            small,
+            camera: Camera::try_new(&settings, ctx.bounds)?,
             style: Style::default(),
             faces: ctx.faces.clone(),
-            sheet_frames: if plan.sheet {
-                pick(SHEET_TILES)
-            } else {
-                Vec::new()
-            },
-            animation_frames: if plan.animation {
-                pick(ANIMATION_FRAMES)
-            } else {
-                Vec::new()
-            },
-            kept: Mutex::new(BTreeMap::new()),
         })
-    }
-
-    fn keep(&self, index: usize, update: impl FnOnce(&mut Kept)) {
-        if let Ok(mut kept) = self.kept.lock() {
-            update(kept.entry(index).or_default());
-        }
     }
 }
 
@@ -276,76 +223,21 @@ impl Exporter for PreviewExporter {
                 bytes,
             ));
         }
-        let wants_sheet = self.sheet_frames.binary_search(&frame.index).is_ok();
-        let wants_animation = self.animation_frames.binary_search(&frame.index).is_ok();
-        if self.plan.png || wants_sheet || (wants_animation && self.small.is_none()) {
+        if self.plan.png {
             let srgb = psi_render::to_srgb8(&image);
-            if self.plan.png {
-                let bytes = psi_io::encode_png_rgba8(image.width, image.height, &srgb)?;
-                files.push(Artifact::new(
-                    dir.join(format!("{}.png", frame.stem)),
-                    bytes,
-                ));
-            }
-            self.keep(frame.index, |k| {
-                k.t = frame.t;
-                if wants_animation && self.small.is_none() {
-                    k.animation = Some(srgb.clone());
-                }
-                if wants_sheet {
-                    k.sheet = Some(srgb);
-                }
-            });
-        }
-        if let (true, Some(small)) = (wants_animation, &self.small) {
-            let image = psi_render::render(frame.positions, &self.faces, small, &self.style)?;
-            let srgb = psi_render::to_srgb8(&image);
-            self.keep(frame.index, |k| {
-                k.t = frame.t;
-                k.animation = Some(srgb);
-            });
-        }
-        Ok(files)
-    }
-
-    fn finish(
-        &self,
-        _frames: &Range<usize>,
-        complete: bool,
-    ) -> Result<Vec<Artifact>, PipelineError> {
-        if !complete {
-            return Ok(Vec::new());
-        }
-        let kept = self
-            .kept
-            .lock()
-            .map_err(|_| PipelineError::Internal("a preview worker panicked".into()))?;
-        let mut files = Vec::new();
-        let sheet: Vec<(f64, Vec<u8>)> = kept
-            .values()
-            .filter_map(|k| Some((k.t, k.sheet.clone()?)))
-            .collect();
-        if !sheet.is_empty() {
-            let columns = (sheet.len() as f64).sqrt().ceil() as u32;
-            let (w, h, rgba) =
-                psi_render::contact_sheet(&sheet, self.plan.width, self.plan.height, columns);
-            let bytes = psi_io::encode_png_rgba8(w, h, &rgba)?;
-            files.push(Artifact::new(PathBuf::from("preview/sheet.png"), bytes));
-        }
-        let frames: Vec<&Vec<u8>> = kept.values().filter_map(|k| k.animation.as_ref()).collect();
-        if !frames.is_empty() {
-            let camera = self.small.as_ref().unwrap_or(&self.camera);
-            let bytes = psi_io::encode_gif(camera.width(), camera.height(), &frames, 1000 / 24)?;
-            files.push(Artifact::new(PathBuf::from("preview/animation.gif"), bytes));
+            let bytes = psi_io::encode_png_rgba8(image.width, image.height, &srgb)?;
+            files.push(Artifact::new(
+                dir.join(format!("{}.png", frame.stem)),
+                bytes,
+            ));
         }
         Ok(files)
     }
 }
 
-/// Size of `report.png`.
-const REPORT_SIZE: (u32, u32) = (960, 720);
-
-/// Per-frame metrics: `metrics.csv` (every selected frame) and `report.png` (complete runs).
+/// Per-frame metrics: one row per frame, kept for `metrics.csv` and `report.png` (the
+/// sequence's files, [`crate::sequence`]) or written as `metrics.frames-A-B.csv` by a partial
+/// run.
 struct MetricsExporter {
     /// What every frame's metrics need of the domain, computed once.
     metrics: Metrics,
@@ -358,7 +250,7 @@ struct MetricsExporter {
 }
 
 impl MetricsExporter {
-    fn rows(&self) -> Result<Vec<FrameMetrics>, PipelineError> {
+    fn kept_rows(&self) -> Result<Vec<FrameMetrics>, PipelineError> {
         let rows = self
             .rows
             .lock()
@@ -385,7 +277,7 @@ impl Exporter for MetricsExporter {
         let row = self.metrics.frame(&Sample {
             keys: &keys,
             edit,
-            frame: frame.index,
+            frame: frame.number,
             t: frame.t,
             positions: frame.positions,
             linear: frame.linear,
@@ -408,39 +300,19 @@ impl Exporter for MetricsExporter {
             .collect();
     }
 
-    fn finish(
-        &self,
-        frames: &Range<usize>,
-        complete: bool,
-    ) -> Result<Vec<Artifact>, PipelineError> {
-        let rows = self.rows()?;
-        let name = if complete {
-            "metrics.csv".to_string()
-        } else {
-            format!("metrics.frames-{}-{}.csv", frames.start, frames.end)
-        };
-        let mut files = vec![Artifact::new(
-            PathBuf::from(name),
-            psi_metrics::csv(&rows, Surface::of(&self.faces)).into_bytes(),
-        )];
-        if complete {
-            let (w, h) = REPORT_SIZE;
-            let rgb = psi_metrics::report_png_rgb(&rows, &Thresholds::default(), w, h)
-                .map_err(|e| PipelineError::Internal(format!("drawing report.png failed: {e}")))?;
-            let rgba: Vec<u8> = rgb
-                .chunks_exact(3)
-                .flat_map(|p| [p[0], p[1], p[2], 255])
-                .collect();
-            files.push(Artifact::new(
-                PathBuf::from("report.png"),
-                psi_io::encode_png_rgba8(w, h, &rgba)?,
-            ));
-        }
-        Ok(files)
+    fn partial(&self, frames: &Range<usize>) -> Result<Vec<Artifact>, PipelineError> {
+        Ok(vec![Artifact::new(
+            partial_metrics_name(frames),
+            psi_metrics::csv(&self.kept_rows()?, Surface::of(&self.faces)).into_bytes(),
+        )])
+    }
+
+    fn rows(&self) -> Option<Vec<FrameMetrics>> {
+        self.kept_rows().ok()
     }
 
     fn summary(&self) -> Option<String> {
-        let rows = self.rows().ok()?;
+        let rows = self.kept_rows().ok()?;
         (!rows.is_empty()).then(|| psi_metrics::summary(&rows, &Thresholds::default()))
     }
 }
@@ -497,4 +369,9 @@ impl Exporter for CommandExporter {
             }))
         }
     }
+}
+
+/// The metrics file of a partial run of the frames numbered `frames`.
+pub(crate) fn partial_metrics_name(frames: &Range<usize>) -> String {
+    format!("metrics.frames-{}-{}.csv", frames.start, frames.end)
 }

@@ -22,14 +22,18 @@
 mod check;
 mod error;
 mod export;
+mod finish;
 mod load;
 mod manifest;
 mod regions;
 mod runtime;
 mod schedule;
+mod sequence;
 
 pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check};
 pub use error::PipelineError;
+pub use finish::{FinishReport, finish};
+pub use sequence::planned_files;
 pub use runtime::{Prepared, RunReport, Selection, Update, prepare};
 
 /// Where the pipeline reports progress and warnings (a progress bar, plain lines, or nothing).

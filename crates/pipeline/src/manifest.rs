@@ -5,19 +5,34 @@ use std::path::{Path, PathBuf};
 
 use psi_config::Plan;
 use psi_io::Encoded;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::load::Input;
 
+/// The manifest of a run of the whole sequence.
+pub(crate) const MANIFEST: &str = "manifest.json";
+
+/// The manifest of a partial run of the frames numbered `frames`.
+pub(crate) fn partial_manifest_name(frames: &Range<usize>) -> PathBuf {
+    PathBuf::from(format!("manifest.frames-{}-{}.json", frames.start, frames.end))
+}
+
+/// The name of a run: its config's file stem.
+pub(crate) fn run_name(plan: &Plan) -> String {
+    plan.config_path
+        .file_stem()
+        .map_or_else(|| "psi".to_string(), |s| s.to_string_lossy().into_owned())
+}
+
 /// One written file.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub(crate) struct FileEntry {
     /// Path relative to the output folder, with `/` separators.
     pub(crate) path: PathBuf,
     /// Size in bytes.
     pub(crate) bytes: usize,
     /// BLAKE3 hash of the content, hex.
-    pub blake3: String,
+    pub(crate) blake3: String,
 }
 
 impl FileEntry {
@@ -58,7 +73,7 @@ pub(crate) struct Manifest<'a> {
 }
 
 impl<'a> Manifest<'a> {
-    /// The manifest of a run of `plan` over `frames` that wrote `files`.
+    /// The manifest of a run of `plan` over the frames numbered `frames` that wrote `files`.
     pub(crate) fn new(
         plan: &Plan,
         config_text: &str,

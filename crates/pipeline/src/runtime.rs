@@ -24,7 +24,8 @@ use psi_morph::{FrameSpec, Interpolator, Model, MorphError, MorphOptions};
 
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs};
-use crate::manifest::{FileEntry, Manifest};
+use crate::manifest::{FileEntry, MANIFEST, Manifest, partial_manifest_name, run_name};
+use crate::sequence;
 use crate::regions::{self, memberships};
 use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
 use crate::{PipelineError, Reporter};
@@ -35,24 +36,34 @@ const GROUP: usize = psi_morph::FRAMES_PER_PANEL;
 /// Which frames a run computes.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Selection {
-    /// Only frames in this range (`--frames A..B`).
+    /// Only the frames numbered in this range (`--frames A..B` or `A-B`; frame numbers count
+    /// from `[output] first_frame`).
     pub frames: Option<Range<usize>>,
     /// Only shard `index` (1-based) of `count` contiguous shards (`--shard I/N`).
     pub shard: Option<(usize, usize)>,
 }
 
 impl Selection {
-    /// The frames selected out of `total`, as a range; an error when empty or out of range.
-    pub fn resolve(&self, total: usize) -> Result<Range<usize>, PipelineError> {
+    /// The indices of the frames selected out of `total` numbered from `first`, as a range;
+    /// an error when empty or out of range.
+    pub fn resolve(&self, total: usize, first: usize) -> Result<Range<usize>, PipelineError> {
         let mut range = 0..total;
         if let Some(r) = &self.frames {
-            if r.start >= r.end || r.end > total {
+            if r.start >= r.end || r.start < first || r.end > first + total {
+                let inclusive = if r.end > r.start {
+                    format!(" ({}-{})", r.start, r.end - 1)
+                } else {
+                    String::new()
+                };
                 return Err(PipelineError::Selection(format!(
-                    "--frames {}..{} does not fit the sequence's {total} frames (0..{total})",
-                    r.start, r.end
+                    "--frames {}..{}{inclusive} does not fit the sequence's {total} frames, numbered {first}..{} ({first}-{})",
+                    r.start,
+                    r.end,
+                    first + total,
+                    first + total - 1
                 )));
             }
-            range = r.clone();
+            range = r.start - first..r.end - first;
         }
         if let Some((i, n)) = self.shard {
             if n == 0 || i == 0 || i > n {
@@ -179,7 +190,6 @@ fn prepare_reusing(
         attributes: Arc::new(reference.loaded.attributes.clone()),
         vertex_count: reference.loaded.mesh.vertex_count(),
         bounds,
-        frame_count: plan.sequence.frames,
         geometry: interpolator.geometry().clone(),
     };
     let exporters = exporters(&plan.output, &ctx)?;
@@ -221,13 +231,9 @@ pub struct RunReport {
     pub manifest: PathBuf,
     /// One-line summaries of the exporters (the metrics' worst frame and volume range).
     pub summaries: Vec<String>,
-}
-
-/// The file stem of frame `i` of `total`: four digits, more when there are 10,000 frames or
-/// more.
-pub(crate) fn frame_stem(i: usize, total: usize) -> String {
-    let width = total.saturating_sub(1).to_string().len().max(4);
-    format!("{i:0width$}")
+    /// What a user should know about the files (glTF frames left out; the files a partial run
+    /// leaves to `psi finish`), one sentence each.
+    pub notes: Vec<String>,
 }
 
 /// One computed frame travelling from a worker to the writer: its files with their manifest
@@ -325,7 +331,7 @@ impl Prepared {
         config_text: &str,
         reporter: &dyn Reporter,
     ) -> Result<RunReport, PipelineError> {
-        let range = selection.resolve(self.plan.sequence.frames)?;
+        let range = selection.resolve(self.plan.sequence.frames, self.plan.output.first_frame)?;
         self.run_frames(&range.collect::<Vec<_>>(), threads, config_text, reporter)
     }
 
@@ -415,34 +421,57 @@ impl Prepared {
                 .flat_map(|f| written[f].iter().cloned())
                 .collect()
         };
-        let mut summaries = Vec::new();
-        for exporter in &self.exporters {
-            for artifact in exporter.finish(&range, complete)? {
-                write_artifact(out, &artifact)?;
-                files.push(FileEntry::new(&artifact.path, &artifact.content));
-            }
-            summaries.extend(exporter.summary());
-        }
-        let (manifest_name, covered) = if complete {
-            (PathBuf::from("manifest.json"), 0..total)
+        drop(written);
+        let first = self.plan.output.first_frame;
+        let numbers = range.start + first..range.end + first;
+        let mut notes = Vec::new();
+        if complete {
+            let rows = self.exporters.iter().find_map(|e| e.rows());
+            let sequence = sequence::write_sequence(
+                &self.sequence_inputs(),
+                rows.as_deref().unwrap_or_default(),
+            )?;
+            files.extend(sequence.files);
+            notes.extend(sequence.notes);
         } else {
-            (
-                PathBuf::from(format!(
-                    "manifest.frames-{}-{}.json",
-                    range.start, range.end
-                )),
-                range.clone(),
-            )
+            for exporter in &self.exporters {
+                for artifact in exporter.partial(&numbers)? {
+                    write_artifact(out, &artifact)?;
+                    files.push(FileEntry::new(&artifact.path, &artifact.content));
+                }
+            }
+            notes.extend(sequence::left_to_finish(&self.plan.output, &numbers));
+        }
+        let summaries = self.exporters.iter().filter_map(|e| e.summary()).collect();
+        let (manifest_name, covered) = if complete {
+            (PathBuf::from(MANIFEST), first..first + total)
+        } else {
+            (partial_manifest_name(&numbers), numbers.clone())
         };
         let manifest = Manifest::new(&self.plan, config_text, &self.inputs, &covered, &files);
         psi_io::write_atomic_bytes(out.join(&manifest_name), &manifest.to_json())?;
         reporter.end();
         Ok(RunReport {
-            frames: range,
+            frames: numbers,
             files: files.into_iter().map(|f| f.path).collect(),
             manifest: manifest_name,
             summaries,
+            notes,
         })
+    }
+
+    /// What the sequence's files need of this session.
+    fn sequence_inputs(&self) -> sequence::SequenceInputs<'_> {
+        let reference = &self.inputs[0].loaded;
+        sequence::SequenceInputs {
+            output: &self.plan.output,
+            frame_count: self.plan.sequence.frames,
+            name: run_name(&self.plan),
+            reference: reference.mesh.positions(),
+            faces: reference.mesh.faces(),
+            attributes: &reference.attributes,
+            bounds: self.bounds,
+        }
     }
 
     /// Blends, composes, solves and exports one group of frames.
@@ -464,9 +493,10 @@ impl Prepared {
             .zip(frames)
             .zip(&specs)
             .map(|((index, frame), spec)| {
-                let stem = frame_stem(index, total);
+                let stem = sequence::frame_stem(&self.plan.output, total, index);
                 let solved = SolvedFrame {
                     index,
+                    number: self.plan.output.first_frame + index,
                     t: frame_time(index, total),
                     spec,
                     stem: &stem,
@@ -560,7 +590,7 @@ mod tests {
                 frames: None,
                 shard: Some((i, 4)),
             };
-            covered.extend(s.resolve(total).unwrap());
+            covered.extend(s.resolve(total, 0).unwrap());
         }
         assert_eq!(covered, (0..total).collect::<Vec<_>>());
         assert!(
@@ -568,16 +598,22 @@ mod tests {
                 frames: None,
                 shard: Some((0, 4))
             }
-            .resolve(total)
+            .resolve(total, 0)
             .is_err()
         );
-        assert!(
+        let frames = |r: Range<usize>, first: usize| {
             Selection {
-                frames: Some(5..200),
-                shard: None
+                frames: Some(r),
+                shard: None,
             }
-            .resolve(total)
-            .is_err()
+            .resolve(total, first)
+        };
+        assert!(frames(5..200, 0).is_err());
+        assert_eq!(frames(1005..1011, 1001).unwrap(), 4..10);
+        let message = frames(1000..1011, 1001).unwrap_err().to_string();
+        assert!(
+            message.contains("--frames 1000..1011 (1000-1010) does not fit the sequence's 103 frames, numbered 1001..1104 (1001-1103)"),
+            "{message}"
         );
     }
 
@@ -591,12 +627,5 @@ mod tests {
             vec![range(2, g), range(g, 2 * g), range(2 * g, 2 * g + 3)]
         );
         assert_eq!(groups(&[1, g + 2]), vec![vec![1], vec![g + 2]]);
-    }
-
-    #[test]
-    fn stems_widen_past_ten_thousand() {
-        assert_eq!(frame_stem(7, 60), "0007");
-        assert_eq!(frame_stem(7, 10_000), "0007");
-        assert_eq!(frame_stem(7, 10_001), "00007");
     }
 }
