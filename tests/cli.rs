@@ -255,6 +255,20 @@ fn check_reports_each_mesh() {
       note: positions stored as float
     all 2 inputs correspond (same vertex count and faces)
     models against the first: volume 1.000–1.000 of it, largest face distortion 0.089 (bent)
+    a run writes to <repo>/configs/../out/bar:
+      frames/0000.ply … frames/0047.ply (48 frames)
+      preview/0000.exr … preview/0047.exr (48 previews, 384 × 384 pixels)
+      preview/0000.png … preview/0047.png (48 previews, 384 × 384 pixels)
+      preview/sheet.png
+      preview/animation.gif
+      metrics.csv
+      report.png
+      animation.usda
+      animation.pc2 (0.8 MB)
+      animation.mdd (0.8 MB)
+      animation.glb (1.8 MB)
+      viewer.html
+      animation files: 24 fps, frame 0 at time code 0
     ");
 }
 
@@ -265,7 +279,7 @@ fn bad_frame_selections_are_user_errors() {
     assert_eq!(out.status.code(), Some(1));
     insta::assert_snapshot!(stderr(&out, dir.path()), @r"
     psi failed
-    Cause: --frames 5..50 does not fit the sequence's 9 frames (0..9)
+    Cause: --frames 5..50 (5-49) does not fit the sequence's 9 frames, numbered 0..9 (0-8)
     ");
 }
 
@@ -315,4 +329,182 @@ fn a_failing_command_stops_the_run() {
     Cause: the command for frame 0 (sh) exited with status 3
     ");
     assert!(!dir.path().join("out/manifest.json").exists());
+}
+
+/// `bar.toml` with `frames` frames, small previews, every animation format and frames numbered
+/// from 1001, copied into `dir`.
+fn bar_with_animation(dir: &Path, frames: usize) -> std::path::PathBuf {
+    let config = config_copy("bar.toml", dir, frames);
+    let text = std::fs::read_to_string(&config).unwrap();
+    let text = text
+        .replace("width = 384", "width = 64")
+        .replace("height = 384", "height = 64")
+        .replace(
+            "[output.preview]",
+            "first_frame = 1001\nfps = 30\n\n[output.preview]",
+        );
+    assert!(text.contains("animation = [\"usd\", \"pc2\", \"mdd\", \"gltf\"]"));
+    std::fs::write(&config, text).unwrap();
+    config
+}
+
+#[test]
+fn a_complete_run_writes_the_animation_files_and_a_partial_one_says_why_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = bar_with_animation(dir.path(), 7);
+    let config = config.to_str().unwrap();
+    let mut folders = Vec::new();
+    for threads in ["1", "2"] {
+        let out = format!("t{threads}");
+        let run = psi(
+            dir.path(),
+            &["run", config, "--out", &out, "--threads", threads, "-q"],
+        );
+        assert!(run.status.success(), "{}", stderr(&run, dir.path()));
+        folders.push(files(&dir.path().join(out)));
+    }
+    assert!(folders[0] == folders[1], "the output depends on --threads");
+    let written = &folders[0];
+    let names = [
+        "animation.usda",
+        "animation.pc2",
+        "animation.mdd",
+        "animation.glb",
+        "viewer.html",
+    ];
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&written[Path::new("manifest.json")]).unwrap();
+    let listed: Vec<&str> = manifest["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["path"].as_str().unwrap())
+        .collect();
+    for name in names {
+        let bytes = &written[Path::new(name)];
+        let entry = manifest["files"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["path"] == name)
+            .unwrap_or_else(|| panic!("{name} is not in the manifest: {listed:?}"));
+        assert_eq!(entry["bytes"], bytes.len(), "{name}");
+        assert_eq!(
+            entry["blake3"],
+            blake3::hash(bytes).to_hex().as_str(),
+            "{name}"
+        );
+    }
+    assert_eq!(manifest["frames"], serde_json::json!([1001, 1008]));
+    // Frame files are numbered from first_frame; the point cache holds them as written.
+    let pc2 = &written[Path::new("animation.pc2")];
+    let f32_at =
+        |bytes: &[u8], at: usize| f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!(&pc2[..12], b"POINTCACHE2\0");
+    assert_eq!(f32_at(pc2, 20), 1001.0, "PC2 start frame");
+    let n = u32::from_le_bytes(pc2[16..20].try_into().unwrap()) as usize;
+    for (k, number) in (1001..1008).enumerate() {
+        let path = dir.path().join(format!("t1/frames/{number}.ply"));
+        let frame = psi_io::read_mesh(&path).unwrap().mesh;
+        assert_eq!(frame.vertex_count(), n);
+        for (v, p) in frame.positions().iter().enumerate() {
+            let at = 32 + 12 * (k * n + v);
+            let q = [f32_at(pc2, at), f32_at(pc2, at + 4), f32_at(pc2, at + 8)];
+            assert_eq!(
+                q,
+                [p.x as f32, p.y as f32, p.z as f32],
+                "frame {number}, vertex {v}"
+            );
+        }
+    }
+    let usd = String::from_utf8_lossy(&written[Path::new("animation.usda")]).into_owned();
+    assert!(usd.contains("startTimeCode = 1001") && usd.contains("endTimeCode = 1007"));
+    assert!(usd.contains("timeCodesPerSecond = 30"));
+
+    // A shard writes its frames, no animation file, and says which files psi finish writes.
+    let part = psi(
+        dir.path(),
+        &["run", config, "--out", "part", "--frames", "1003-1004"],
+    );
+    assert!(part.status.success(), "{}", stderr(&part, dir.path()));
+    let part_files = files(&dir.path().join("part"));
+    let mut top: Vec<String> = part_files
+        .keys()
+        .filter(|p| p.components().count() == 1)
+        .map(|p| p.display().to_string())
+        .collect();
+    top.sort();
+    assert_eq!(
+        top,
+        [
+            "manifest.frames-1003-1005.json",
+            "metrics.frames-1003-1005.csv"
+        ]
+    );
+    assert!(part_files.contains_key(Path::new("frames/1004.ply")));
+    assert!(
+        stderr(&part, dir.path()).contains(
+            "note: frames 1003..1005 are part of the sequence: preview/sheet.png, preview/animation.gif, metrics.csv, report.png, animation.usda, animation.pc2, animation.mdd, animation.glb, viewer.html are written by `psi finish` once every frame is there"
+        ),
+        "{}",
+        stderr(&part, dir.path())
+    );
+}
+
+#[test]
+fn finish_makes_frame_ranges_into_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = bar_with_animation(dir.path(), 9);
+    let config = config.to_str().unwrap();
+    let whole = psi(dir.path(), &["run", config, "--out", "whole", "-q"]);
+    assert!(whole.status.success(), "{}", stderr(&whole, dir.path()));
+    // Chunks as OpenCue and Deadline hand them out (inclusive frame numbers), one missing.
+    for chunk in ["1001-1003", "1007-1009"] {
+        let out = psi(
+            dir.path(),
+            &["run", config, "--out", "parts", "--frames", chunk, "-q"],
+        );
+        assert!(out.status.success(), "{}", stderr(&out, dir.path()));
+    }
+    let refused = psi(dir.path(), &["finish", config, "--out", "parts"]);
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(
+        stderr(&refused, dir.path()).contains(&format!(
+            "1 problem in <tmp>/parts; nothing written:\n  frames 1004..1007 missing: psi run {config} --out parts --shard 2/3"
+        ).replace(&dir.path().display().to_string(), "<tmp>")),
+        "{}",
+        stderr(&refused, dir.path())
+    );
+    assert!(!dir.path().join("parts/manifest.json").exists());
+    let out = psi(
+        dir.path(),
+        &[
+            "run",
+            config,
+            "--out",
+            "parts",
+            "--frames",
+            "1004..1007",
+            "-q",
+        ],
+    );
+    assert!(out.status.success(), "{}", stderr(&out, dir.path()));
+    let done = psi(dir.path(), &["finish", config, "--out", "parts"]);
+    assert!(done.status.success(), "{}", stderr(&done, dir.path()));
+    let (a, b) = (
+        files(&dir.path().join("whole")),
+        files(&dir.path().join("parts")),
+    );
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (path, bytes) in &a {
+        assert!(
+            bytes == &b[path],
+            "{} differs from one run's",
+            path.display()
+        );
+    }
+    // Once finished, psi finish has nothing to do.
+    let again = psi(dir.path(), &["finish", config, "--out", "parts"]);
+    assert!(again.status.success(), "{}", stderr(&again, dir.path()));
+    assert!(stderr(&again, dir.path()).contains("the run is finished"));
 }

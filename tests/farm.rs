@@ -2,7 +2,9 @@
 //! slurm-wlm and munge) runs `psi run CONFIG --out B --shard auto` as job arrays
 //! (`tests/farm/shard.sbatch`), and folder B holds, byte for byte, the frames and previews of
 //! one `psi run` of the whole sequence, with partial manifests and metrics that list exactly
-//! what each shard wrote. The cluster is started by the test and stopped by it (by pid), also
+//! what each shard wrote; `psi finish` then makes each folder, file for file, the folder of
+//! that one run, and refuses a folder with a shard missing, a shard of another config or a
+//! corrupt frame. The cluster is started by the test and stopped by it (by pid), also
 //! when the test fails, and by the script's watcher when the test process is killed. Without
 //! Slurm the test is skipped with a message, unless `PSI_REQUIRE_SLURM=1` (as in `.ci/run`)
 //! makes that a failure.
@@ -286,6 +288,95 @@ fn assert_shards_make_the_run(whole: &Path, sharded: &Path, shards: usize, what:
     assert_eq!(rows, whole_rows, "{what}: metrics rows");
 }
 
+/// Copies the folder `from` to `to`.
+fn copy_folder(from: &Path, to: &Path) {
+    for (path, bytes) in files(from) {
+        let target = to.join(path);
+        std::fs::create_dir_all(target.parent().expect("a parent")).unwrap();
+        std::fs::write(target, bytes).unwrap();
+    }
+}
+
+/// `psi finish` on copies of the shards' folder `name` with a shard missing, a shard from
+/// another config and a corrupt frame: each is refused with exit code 1, naming the frames and
+/// the command that redoes them, and nothing is written.
+fn finish_refuses_broken_parts(work: &Path, config: &str, name: &str) {
+    let folder = |case: &str| {
+        let dir = work.join(format!("{name}-{case}"));
+        copy_folder(&work.join(name), &dir);
+        dir
+    };
+    let missing = folder("missing");
+    std::fs::remove_file(missing.join("manifest.frames-11-16.json")).unwrap();
+    let other = folder("other");
+    let other_config = work.join("other.toml");
+    let text = std::fs::read_to_string(config).unwrap();
+    std::fs::write(&other_config, text.replace("smoothstep", "linear")).unwrap();
+    let shard = psi(
+        work,
+        &[
+            "run",
+            other_config.to_str().unwrap(),
+            "--out",
+            other.to_str().unwrap(),
+            "--shard",
+            "2/4",
+            "-q",
+        ],
+    );
+    assert!(shard.status.success(), "{}", stderr(&shard, work));
+    let corrupt = folder("corrupt");
+    let frame = corrupt.join("frames/0018.ply");
+    let mut bytes = std::fs::read(&frame).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&frame, bytes).unwrap();
+
+    let cases: [(&Path, &[&str]); 3] = [
+        (
+            &missing,
+            &["frames 11..16 missing: psi run CONFIG --out DIR --shard 3/4"],
+        ),
+        (
+            &other,
+            &[
+                "frames 5..11: manifest.frames-5-11.json is from another config (its blake3 ",
+                "): psi run CONFIG --out DIR --shard 2/4",
+            ],
+        ),
+        (
+            &corrupt,
+            &[
+                "frames 16..22: manifest.frames-16-22.json lists frames/0018.ply, which differs \
+               from what the part wrote (corrupt or overwritten): psi run CONFIG --out DIR --shard 4/4",
+            ],
+        ),
+    ];
+    for (dir, expected) in cases {
+        let before = files(dir);
+        let out = psi(work, &["finish", config, "--out", dir.to_str().unwrap()]);
+        let message = String::from_utf8_lossy(&out.stderr)
+            .replace(config, "CONFIG")
+            .replace(&dir.display().to_string(), "DIR");
+        assert_eq!(out.status.code(), Some(1), "{message}");
+        assert!(
+            message.contains("1 problem in DIR; nothing written:\n  "),
+            "{message}"
+        );
+        for fragment in expected {
+            assert!(
+                message.contains(fragment),
+                "expected {fragment:?} in:\n{message}"
+            );
+        }
+        assert!(
+            files(dir) == before,
+            "psi finish wrote into {}",
+            dir.display()
+        );
+    }
+}
+
 #[test]
 fn slurm_job_arrays_write_the_frames_of_one_run() {
     let Some(slurm) = Slurm::start() else {
@@ -337,6 +428,32 @@ fn slurm_job_arrays_write_the_frames_of_one_run() {
             4,
             array,
         );
+        if name == "from-1" {
+            finish_refuses_broken_parts(work.path(), config, name);
+        }
+        // psi finish makes the parts into the folder one run writes, file for file.
+        let finished = psi(work.path(), &["finish", config, "--out", &out(name), "-q"]);
+        assert!(
+            finished.status.success(),
+            "{array}: {}",
+            stderr(&finished, work.path())
+        );
+        let (one, parts) = (
+            files(&work.path().join("whole")),
+            files(&work.path().join(name)),
+        );
+        assert_eq!(
+            one.keys().collect::<Vec<_>>(),
+            parts.keys().collect::<Vec<_>>(),
+            "{array}: after psi finish"
+        );
+        for (path, bytes) in &one {
+            assert!(
+                bytes == &parts[path],
+                "{array}: {} differs after psi finish",
+                path.display()
+            );
+        }
     }
 
     // A job that is not an array: psi exits 1 naming the variables, and writes nothing.

@@ -149,7 +149,9 @@ fn parse_frames(s: &str) -> Result<Range<usize>, String> {
     if let Some((a, b)) = s.split_once('-') {
         let (a, b) = (number(a)?, number(b)?);
         if a > b {
-            return Err(format!("the range {a}-{b} is empty (A-B includes both ends)"));
+            return Err(format!(
+                "the range {a}-{b} is empty (A-B includes both ends)"
+            ));
         }
         return Ok(a..b + 1);
     }

@@ -30,7 +30,11 @@ pub fn finish(args: &FinishArgs) -> Result<ExitCode, Failure> {
     if let Some(summary) = &report.summary {
         console.info(summary);
     }
-    let files: Vec<String> = report.files.iter().map(|f| f.display().to_string()).collect();
+    let files: Vec<String> = report
+        .files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect();
     console.info(&format!(
         "finished {} from {} parts in {:.1} s: wrote {}, manifest.json",
         plan.output.dir.display(),

@@ -77,7 +77,10 @@ fn header(surface: Surface) -> String {
 /// parse back to the same `f64`), except [`Flips::faces`], which the file does not hold (it is
 /// empty). An error names the 1-based line and what is wrong with it.
 pub fn parse_csv(text: &str) -> Result<Vec<FrameMetrics>, String> {
-    let mut lines = text.lines().enumerate().skip_while(|(_, l)| l.starts_with('#'));
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .skip_while(|(_, l)| l.starts_with('#'));
     let columns = COLUMNS.join(",");
     match lines.next() {
         Some((_, l)) if l == columns => {}
@@ -190,6 +193,9 @@ mod tests {
         let broken = text.replace("1002,", "x,");
         let err = parse_csv(&broken).unwrap_err();
         assert!(err.ends_with("frame: \"x\" is not a count"), "{err}");
-        assert!(err.starts_with(&format!("line {}:", text.lines().count())), "{err}");
+        assert!(
+            err.starts_with(&format!("line {}:", text.lines().count())),
+            "{err}"
+        );
     }
 }

@@ -225,9 +225,10 @@ fn check_part(
     config_hash: &str,
     inputs: &[Input],
 ) -> Result<Part, String> {
-    let bytes = std::fs::read(out.join(&found.name)).map_err(|e| format!("cannot be read ({e})"))?;
-    let part: Part = serde_json::from_slice(&bytes)
-        .map_err(|e| format!("is not a psi manifest ({e})"))?;
+    let bytes =
+        std::fs::read(out.join(&found.name)).map_err(|e| format!("cannot be read ({e})"))?;
+    let part: Part =
+        serde_json::from_slice(&bytes).map_err(|e| format!("is not a psi manifest ({e})"))?;
     let first = plan.output.first_frame;
     let version = env!("CARGO_PKG_VERSION");
     if part.psi_version != version {
@@ -324,7 +325,10 @@ fn coverage(
     for r in parts {
         let (start, end) = (r.start.max(first), r.end.min(first + total));
         if start > next {
-            problems.push(format!("frames {next}..{start} missing: {}", redo(&(next..start))));
+            problems.push(format!(
+                "frames {next}..{start} missing: {}",
+                redo(&(next..start))
+            ));
         } else if start < next
             && let Some(previous) = last
         {
@@ -342,7 +346,12 @@ fn coverage(
     }
     if next < first + total {
         let r = next..first + total;
-        problems.push(format!("frames {}..{} missing: {}", r.start, r.end, redo(&r)));
+        problems.push(format!(
+            "frames {}..{} missing: {}",
+            r.start,
+            r.end,
+            redo(&r)
+        ));
     }
     problems
 }
@@ -390,17 +399,29 @@ mod tests {
         // Shards of 4 over 22 frames: 0..5, 5..11, 11..16, 16..22.
         let parts = [0..5, 5..11, 16..22];
         assert_eq!(redo(&(11..16), &parts), "psi run c.toml --shard 3/4");
-        assert_eq!(redo(&(11..22), &[0..5, 5..11]), "psi run c.toml --frames 11-21");
+        assert_eq!(
+            redo(&(11..22), &[0..5, 5..11]),
+            "psi run c.toml --frames 11-21"
+        );
         let problems = coverage(&parts, 0, 22, &|r| redo(r, &parts));
-        assert_eq!(problems, ["frames 11..16 missing: psi run c.toml --shard 3/4"]);
+        assert_eq!(
+            problems,
+            ["frames 11..16 missing: psi run c.toml --shard 3/4"]
+        );
         let problems = coverage(&[0..5, 3..11, 11..22], 0, 22, &|r| redo(r, &[]));
         assert_eq!(
             problems,
-            ["frames 3..5 are in two parts, manifest.frames-0-5.json and manifest.frames-3-11.json: remove one of them"]
+            [
+                "frames 3..5 are in two parts, manifest.frames-0-5.json and manifest.frames-3-11.json: remove one of them"
+            ]
         );
-        let first = |r: &Range<usize>| redo_command("psi run c.toml", r, &[1001..1006], 1001, 22);
+        let one_part = vec![1001..1006; 1];
+        let first = |r: &Range<usize>| redo_command("psi run c.toml", r, &one_part, 1001, 22);
         assert_eq!(first(&(1006..1012)), "psi run c.toml --shard 2/4");
-        let problems = coverage(&[1001..1006], 1001, 22, &first);
-        assert_eq!(problems, ["frames 1006..1023 missing: psi run c.toml --frames 1006-1022"]);
+        let problems = coverage(&one_part, 1001, 22, &first);
+        assert_eq!(
+            problems,
+            ["frames 1006..1023 missing: psi run c.toml --frames 1006-1022"]
+        );
     }
 }

@@ -33,8 +33,8 @@ mod sequence;
 pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check};
 pub use error::PipelineError;
 pub use finish::{FinishReport, finish};
-pub use sequence::planned_files;
 pub use runtime::{Prepared, RunReport, Selection, Update, prepare};
+pub use sequence::planned_files;
 
 /// Where the pipeline reports progress and warnings (a progress bar, plain lines, or nothing).
 pub trait Reporter: Sync {
@@ -42,8 +42,8 @@ pub trait Reporter: Sync {
     fn warn(&self, message: &str);
     /// `total` frames are about to be computed.
     fn begin(&self, total: usize);
-    /// Frame `index` is written.
-    fn frame(&self, index: usize);
+    /// The frame numbered `number` (`[output] first_frame` + its index) is written.
+    fn frame(&self, number: usize);
     /// Every frame is written.
     fn end(&self);
 }

@@ -14,7 +14,10 @@ pub(crate) const MANIFEST: &str = "manifest.json";
 
 /// The manifest of a partial run of the frames numbered `frames`.
 pub(crate) fn partial_manifest_name(frames: &Range<usize>) -> PathBuf {
-    PathBuf::from(format!("manifest.frames-{}-{}.json", frames.start, frames.end))
+    PathBuf::from(format!(
+        "manifest.frames-{}-{}.json",
+        frames.start, frames.end
+    ))
 }
 
 /// The name of a run: its config's file stem.

@@ -25,9 +25,9 @@ use psi_morph::{FrameSpec, Interpolator, Model, MorphError, MorphOptions};
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs};
 use crate::manifest::{FileEntry, MANIFEST, Manifest, partial_manifest_name, run_name};
-use crate::sequence;
 use crate::regions::{self, memberships};
 use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
+use crate::sequence;
 use crate::{PipelineError, Reporter};
 
 /// Frames computed together on one worker (assembled and solved side by side in one call).
@@ -550,7 +550,7 @@ impl Prepared {
                 for exporter in &self.exporters {
                     exporter.after_write(frame.index, &paths)?;
                 }
-                reporter.frame(frame.index);
+                reporter.frame(self.plan.output.first_frame + frame.index);
                 next.next();
             }
         }

@@ -60,7 +60,12 @@ pub(crate) struct SequenceFiles {
 }
 
 /// The path of frame `index`'s file of kind `kind`, relative to the output folder.
-pub(crate) fn frame_file(output: &OutputPlan, frame_count: usize, index: usize, kind: FileKind) -> PathBuf {
+pub(crate) fn frame_file(
+    output: &OutputPlan,
+    frame_count: usize,
+    index: usize,
+    kind: FileKind,
+) -> PathBuf {
     Path::new("frames").join(format!(
         "{}.{}",
         frame_stem(output, frame_count, index),
@@ -121,12 +126,21 @@ pub(crate) fn write_sequence(
                 "the sequence's files need frame files".into(),
             ));
         };
-        let positions = read_frame(out, &frame_file(output, inputs.frame_count, index, kind), inputs.reference.len())?;
+        let positions = read_frame(
+            out,
+            &frame_file(output, inputs.frame_count, index, kind),
+            inputs.reference.len(),
+        )?;
         if let Some(a) = &mut animations {
             a.push(&positions)?;
         }
         if let Some(p) = &mut previews {
-            p.frame(index, frame_time(index, inputs.frame_count), &positions, inputs.faces)?;
+            p.frame(
+                index,
+                frame_time(index, inputs.frame_count),
+                &positions,
+                inputs.faces,
+            )?;
         }
     }
     let mut files = Vec::new();
@@ -165,7 +179,11 @@ pub(crate) fn write_sequence(
 
 /// The positions of the frame file `path` (relative to `out`), which must have `vertices`
 /// vertices.
-pub(crate) fn read_frame(out: &Path, path: &Path, vertices: usize) -> Result<Vec<DVec3>, PipelineError> {
+pub(crate) fn read_frame(
+    out: &Path,
+    path: &Path,
+    vertices: usize,
+) -> Result<Vec<DVec3>, PipelineError> {
     let full = out.join(path);
     let mesh = psi_io::read_mesh(&full)?.mesh;
     if mesh.vertex_count() != vertices {
@@ -365,16 +383,24 @@ pub fn planned_files(plan: &psi_config::Plan) -> Result<Vec<String>, PipelineErr
     let total = plan.sequence.frames;
     let mut lines = Vec::new();
     for kind in &output.mesh {
-        let (a, b) = (frame_file(output, total, 0, *kind), frame_file(output, total, total - 1, *kind));
-        lines.push(format!("{} … {} ({total} frames)", a.display(), b.display()));
+        let (a, b) = (
+            frame_file(output, total, 0, *kind),
+            frame_file(output, total, total - 1, *kind),
+        );
+        lines.push(format!(
+            "{} … {} ({total} frames)",
+            a.display(),
+            b.display()
+        ));
     }
     if let Some(p) = &output.preview {
         for (on, ext) in [(p.exr, "exr"), (p.png, "png")] {
             if on {
                 let rendered = total.div_ceil(p.every);
                 lines.push(format!(
-                    "preview/{}.{ext} … ({rendered} previews of {} × {} pixels)",
+                    "preview/{}.{ext} … preview/{}.{ext} ({rendered} previews, {} × {} pixels)",
                     frame_stem(output, total, 0),
+                    frame_stem(output, total, (rendered - 1) * p.every),
                     p.width,
                     p.height
                 ));
@@ -403,7 +429,13 @@ pub fn planned_files(plan: &psi_config::Plan) -> Result<Vec<String>, PipelineErr
         header.fps = output.fps;
         header.first_frame = output.first_frame as i64;
         let planned = Animations::plan(&header, &output.animation, &GltfOptions::default())
-            .map_err(|e| IoError::new(output.dir.join("animation.glb"), psi_io::ErrorKind::Mismatch, e))?;
+            .map_err(|e| {
+                IoError::new(
+                    output.dir.join("animation.glb"),
+                    psi_io::ErrorKind::Mismatch,
+                    e,
+                )
+            })?;
         for file in planned {
             let size = match file.bytes {
                 Some(b) => format!(" ({:.1} MB)", b as f64 / 1e6),
@@ -414,8 +446,8 @@ pub fn planned_files(plan: &psi_config::Plan) -> Result<Vec<String>, PipelineErr
         }
         lines.extend(carried.into_iter().map(|n| format!("note: {n}")));
         lines.push(format!(
-            "animation time: {} fps, frame {} at time code {}",
-            output.fps, 0, output.first_frame
+            "animation files: {} fps, frame {} at time code {}",
+            output.fps, output.first_frame, output.first_frame
         ));
     }
     Ok(lines)
