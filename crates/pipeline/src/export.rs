@@ -187,24 +187,34 @@ struct PreviewExporter {
 
 impl PreviewExporter {
     fn new(plan: &PreviewPlan, ctx: &ExportContext<'_>) -> Result<Self, PipelineError> {
-        let settings = CameraSettings {
-            azimuth_deg: plan.azimuth,
-            elevation_deg: plan.elevation,
-            projection: match plan.fov {
-                Some(fov_y_deg) => Projection::Perspective { fov_y_deg },
-                None => Projection::Orthographic,
-            },
-            padding: CameraSettings::default().padding,
-            width: plan.width,
-            height: plan.height,
-        };
         Ok(Self {
             plan: plan.clone(),
-            camera: Camera::try_new(&settings, ctx.bounds)?,
+            camera: preview_camera(plan, plan.width, plan.height, ctx.bounds)?,
             style: Style::default(),
             faces: ctx.faces.clone(),
         })
     }
+}
+
+/// The camera of the previews of `plan`, framing `bounds`, at `width` × `height` pixels.
+pub(crate) fn preview_camera(
+    plan: &PreviewPlan,
+    width: u32,
+    height: u32,
+    bounds: (DVec3, DVec3),
+) -> Result<Camera, PipelineError> {
+    let settings = CameraSettings {
+        azimuth_deg: plan.azimuth,
+        elevation_deg: plan.elevation,
+        projection: match plan.fov {
+            Some(fov_y_deg) => Projection::Perspective { fov_y_deg },
+            None => Projection::Orthographic,
+        },
+        padding: CameraSettings::default().padding,
+        width,
+        height,
+    };
+    Ok(Camera::try_new(&settings, bounds)?)
 }
 
 impl Exporter for PreviewExporter {

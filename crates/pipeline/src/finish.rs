@@ -20,7 +20,7 @@ use serde::Deserialize;
 
 use crate::PipelineError;
 use crate::export::partial_metrics_name;
-use crate::load::{Input, load_inputs};
+use crate::load::{Input, load_inputs, union_bounds};
 use crate::manifest::{FileEntry, MANIFEST, Manifest, partial_manifest_name, run_name};
 use crate::sequence::{self, SequenceInputs, hash_path};
 
@@ -140,11 +140,7 @@ pub fn finish(
         });
     }
     let reference = &inputs[0].loaded;
-    let bounds = inputs
-        .iter()
-        .filter_map(|i| i.loaded.mesh.bounds())
-        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
-        .unwrap_or((psi_mesh::DVec3::ZERO, psi_mesh::DVec3::ONE));
+    let bounds = union_bounds(&inputs);
     let written = sequence::write_sequence(
         &SequenceInputs {
             output: &plan.output,

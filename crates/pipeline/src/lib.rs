@@ -16,6 +16,11 @@
 //! [`export::Exporter`]s encode files. The runtime ([`runtime`]) owns the threads and the
 //! bounded channels; components never see them. Output is byte-identical for any number of
 //! threads and any split of the frames into shards.
+//!
+//! The files of the whole sequence (contact sheet, GIF, `metrics.csv`, `report.png`, the
+//! animation files) are made from the frames as written, read back from the output folder
+//! (`sequence`): by a complete run at its end, and by [`finish`], which checks the parts a
+//! farm's shards left and makes them into the folder one run writes.
 
 #![deny(missing_docs)]
 

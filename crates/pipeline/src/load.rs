@@ -81,3 +81,13 @@ pub(crate) fn load_inputs(
     }
     Ok(inputs)
 }
+
+/// The union of the bounds of the inputs (what the preview camera frames; a unit box when no
+/// input has a vertex).
+pub(crate) fn union_bounds(inputs: &[Input]) -> (psi_mesh::DVec3, psi_mesh::DVec3) {
+    inputs
+        .iter()
+        .filter_map(|i| i.loaded.mesh.bounds())
+        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+        .unwrap_or((psi_mesh::DVec3::ZERO, psi_mesh::DVec3::ONE))
+}

@@ -23,7 +23,7 @@ use psi_mesh::DVec3;
 use psi_morph::{FrameSpec, Interpolator, Model, MorphError, MorphOptions};
 
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
-use crate::load::{Input, load_inputs};
+use crate::load::{Input, load_inputs, union_bounds};
 use crate::manifest::{FileEntry, MANIFEST, Manifest, partial_manifest_name, run_name};
 use crate::regions::{self, memberships};
 use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
@@ -179,11 +179,7 @@ fn prepare_reusing(
         }
     }
     warnings.extend(interpolator.prepare(&pairs)?);
-    let bounds = inputs
-        .iter()
-        .filter_map(|i| i.loaded.mesh.bounds())
-        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
-        .unwrap_or((DVec3::ZERO, DVec3::ONE));
+    let bounds = union_bounds(&inputs);
     let ctx = ExportContext {
         inputs: inputs.iter().map(|i| i.loaded.mesh.positions()).collect(),
         faces: Arc::new(reference.loaded.mesh.faces().to_vec()),

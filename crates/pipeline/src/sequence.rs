@@ -17,9 +17,10 @@ use psi_config::{OutputPlan, PreviewPlan};
 use psi_io::{FileKind, IoError};
 use psi_mesh::DVec3;
 use psi_metrics::{FrameMetrics, Surface, Thresholds};
-use psi_render::{Camera, CameraSettings, Projection, Style};
+use psi_render::{Camera, Style};
 
 use crate::PipelineError;
+use crate::export::preview_camera;
 use crate::manifest::FileEntry;
 use crate::schedule::frame_time;
 
@@ -99,15 +100,8 @@ pub(crate) fn write_sequence(
     let mut animations = if output.animation.is_empty() {
         None
     } else {
-        let mut header = Header::new(
-            inputs.name.clone(),
-            inputs.reference.to_vec(),
-            inputs.faces.to_vec(),
-            inputs.frame_count,
-        );
-        notes.extend(header.carry_attributes(inputs.attributes));
-        header.fps = output.fps;
-        header.first_frame = output.first_frame as i64;
+        let (header, carried) = animation_header(inputs);
+        notes.extend(carried);
         Some(Animations::create(
             out,
             header,
@@ -177,6 +171,21 @@ pub(crate) fn write_sequence(
     Ok(SequenceFiles { files, notes })
 }
 
+/// The header of the animation files, with what a user should know about the attributes
+/// left out.
+fn animation_header(inputs: &SequenceInputs<'_>) -> (Header, Vec<String>) {
+    let mut header = Header::new(
+        inputs.name.clone(),
+        inputs.reference.to_vec(),
+        inputs.faces.to_vec(),
+        inputs.frame_count,
+    );
+    let notes = header.carry_attributes(inputs.attributes);
+    header.fps = inputs.output.fps;
+    header.first_frame = inputs.output.first_frame as i64;
+    (header, notes)
+}
+
 /// The positions of the frame file `path` (relative to `out`), which must have `vertices`
 /// vertices.
 pub(crate) fn read_frame(
@@ -239,18 +248,7 @@ struct Previews {
 
 impl Previews {
     fn new(plan: &PreviewPlan, inputs: &SequenceInputs<'_>) -> Result<Self, PipelineError> {
-        let settings = |width: u32, height: u32| CameraSettings {
-            azimuth_deg: plan.azimuth,
-            elevation_deg: plan.elevation,
-            projection: match plan.fov {
-                Some(fov_y_deg) => Projection::Perspective { fov_y_deg },
-                None => Projection::Orthographic,
-            },
-            padding: CameraSettings::default().padding,
-            width,
-            height,
-        };
-        let camera = Camera::try_new(&settings(plan.width, plan.height), inputs.bounds)?;
+        let camera = preview_camera(plan, plan.width, plan.height, inputs.bounds)?;
         let rendered: Vec<usize> = (0..inputs.frame_count).step_by(plan.every).collect();
         let pick = |tiles: usize| -> Vec<usize> {
             psi_render::sheet_picks(rendered.len(), tiles)
@@ -264,7 +262,7 @@ impl Previews {
                 ((f64::from(plan.width) * scale).round() as u32).max(1),
                 ((f64::from(plan.height) * scale).round() as u32).max(1),
             );
-            Some(Camera::try_new(&settings(w, h), inputs.bounds)?)
+            Some(preview_camera(plan, w, h, inputs.bounds)?)
         } else {
             None
         };
@@ -419,15 +417,15 @@ pub fn planned_files(plan: &psi_config::Plan) -> Result<Vec<String>, PipelineErr
     if !output.animation.is_empty() {
         let files = plan.input_files();
         let reference = crate::load::read_input(&files[0].name, &files[0].path)?;
-        let mut header = Header::new(
-            crate::manifest::run_name(plan),
-            reference.loaded.mesh.positions().to_vec(),
-            reference.loaded.mesh.faces().to_vec(),
-            total,
-        );
-        let carried = header.carry_attributes(&reference.loaded.attributes);
-        header.fps = output.fps;
-        header.first_frame = output.first_frame as i64;
+        let (header, carried) = animation_header(&SequenceInputs {
+            output,
+            frame_count: total,
+            name: crate::manifest::run_name(plan),
+            reference: reference.loaded.mesh.positions(),
+            faces: reference.loaded.mesh.faces(),
+            attributes: &reference.loaded.attributes,
+            bounds: (DVec3::ZERO, DVec3::ONE),
+        });
         let planned = Animations::plan(&header, &output.animation, &GltfOptions::default())
             .map_err(|e| {
                 IoError::new(
