@@ -34,24 +34,31 @@
 //!    (meshes through `psi-io`'s `MeshEncoder`, previews through `psi-render`, a metrics row
 //!    through `psi-metrics`), hashed as they are encoded.
 //! 7. `runtime.rs`, the writer: frames arrive over a second bounded channel, are put back in
-//!    frame order and written atomically; after the last frame the exporters write the
-//!    sequence's files (metrics, report, contact sheet, GIF) and `manifest.rs` writes the
-//!    manifest last.
+//!    frame order and written atomically.
+//! 8. `sequence.rs`: after the last frame, the files of the whole sequence (contact sheet,
+//!    GIF, `metrics.csv`, `report.png`, the animation files) are made from the frames as
+//!    written, read back one at a time; `manifest.rs` writes the manifest last. [`finish`]
+//!    (`finish.rs`) does the same for a folder that a farm's shards filled, once it has checked
+//!    their parts.
 
 #![deny(missing_docs)]
 
 mod check;
 mod error;
 mod export;
+mod finish;
 mod load;
 mod manifest;
 mod regions;
 mod runtime;
 mod schedule;
+mod sequence;
 
 pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check};
 pub use error::PipelineError;
+pub use finish::{FinishReport, finish};
 pub use runtime::{Prepared, RunReport, Selection, Update, prepare};
+pub use sequence::planned_files;
 
 /// Where the pipeline reports progress and warnings (a progress bar, plain lines, or nothing).
 pub trait Reporter: Sync {
@@ -59,8 +66,8 @@ pub trait Reporter: Sync {
     fn warn(&self, message: &str);
     /// `total` frames are about to be computed.
     fn begin(&self, total: usize);
-    /// Frame `index` is written.
-    fn frame(&self, index: usize);
+    /// The frame numbered `number` (`[output] first_frame` + its index) is written.
+    fn frame(&self, number: usize);
     /// Every frame is written.
     fn end(&self);
 }
