@@ -41,6 +41,7 @@ const OUTPUT: &[&str] = &[
     "metrics",
     "preview",
     "command",
+    "command_timeout",
 ];
 const PREVIEW: &[&str] = &[
     "format",
@@ -191,6 +192,7 @@ pub(crate) fn build(
         output: output?,
         regions,
         deformation,
+        lines: KeyLines::default(),
     })
 }
 
@@ -261,6 +263,17 @@ fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> 
     let frames = match s.count(r, "frames") {
         Some((0, sp)) => {
             r.error(sp, &s.key_path("frames"), "at least one frame is needed");
+            None
+        }
+        Some((n, sp)) if n > MAX_FRAMES as u64 => {
+            r.error(
+                sp,
+                &s.key_path("frames"),
+                format!(
+                    "{n} frames is more than psi writes in one sequence (at most {MAX_FRAMES}); \
+                     split the sequence into several configs"
+                ),
+            );
             None
         }
         Some((n, _)) => Some(n as usize),
@@ -659,6 +672,20 @@ fn output(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Option
         }
         plan.command = Some(words);
     }
+    if let Some((seconds, sp)) = o.float(r, "command_timeout") {
+        let key = o.key_path("command_timeout");
+        if plan.command.is_none() {
+            r.error(sp, &key, "command_timeout is only used with `command`");
+        } else if !(seconds > 0.0 && seconds <= MAX_COMMAND_TIMEOUT_S) {
+            r.error(
+                sp,
+                &key,
+                format!("must be a number of seconds above 0 and at most {MAX_COMMAND_TIMEOUT_S}"),
+            );
+        } else {
+            plan.command_timeout = Some(std::time::Duration::from_secs_f64(seconds));
+        }
+    }
     if let Some(p) = o.table(r, "preview") {
         plan.preview = preview(r, p);
     }
@@ -708,6 +735,19 @@ fn preview(r: &mut Reader<'_>, mut p: Section<'_, '_>) -> Option<PreviewPlan> {
     }
     if ortho {
         plan.fov = None;
+    }
+    let pixels = u64::from(plan.width) * u64::from(plan.height);
+    if pixels > MAX_PREVIEW_PIXELS {
+        let key = if p.get("height").is_some() { "height" } else { "width" };
+        let sp = p.get(key).map_or_else(|| p.span(), |v| v.span());
+        r.error(
+            sp,
+            &p.key_path(key),
+            format!(
+                "{} × {} is {pixels} pixels, more than the {MAX_PREVIEW_PIXELS} a preview may have",
+                plan.width, plan.height
+            ),
+        );
     }
     if let Some((k, sp)) = p.count(r, "every") {
         if k == 0 {

@@ -126,5 +126,7 @@ pub fn parse(src: &str, file: &Path) -> Result<Plan, ConfigErrors> {
     };
     let plan = build::build(&mut r, &doc, &file, &base);
     r.finish()?;
-    Ok(plan.expect("a plan is built whenever no error was recorded"))
+    let mut plan = plan.expect("a plan is built whenever no error was recorded");
+    plan.lines = reader::key_lines(&doc, src);
+    Ok(plan)
 }

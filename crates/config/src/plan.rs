@@ -31,9 +31,23 @@ pub struct Plan {
     pub regions: Vec<Region>,
     /// An edit carried through the whole sequence.
     pub deformation: Option<Deformation>,
+    /// The line of every key in the configuration file, for errors found once the meshes are
+    /// read (an anchor beyond the vertex count).
+    pub lines: KeyLines,
 }
 
 impl Plan {
+    /// An error about the config value at dotted `key` (`method.translation.anchor`), with the
+    /// file and the key's line.
+    pub fn error_at(&self, key: &str, message: impl Into<String>) -> crate::ConfigErrors {
+        crate::ConfigErrors(vec![crate::ConfigError {
+            file: self.config_path.clone(),
+            line: self.lines.line(key),
+            key: key.to_string(),
+            message: message.into(),
+        }])
+    }
+
     /// Every mesh file the plan reads: the models in order, then the edited mesh of
     /// `[deformation]` when there is one. Input `i` of a run is entry `i`.
     pub fn input_files(&self) -> Vec<InputFile> {
@@ -206,6 +220,42 @@ pub(crate) const CG_TOLERANCE: f64 = 1e-6;
 /// The conjugate gradient's iteration cap when the config gives none.
 pub(crate) const CG_MAX_ITERATIONS: usize = 20_000;
 
+/// Most frames in one sequence. Frame files are named with at least four digits, and psi keeps a
+/// few hundred bytes per frame for the manifest and the metrics until the run ends.
+pub const MAX_FRAMES: usize = 1_000_000;
+
+/// Most pixels of one preview image (`width × height`): a render keeps 20 bytes per pixel on
+/// each worker, and the contact sheet 16 tiles of 4 bytes per pixel.
+pub const MAX_PREVIEW_PIXELS: u64 = 16 * 1024 * 1024;
+
+/// Longest `command_timeout`, in seconds (a week).
+pub const MAX_COMMAND_TIMEOUT_S: f64 = 7.0 * 24.0 * 3600.0;
+
+/// Where each key of a configuration file stands: dotted key (`sequence.frames`,
+/// `regions[1].falloff`) to 1-based line. It says nothing about what a run does, so any two
+/// are equal (a plan compares equal to the same plan with comments added above it).
+#[derive(Debug, Clone, Default)]
+pub struct KeyLines(pub(crate) std::collections::BTreeMap<String, usize>);
+
+impl KeyLines {
+    /// The line of `key`, or of the nearest enclosing table that the file names.
+    pub fn line(&self, key: &str) -> Option<usize> {
+        let mut key = key;
+        loop {
+            if let Some(&line) = self.0.get(key) {
+                return Some(line);
+            }
+            key = &key[..key.rfind(['.', '['])?];
+        }
+    }
+}
+
+impl PartialEq for KeyLines {
+    fn eq(&self, _other: &Self) -> bool {
+        true
+    }
+}
+
 /// What is written where.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutputPlan {
@@ -222,6 +272,9 @@ pub struct OutputPlan {
     /// A program run for every written frame: the words of the command, `{path}` replaced by
     /// the frame's mesh file (appended when absent).
     pub command: Option<Vec<String>>,
+    /// How long the command may run for one frame before it is stopped and the run fails
+    /// (`None`: no limit).
+    pub command_timeout: Option<std::time::Duration>,
 }
 
 impl OutputPlan {
@@ -235,6 +288,7 @@ impl OutputPlan {
             metrics: true,
             preview: None,
             command: None,
+            command_timeout: None,
         }
     }
 }

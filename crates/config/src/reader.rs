@@ -478,3 +478,39 @@ mod tests {
         );
     }
 }
+
+/// The line of every key of the document (and of every element of an array, as `key[i]`).
+pub(crate) fn key_lines(doc: &Spanned<DeTable<'_>>, src: &str) -> crate::KeyLines {
+    let newlines: Vec<usize> = src
+        .bytes()
+        .enumerate()
+        .filter_map(|(i, b)| (b == b'\n').then_some(i))
+        .collect();
+    let line = |offset: usize| newlines.partition_point(|&n| n < offset) + 1;
+    let mut lines = std::collections::BTreeMap::new();
+    let mut stack: Vec<(String, &Value<'_>)> = Vec::new();
+    for (k, v) in doc.get_ref() {
+        lines.insert(k.get_ref().to_string(), line(k.span().start));
+        stack.push((k.get_ref().to_string(), v));
+    }
+    while let Some((path, v)) = stack.pop() {
+        match v.get_ref() {
+            DeValue::Table(t) => {
+                for (k, v) in t {
+                    let key = format!("{path}.{}", k.get_ref());
+                    lines.insert(key.clone(), line(k.span().start));
+                    stack.push((key, v));
+                }
+            }
+            DeValue::Array(items) => {
+                for (i, item) in items.iter().enumerate() {
+                    let key = format!("{path}[{i}]");
+                    lines.insert(key.clone(), line(item.span().start));
+                    stack.push((key, item));
+                }
+            }
+            _ => {}
+        }
+    }
+    crate::KeyLines(lines)
+}

@@ -347,3 +347,68 @@ fn a_model_named_like_the_edit_is_another_input() {
     );
     assert_eq!(inputs[2].path, f.dir.path().join("edit.ply"));
 }
+
+#[test]
+fn plans_whose_outputs_cannot_be_written_are_refused_with_their_line() {
+    let f = Fixture::new();
+    let errors = f.errors(&format!("{MODELS}[sequence]\nframes = 1000000000000\n"));
+    assert_eq!(
+        errors,
+        "1 problem in the configuration:\n  <dir>/run.toml:6: sequence.frames: 1000000000000 \
+         frames is more than psi writes in one sequence (at most 1000000); split the sequence \
+         into several configs"
+    );
+    assert_eq!(
+        f.plan(&format!(
+            "{MODELS}[sequence]\nframes = {}\n",
+            psi_config::MAX_FRAMES
+        ))
+        .sequence
+        .frames,
+        psi_config::MAX_FRAMES
+    );
+    let errors = f.errors(&format!(
+        "{MODELS}[sequence]\nframes = 3\n[output.preview]\nwidth = 8192\nheight = 8192\n"
+    ));
+    assert!(
+        errors.contains("run.toml:9: output.preview.height: 8192 × 8192 is 67108864 pixels"),
+        "{errors}"
+    );
+}
+
+#[test]
+fn command_timeouts_are_seconds_beside_a_command() {
+    let f = Fixture::new();
+    let plan = f.plan(&format!(
+        "{MODELS}[sequence]\nframes = 3\n[output]\ncommand = [\"true\"]\ncommand_timeout = 2.5\n"
+    ));
+    assert_eq!(
+        plan.output.command_timeout,
+        Some(std::time::Duration::from_millis(2500))
+    );
+    let errors = f.errors(&format!(
+        "{MODELS}[sequence]\nframes = 3\n[output]\ncommand_timeout = 0\n"
+    ));
+    assert!(
+        errors.contains("run.toml:8: output.command_timeout: command_timeout is only used"),
+        "{errors}"
+    );
+}
+
+#[test]
+fn plans_know_the_line_of_every_key() {
+    let f = Fixture::new();
+    let toml = format!(
+        "{MODELS}[sequence]\nframes = 3\n\n[method]\ntranslation = {{ anchor = [1, 99] }}\n"
+    );
+    let plan = f.plan(&toml);
+    assert_eq!(plan.lines.line("sequence.frames"), Some(6));
+    assert_eq!(plan.lines.line("method.translation.anchor"), Some(9));
+    assert_eq!(plan.lines.line("method.translation.anchor[1]"), Some(9));
+    let e = plan.error_at("method.translation.anchor", "vertex 99 is beyond the mesh");
+    assert_eq!(e.0[0].line, Some(9));
+    assert_eq!(e.0[0].file, f.file());
+    let moved = f.plan(&format!("# a comment\n{toml}"));
+    assert_eq!(moved, plan, "lines are not part of what a plan does");
+    assert_eq!(moved.lines.line("sequence.frames"), Some(7));
+}
