@@ -32,7 +32,10 @@ impl AtomicFile {
             .unwrap_or_default();
         let prefix = format!(".{name}.");
         let mut builder = tempfile::Builder::new();
-        builder.prefix(&prefix).suffix(".tmp");
+        builder
+            .prefix(&prefix)
+            .rand_bytes(TEMPORARY_RANDOM)
+            .suffix(TEMPORARY_SUFFIX);
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
@@ -100,6 +103,29 @@ impl Seek for AtomicFile {
     }
 }
 
+/// Random characters in a temporary file's name.
+const TEMPORARY_RANDOM: usize = 6;
+/// The end of a temporary file's name.
+const TEMPORARY_SUFFIX: &str = ".tmp";
+
+/// True when `name` is the name [`AtomicFile`] gives its temporary files: `.NAME.XXXXXX.tmp`,
+/// with a non-empty `NAME` and six ASCII letters or digits. A run removes such files that an
+/// earlier, killed run left in its output folder; no other name matches.
+pub fn is_temporary_name(name: &str) -> bool {
+    let Some(rest) = name
+        .strip_prefix('.')
+        .and_then(|n| n.strip_suffix(TEMPORARY_SUFFIX))
+    else {
+        return false;
+    };
+    let Some((stem, random)) = rest.rsplit_once('.') else {
+        return false;
+    };
+    !stem.is_empty()
+        && random.len() == TEMPORARY_RANDOM
+        && random.bytes().all(|b| b.is_ascii_alphanumeric())
+}
+
 /// The folder a file goes to (`.` for a bare name).
 fn parent_dir(path: &Path) -> &Path {
     match path.parent() {
@@ -158,5 +184,27 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), b"headnew data");
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1, "the temporary file is gone");
+    }
+
+    #[test]
+    fn temporary_names_are_recognised_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = AtomicFile::create(dir.path().join("0050.ply")).unwrap();
+        let name = file.temporary_path().file_name().unwrap().to_str().unwrap();
+        assert!(is_temporary_name(name), "{name}");
+        assert!(is_temporary_name(".animation.gif.aZ09xy.tmp"));
+        for other in [
+            "0050.ply",
+            ".0050.ply.tmp",
+            "..abcdef.tmp",
+            ".0050.ply.abc.tmp",
+            ".0050.ply.abcdefg.tmp",
+            ".0050.ply.abc-ef.tmp",
+            "0050.ply.abcdef.tmp",
+            ".0050.ply.abcdef.tmp~",
+            ".psi.lock",
+        ] {
+            assert!(!is_temporary_name(other), "{other}");
+        }
     }
 }

@@ -82,6 +82,8 @@ pub struct IoError {
     location: Option<Location>,
     kind: ErrorKind,
     message: String,
+    /// The system's reason, for an operating-system error.
+    system: Option<std::io::ErrorKind>,
 }
 
 impl IoError {
@@ -92,6 +94,7 @@ impl IoError {
             location: None,
             kind,
             message: message.into(),
+            system: None,
         }
     }
 
@@ -104,6 +107,7 @@ impl IoError {
             location: None,
             kind: ErrorKind::Io,
             message: format!("{doing}: {source}"),
+            system: Some(source.kind()),
         }
     }
 
@@ -126,6 +130,11 @@ impl IoError {
     /// Where in the file, when known.
     pub fn location(&self) -> Option<&Location> {
         self.location.as_ref()
+    }
+
+    /// True when the system ran out of memory (not the file's fault).
+    pub fn is_out_of_memory(&self) -> bool {
+        self.system == Some(std::io::ErrorKind::OutOfMemory)
     }
 
     /// The description without path and location.
@@ -186,6 +195,7 @@ impl ParseError {
             location: self.location,
             kind: self.kind,
             message: self.message,
+            system: None,
         }
     }
 }

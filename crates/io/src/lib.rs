@@ -100,7 +100,7 @@ mod off;
 mod ply;
 mod text;
 
-pub use atomic::{AtomicFile, write_atomic, write_atomic_bytes};
+pub use atomic::{AtomicFile, is_temporary_name, write_atomic, write_atomic_bytes};
 pub use attributes::{
     Attributes, Column, NormalCorners, ObjStatement, Property, ScalarType, TexCoords,
 };

@@ -56,15 +56,58 @@ pub enum PipelineError {
     /// The frame selection (`--frames`, `--shard`) does not fit the sequence.
     #[error("{0}")]
     Selection(String),
+    /// Another psi run holds the output folder.
+    #[error("{}", busy(.dir, .pids, *.same_run))]
+    Busy {
+        /// The output folder.
+        dir: PathBuf,
+        /// The holders' process ids, as the lock file records them.
+        pids: Vec<u32>,
+        /// Whether the holder runs the same config on the same inputs (a part of it holds the
+        /// folder, and this run is not another part).
+        same_run: bool,
+    },
+    /// The run was asked to stop (Ctrl-C, a termination signal) and stopped between frames.
+    #[error(
+        "interrupted after {written} frames were written; the folder has no manifest for them \
+         (run again to write them all)"
+    )]
+    Interrupted {
+        /// Frames written before it stopped.
+        written: usize,
+    },
     /// A worker thread failed unexpectedly.
     #[error("internal error: {0}")]
     Internal(String),
 }
 
+/// The message of [`PipelineError::Busy`].
+fn busy(dir: &std::path::Path, pids: &[u32], same_run: bool) -> String {
+    let holders = match pids {
+        [] => "another psi run".to_string(),
+        [pid] => format!("another psi run (pid {pid})"),
+        pids => {
+            let pids: Vec<String> = pids.iter().map(u32::to_string).collect();
+            format!("other psi runs (pids {})", pids.join(", "))
+        }
+    };
+    let what = if same_run {
+        "parts of this config (--shard, --frames) are writing there; a whole run waits until they end"
+    } else {
+        "two runs in one folder would mix their frames; wait for it to end or write elsewhere (--out)"
+    };
+    format!("the output folder {} is in use by {holders}: {what}", dir.display())
+}
+
 impl PipelineError {
     /// True for problems with the user's input or environment (bad config, bad mesh, failing
-    /// command); false for internal failures.
+    /// command, a busy output folder, a missing or unwritable file); false for failures of psi or
+    /// the machine (a worker that died, memory that ran out).
     pub fn is_user_error(&self) -> bool {
-        !matches!(self, PipelineError::Internal(_))
+        match self {
+            PipelineError::Internal(_) => false,
+            PipelineError::Io(e) => !e.is_out_of_memory(),
+            _ => true,
+        }
     }
 }

@@ -20,6 +20,8 @@ use psi_morph::{FrameSpec, Mix, SolveStats};
 use psi_ops::FaceGeometry;
 use psi_render::{Camera, CameraSettings, Projection, Style};
 
+use wait_timeout::ChildExt;
+
 use crate::PipelineError;
 
 /// A file to write, relative to the output folder.
@@ -74,6 +76,12 @@ pub(crate) trait Exporter: Send + Sync {
 
     /// The files of one frame (runs on worker threads, in any order).
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError>;
+
+    /// The per-frame files [`Exporter::frame`] writes for frame `index` with file stem `stem`
+    /// (what a run keeps when it tidies the folder of an earlier run's frames).
+    fn frame_paths(&self, _index: usize, _stem: &str) -> Vec<PathBuf> {
+        Vec::new()
+    }
 
     /// Runs after a frame's files are in place, in frame order; `written` are their absolute
     /// paths, every exporter's.
@@ -154,6 +162,7 @@ pub(crate) fn exporters(
     if let Some(words) = &output.command {
         out.push(Box::new(CommandExporter {
             words: words.clone(),
+            timeout: output.command_timeout,
         }));
     }
     Ok(out)
@@ -166,11 +175,17 @@ struct MeshExporter {
 
 impl Exporter for MeshExporter {
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
-        let kind = self.encoder.kind();
+        let [path] = <[PathBuf; 1]>::try_from(self.frame_paths(frame.index, frame.stem))
+            .map_err(|_| PipelineError::Internal("one mesh file per frame".into()))?;
         Ok(vec![Artifact::new(
-            Path::new("frames").join(format!("{}.{}", frame.stem, kind.extension())),
+            path,
             self.encoder.encode(frame.positions)?,
         )])
+    }
+
+    fn frame_paths(&self, _index: usize, stem: &str) -> Vec<PathBuf> {
+        let kind = self.encoder.kind();
+        vec![Path::new("frames").join(format!("{stem}.{}", kind.extension()))]
     }
 }
 
@@ -216,11 +231,12 @@ impl PreviewExporter {
             height,
         };
         let camera = Camera::try_new(&settings(plan.width, plan.height), ctx.bounds)?;
-        let rendered: Vec<usize> = (0..ctx.frame_count).step_by(plan.every).collect();
+        // The rendered frames are 0, every, 2 every, …: picks among them, never listed.
+        let rendered = ctx.frame_count.div_ceil(plan.every);
         let pick = |tiles: usize| -> Vec<usize> {
-            psi_render::sheet_picks(rendered.len(), tiles)
+            psi_render::sheet_picks(rendered, tiles)
                 .into_iter()
-                .map(|i| rendered[i])
+                .map(|i| i * plan.every)
                 .collect()
         };
         let scale = (f64::from(ANIMATION_SIDE) / f64::from(plan.width.max(plan.height))).min(1.0);
@@ -267,14 +283,11 @@ impl Exporter for PreviewExporter {
         }
         let image = psi_render::render(frame.positions, &self.faces, &self.camera, &self.style)?;
         let mut files = Vec::new();
-        let dir = Path::new("preview");
+        let mut paths = self.frame_paths(frame.index, frame.stem).into_iter();
         if self.plan.exr {
             let bytes =
                 psi_io::encode_exr_rgbaz(image.width, image.height, &image.rgba, &image.depth)?;
-            files.push(Artifact::new(
-                dir.join(format!("{}.exr", frame.stem)),
-                bytes,
-            ));
+            files.push(Artifact::new(paths.next().unwrap_or_default(), bytes));
         }
         let wants_sheet = self.sheet_frames.binary_search(&frame.index).is_ok();
         let wants_animation = self.animation_frames.binary_search(&frame.index).is_ok();
@@ -282,10 +295,7 @@ impl Exporter for PreviewExporter {
             let srgb = psi_render::to_srgb8(&image);
             if self.plan.png {
                 let bytes = psi_io::encode_png_rgba8(image.width, image.height, &srgb)?;
-                files.push(Artifact::new(
-                    dir.join(format!("{}.png", frame.stem)),
-                    bytes,
-                ));
+                files.push(Artifact::new(paths.next().unwrap_or_default(), bytes));
             }
             self.keep(frame.index, |k| {
                 k.t = frame.t;
@@ -306,6 +316,21 @@ impl Exporter for PreviewExporter {
             });
         }
         Ok(files)
+    }
+
+    /// `preview/NNNN.exr`, then `preview/NNNN.png`, of every `every`-th frame.
+    fn frame_paths(&self, index: usize, stem: &str) -> Vec<PathBuf> {
+        let dir = Path::new("preview");
+        let mut paths = Vec::new();
+        if index.is_multiple_of(self.plan.every) {
+            if self.plan.exr {
+                paths.push(dir.join(format!("{stem}.exr")));
+            }
+            if self.plan.png {
+                paths.push(dir.join(format!("{stem}.png")));
+            }
+        }
+        paths
     }
 
     fn finish(
@@ -455,9 +480,11 @@ fn keys(spec: &FrameSpec) -> Vec<usize> {
 }
 
 /// Runs a program for every written frame, with the frame's first file in place of `{path}`
-/// (appended when no word is `{path}`); a non-zero exit stops the run.
+/// (appended when no word is `{path}`); a non-zero exit stops the run, and so does a program
+/// that runs longer than `timeout` (it is killed).
 struct CommandExporter {
     words: Vec<String>,
+    timeout: Option<std::time::Duration>,
 }
 
 impl Exporter for CommandExporter {
@@ -483,11 +510,26 @@ impl Exporter for CommandExporter {
             program: program.clone(),
             status,
         };
-        let status = std::process::Command::new(&program)
+        let mut child = std::process::Command::new(&program)
             .args(&args)
             .stdin(std::process::Stdio::null())
-            .status()
+            .spawn()
             .map_err(|e| fail(format!("could not start: {e}")))?;
+        let waited = match self.timeout {
+            Some(limit) => child.wait_timeout(limit),
+            None => child.wait().map(Some),
+        };
+        let status = match waited.map_err(|e| fail(format!("could not be waited for: {e}")))? {
+            Some(status) => status,
+            None => {
+                let _ = child.kill();
+                let _ = child.wait();
+                let limit = self.timeout.unwrap_or_default().as_secs_f64();
+                return Err(fail(format!(
+                    "ran longer than output.command_timeout ({limit} s) and was stopped"
+                )));
+            }
+        };
         if status.success() {
             Ok(())
         } else {

@@ -20,9 +20,11 @@
 #![deny(missing_docs)]
 
 mod check;
+mod cleanup;
 mod error;
 mod export;
 mod load;
+mod lock;
 mod manifest;
 mod regions;
 mod runtime;
@@ -42,6 +44,11 @@ pub trait Reporter: Sync {
     fn frame(&self, index: usize);
     /// Every frame is written.
     fn end(&self);
+    /// True once the run should stop (Ctrl-C): the runtime stops between frames, writes no
+    /// manifest, and returns [`PipelineError::Interrupted`].
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// A [`Reporter`] that says nothing.

@@ -17,13 +17,19 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-use crossbeam_channel::bounded;
-use psi_config::{InputRole, Plan};
-use psi_mesh::DVec3;
-use psi_morph::{FrameSpec, Interpolator, Model, MorphError, MorphOptions};
+use std::time::Duration;
 
+use crossbeam_channel::{RecvTimeoutError, bounded};
+use psi_config::{InputRole, Mode, Plan};
+use psi_mesh::DVec3;
+use psi_morph::{
+    FrameSpec, Interpolator, Mix, Model, MorphError, MorphOptions, Transition, Translation,
+};
+
+use crate::cleanup::{self, MANIFEST, partial_manifest};
 use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs};
+use crate::lock::{self, Access, FolderLock};
 use crate::manifest::{FileEntry, Manifest};
 use crate::regions::{self, memberships};
 use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
@@ -88,6 +94,9 @@ pub struct Prepared {
     /// The files written so far for each frame, kept across runs of this session (watch mode
     /// regenerates a few frames and still writes the manifest of all of them).
     written: Mutex<BTreeMap<usize, Vec<FileEntry>>>,
+    /// The output folder's lock when the session holds it between runs
+    /// ([`Prepared::hold_folder`]).
+    held: Mutex<Option<FolderLock>>,
 }
 
 /// Runs the per-model stages of `plan` (load, correspondence check, transform extraction,
@@ -105,6 +114,7 @@ fn prepare_reusing(
 ) -> Result<Prepared, PipelineError> {
     let files = plan.input_files();
     let inputs = load_inputs(&files, threads)?;
+    check_anchors(plan, inputs[0].loaded.mesh.vertex_count())?;
     let notes: Vec<String> = inputs
         .iter()
         .flat_map(|i| {
@@ -156,14 +166,22 @@ fn prepare_reusing(
     let edited = files.iter().position(|f| f.role == InputRole::Edited);
     let composer = composer(plan, edited);
     // The key sequence's pairs in order (consistent branches follow it in time), then every
-    // other pair a frame reads.
+    // other pair a frame reads: those an edit adds to each of the blender's pairs.
     let mut pairs = blender.pairs();
-    let frames = plan.sequence.frames;
-    for i in 0..frames {
-        let spec = frame_spec(blender.as_ref(), composer.as_deref(), frame_time(i, frames));
-        for pair in spec.pairs() {
-            if !pairs.contains(&pair) {
-                pairs.push(pair);
+    if let Some(composer) = composer.as_deref() {
+        for (source, target) in blender.pairs() {
+            let spec = FrameSpec {
+                mix: Mix::Pair {
+                    source,
+                    target,
+                    h: Transition::Uniform(0.0),
+                },
+                edit: composer.edit(0.0),
+            };
+            for pair in spec.pairs() {
+                if !pairs.contains(&pair) {
+                    pairs.push(pair);
+                }
             }
         }
     }
@@ -194,7 +212,26 @@ fn prepare_reusing(
         exporters,
         bounds,
         written: Mutex::new(BTreeMap::new()),
+        held: Mutex::new(None),
     })
+}
+
+/// Every anchor of `[method] translation` names a vertex of the reference model.
+fn check_anchors(plan: &Plan, vertex_count: usize) -> Result<(), PipelineError> {
+    if let Some(Translation::Anchor(ids)) = &plan.method.translation {
+        if let Some(id) = ids.iter().find(|&&id| id as usize >= vertex_count) {
+            return Err(plan
+                .error_at(
+                    "method.translation.anchor",
+                    format!(
+                        "vertex id {id} is beyond the reference model's {vertex_count} vertices \
+                         (ids count from 0)"
+                    ),
+                )
+                .into());
+        }
+    }
+    Ok(())
 }
 
 /// The outcome of [`Prepared::update`]: the session to use from now on and the frames to
@@ -261,6 +298,11 @@ impl Prepared {
             Ok(p) => p,
             Err(e) => return Err(Box::new((self, e))),
         };
+        if let Ok(mut held) = self.held.lock() {
+            if held.as_ref().is_some_and(|l| l.dir == plan.output.dir) {
+                fresh.held = Mutex::new(held.take());
+            }
+        }
         let all: Vec<usize> = (0..plan.sequence.frames).collect();
         if *plan != self.plan {
             return Ok(Update {
@@ -273,6 +315,13 @@ impl Prepared {
         let changed: Vec<usize> = (0..fresh.inputs.len())
             .filter(|&i| fresh.inputs[i].hash != self.inputs[i].hash)
             .collect();
+        if changed.is_empty() {
+            if let (Ok(mut mine), Ok(mut theirs)) = (self.held.lock(), fresh.held.lock()) {
+                if mine.is_none() {
+                    *mine = theirs.take();
+                }
+            }
+        }
         let files = changed
             .iter()
             .map(|&i| fresh.inputs[i].path.clone())
@@ -326,7 +375,53 @@ impl Prepared {
         reporter: &dyn Reporter,
     ) -> Result<RunReport, PipelineError> {
         let range = selection.resolve(self.plan.sequence.frames)?;
-        self.run_frames(&range.collect::<Vec<_>>(), threads, config_text, reporter)
+        self.run_selected(Frames::Range(range), threads, config_text, reporter)
+    }
+
+    /// Takes the output folder's lock for the whole sequence and holds it until this session
+    /// (or the session [`Prepared::update`] makes of it, for the same folder) is dropped: what
+    /// `psi watch` does, so that no other run writes between its generations.
+    pub fn hold_folder(&self, config_text: &str) -> Result<(), PipelineError> {
+        let dir = &self.plan.output.dir;
+        create_folder(dir)?;
+        let mut held = self
+            .held
+            .lock()
+            .map_err(|_| PipelineError::Internal("a writer panicked".into()))?;
+        if held.as_ref().is_none_or(|l| l.dir != *dir) {
+            *held = Some(lock::acquire(dir, &self.run_id(config_text), Access::Whole)?);
+        }
+        Ok(())
+    }
+
+    /// What identifies a run in the folder lock: psi's version, the config's text and every
+    /// input's hash (parts of one run agree on all three).
+    fn run_id(&self, config_text: &str) -> String {
+        let mut hasher = blake3::Hasher::new();
+        hasher.update(env!("CARGO_PKG_VERSION").as_bytes());
+        hasher.update(&[0]);
+        hasher.update(config_text.as_bytes());
+        for input in &self.inputs {
+            hasher.update(&[0]);
+            hasher.update(input.hash.as_bytes());
+        }
+        hasher.finalize().to_hex().to_string()
+    }
+
+    /// Whether this plan writes the frame file `path` (relative to the output folder,
+    /// `frames/0007.ply`).
+    fn writes(&self, path: &Path) -> bool {
+        let total = self.plan.sequence.frames;
+        let Some(stem) = path.file_stem().and_then(|s| s.to_str()) else {
+            return false;
+        };
+        match stem.parse::<usize>() {
+            Ok(index) if index < total && frame_stem(index, total) == stem => self
+                .exporters
+                .iter()
+                .any(|e| e.frame_paths(index, stem).iter().any(|p| p == path)),
+            _ => false,
+        }
     }
 
     /// Computes and writes the given frames (sorted, distinct), then the sequence-level files
@@ -347,21 +442,40 @@ impl Prepared {
                 "frames to run must be sorted, distinct and in range".into(),
             ));
         }
+        self.run_selected(Frames::List(frames), threads, config_text, reporter)
+    }
+
+    /// [`Prepared::run_frames`] for frames given as a range or a list.
+    fn run_selected(
+        &self,
+        frames: Frames<'_>,
+        threads: usize,
+        config_text: &str,
+        reporter: &dyn Reporter,
+    ) -> Result<RunReport, PipelineError> {
+        let total = self.plan.sequence.frames;
+        if reporter.cancelled() {
+            return Err(PipelineError::Interrupted { written: 0 });
+        }
         let out = &self.plan.output.dir;
+        create_folder(out)?;
+        let range = match (frames.first(), frames.last()) {
+            (Some(a), Some(b)) => a..b + 1,
+            _ => 0..0,
+        };
+        let _lock = self.enter_folder(&range, config_text)?;
         for sub in ["frames", "preview"] {
             if sub == "frames" || self.plan.output.preview.is_some() {
-                let dir = out.join(sub);
-                std::fs::create_dir_all(&dir).map_err(|e| {
-                    psi_io::IoError::from_io(&dir, "cannot create the output folder", e)
-                })?;
+                create_folder(&out.join(sub))?;
             }
         }
-        let groups = groups(frames);
+        let groups = groups(frames.iter());
         let cancel = AtomicBool::new(false);
         let threads = threads.max(1);
         let (job_tx, job_rx) = bounded::<Vec<usize>>(threads);
         let (done_tx, done_rx) = bounded::<Result<Done, PipelineError>>(2 * threads * GROUP);
         reporter.begin(frames.len());
+        let frame_list = frames.clone();
         let result = std::thread::scope(|s| {
             s.spawn(|| {
                 for g in groups {
@@ -390,7 +504,7 @@ impl Prepared {
                 });
             }
             drop((job_rx, done_tx));
-            let result = self.write_in_order(&done_rx, frames, reporter);
+            let result = self.write_in_order(&done_rx, frame_list.iter(), reporter);
             if result.is_err() {
                 cancel.store(true, Ordering::Relaxed);
             }
@@ -403,16 +517,12 @@ impl Prepared {
             .lock()
             .map_err(|_| PipelineError::Internal("a writer panicked".into()))?;
         let complete = (0..total).all(|f| written.contains_key(&f));
-        let range = match (frames.first(), frames.last()) {
-            (Some(&a), Some(&b)) => a..b + 1,
-            _ => 0..0,
-        };
         let mut files: Vec<FileEntry> = if complete {
             written.values().flatten().cloned().collect()
         } else {
             frames
                 .iter()
-                .flat_map(|f| written[f].iter().cloned())
+                .flat_map(|f| written[&f].iter().cloned())
                 .collect()
         };
         let mut summaries = Vec::new();
@@ -424,15 +534,9 @@ impl Prepared {
             summaries.extend(exporter.summary());
         }
         let (manifest_name, covered) = if complete {
-            (PathBuf::from("manifest.json"), 0..total)
+            (PathBuf::from(MANIFEST), 0..total)
         } else {
-            (
-                PathBuf::from(format!(
-                    "manifest.frames-{}-{}.json",
-                    range.start, range.end
-                )),
-                range.clone(),
-            )
+            (PathBuf::from(partial_manifest(&range)), range.clone())
         };
         let manifest = Manifest::new(&self.plan, config_text, &self.inputs, &covered, &files);
         psi_io::write_atomic_bytes(out.join(&manifest_name), &manifest.to_json())?;
@@ -443,6 +547,34 @@ impl Prepared {
             manifest: manifest_name,
             summaries,
         })
+    }
+
+    /// Locks and tidies the output folder for a run over `range` (see `cleanup`): the lock
+    /// returned is held for the run, unless the session holds one already.
+    fn enter_folder(
+        &self,
+        range: &Range<usize>,
+        config_text: &str,
+    ) -> Result<Option<FolderLock>, PipelineError> {
+        let out = &self.plan.output.dir;
+        let writes = |p: &Path| self.writes(p);
+        let held = self
+            .held
+            .lock()
+            .map_err(|_| PipelineError::Internal("a writer panicked".into()))?;
+        if let Some(lock) = held.as_ref().filter(|l| l.dir == *out) {
+            cleanup::prepare_folder(out, range, lock.alone, &writes)?;
+            return Ok(None);
+        }
+        let access = if *range == (0..self.plan.sequence.frames) {
+            Access::Whole
+        } else {
+            Access::Part
+        };
+        let mut lock = lock::acquire(out, &self.run_id(config_text), access)?;
+        cleanup::prepare_folder(out, range, lock.alone, &writes)?;
+        lock.share()?;
+        Ok(Some(lock))
     }
 
     /// Blends, composes, solves and exports one group of frames.
@@ -456,7 +588,7 @@ impl Prepared {
         };
         let frames = match computed {
             Ok(f) => f,
-            Err(e) => return vec![Err(e.into())],
+            Err(e) => return vec![Err(self.frame_error(e, group))],
         };
         group
             .iter()
@@ -488,21 +620,55 @@ impl Prepared {
             .collect()
     }
 
-    /// Receives computed frames, and writes them in frame order.
+    /// The error of a group whose solve failed: a blend whose weights (as the config gives
+    /// them) make a position non-finite names the weights' key and line.
+    fn frame_error(&self, e: MorphError, group: &[usize]) -> PipelineError {
+        match (&e, &self.plan.sequence.mode) {
+            (MorphError::NonFiniteResult { vertex }, Mode::Blend { .. }) => {
+                let (a, b) = (group[0], group[group.len() - 1]);
+                let frames = if a == b {
+                    format!("frame {a}")
+                } else {
+                    format!("frames {a}..{}", b + 1)
+                };
+                self.plan
+                    .error_at(
+                        "sequence.weights",
+                        format!(
+                            "the blend weights of {frames} make vertex {vertex}'s position \
+                             non-finite ({e})"
+                        ),
+                    )
+                    .into()
+            }
+            _ => e.into(),
+        }
+    }
+
+    /// Receives computed frames, and writes them in frame order; stops between frames when
+    /// the reporter asks.
     fn write_in_order(
         &self,
         done: &crossbeam_channel::Receiver<Result<Done, PipelineError>>,
-        frames: &[usize],
+        frames: impl Iterator<Item = usize>,
         reporter: &dyn Reporter,
     ) -> Result<(), PipelineError> {
         let out = &self.plan.output.dir;
         let mut pending: BTreeMap<usize, Done> = BTreeMap::new();
-        let mut next = frames.iter().copied().peekable();
+        let mut next = frames.peekable();
+        let mut written = 0;
         while next.peek().is_some() {
-            let Ok(item) = done.recv() else {
-                return Err(PipelineError::Internal(
-                    "a worker stopped without a result".into(),
-                ));
+            if reporter.cancelled() {
+                return Err(PipelineError::Interrupted { written });
+            }
+            let item = match done.recv_timeout(CANCEL_POLL) {
+                Ok(item) => item,
+                Err(RecvTimeoutError::Timeout) => continue,
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(PipelineError::Internal(
+                        "a worker stopped without a result".into(),
+                    ));
+                }
             };
             let item = item?;
             pending.insert(item.index, item);
@@ -518,14 +684,67 @@ impl Prepared {
                     written.insert(frame.index, entries);
                 }
                 for exporter in &self.exporters {
-                    exporter.after_write(frame.index, &paths)?;
+                    exporter.after_write(frame.index, &paths).map_err(|e| {
+                        if reporter.cancelled() {
+                            PipelineError::Interrupted { written }
+                        } else {
+                            e
+                        }
+                    })?;
                 }
                 reporter.frame(frame.index);
+                written += 1;
                 next.next();
             }
         }
         Ok(())
     }
+}
+
+/// How often the writer looks at [`Reporter::cancelled`] while it waits for a frame.
+const CANCEL_POLL: Duration = Duration::from_millis(100);
+
+/// The frames a run writes, in increasing order.
+#[derive(Debug, Clone)]
+enum Frames<'a> {
+    /// Every frame of a range (`--frames`, `--shard`), never collected.
+    Range(Range<usize>),
+    /// Sorted, distinct frames (what watch mode regenerates).
+    List(&'a [usize]),
+}
+
+impl Frames<'_> {
+    fn iter(&self) -> Box<dyn Iterator<Item = usize> + Send + '_> {
+        match self {
+            Frames::Range(r) => Box::new(r.clone()),
+            Frames::List(l) => Box::new(l.iter().copied()),
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Frames::Range(r) => r.len(),
+            Frames::List(l) => l.len(),
+        }
+    }
+
+    fn first(&self) -> Option<usize> {
+        self.iter().next()
+    }
+
+    fn last(&self) -> Option<usize> {
+        match self {
+            Frames::Range(r) => r.clone().next_back(),
+            Frames::List(l) => l.last().copied(),
+        }
+    }
+}
+
+/// Creates `dir` and its parents.
+fn create_folder(dir: &Path) -> Result<(), PipelineError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| psi_io::IoError::from_io(dir, "cannot create the output folder", e))?;
+    Ok(())
 }
 
 /// Writes one artifact atomically.
@@ -534,17 +753,18 @@ fn write_artifact(out: &Path, artifact: &Artifact) -> Result<(), PipelineError> 
     Ok(())
 }
 
-/// The groups of frames solved together: frames with the same index divided by [`GROUP`]
-/// (a frame's result does not depend on its group).
-fn groups(frames: &[usize]) -> Vec<Vec<usize>> {
-    let mut out: Vec<Vec<usize>> = Vec::new();
-    for &f in frames {
-        match out.last_mut() {
-            Some(g) if g[0] / GROUP == f / GROUP => g.push(f),
-            _ => out.push(vec![f]),
+/// The groups of frames solved together, one after another: frames with the same index divided
+/// by [`GROUP`] (a frame's result does not depend on its group).
+fn groups(frames: impl Iterator<Item = usize>) -> impl Iterator<Item = Vec<usize>> {
+    let mut frames = frames.peekable();
+    std::iter::from_fn(move || {
+        let first = frames.next()?;
+        let mut group = vec![first];
+        while let Some(f) = frames.next_if(|f| f / GROUP == first / GROUP) {
+            group.push(f);
         }
-    }
-    out
+        Some(group)
+    })
 }
 
 #[cfg(test)]
@@ -586,11 +806,12 @@ mod tests {
         let g = GROUP;
         let frames: Vec<usize> = (2..2 * g + 3).collect();
         let range = |a: usize, b: usize| (a..b).collect::<Vec<_>>();
+        let grouped = |f: &[usize]| groups(f.iter().copied()).collect::<Vec<_>>();
         assert_eq!(
-            groups(&frames),
+            grouped(&frames),
             vec![range(2, g), range(g, 2 * g), range(2 * g, 2 * g + 3)]
         );
-        assert_eq!(groups(&[1, g + 2]), vec![vec![1], vec![g + 2]]);
+        assert_eq!(grouped(&[1, g + 2]), vec![vec![1], vec![g + 2]]);
     }
 
     #[test]
