@@ -738,7 +738,11 @@ fn preview(r: &mut Reader<'_>, mut p: Section<'_, '_>) -> Option<PreviewPlan> {
     }
     let pixels = u64::from(plan.width) * u64::from(plan.height);
     if pixels > MAX_PREVIEW_PIXELS {
-        let key = if p.get("height").is_some() { "height" } else { "width" };
+        let key = if p.get("height").is_some() {
+            "height"
+        } else {
+            "width"
+        };
         let sp = p.get(key).map_or_else(|| p.span(), |v| v.span());
         r.error(
             sp,

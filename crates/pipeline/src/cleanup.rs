@@ -234,9 +234,8 @@ mod tests {
     fn a_part_among_others_removes_only_the_manifests_it_contradicts() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path();
-        let manifest = |a: usize, b: usize| {
-            serde_json::json!({"frames": [a, b], "files": []}).to_string()
-        };
+        let manifest =
+            |a: usize, b: usize| serde_json::json!({"frames": [a, b], "files": []}).to_string();
         std::fs::write(out.join(MANIFEST), manifest(0, 20)).unwrap();
         std::fs::write(out.join("manifest.frames-0-10.json"), manifest(0, 10)).unwrap();
         std::fs::write(out.join("manifest.frames-10-20.json"), manifest(10, 20)).unwrap();

@@ -96,7 +96,10 @@ fn busy(dir: &std::path::Path, pids: &[u32], same_run: bool) -> String {
     } else {
         "two runs in one folder would mix their frames; wait for it to end or write elsewhere (--out)"
     };
-    format!("the output folder {} is in use by {holders}: {what}", dir.display())
+    format!(
+        "the output folder {} is in use by {holders}: {what}",
+        dir.display()
+    )
 }
 
 impl PipelineError {

@@ -105,9 +105,8 @@ pub(crate) fn acquire(dir: &Path, run: &str, access: Access) -> Result<FolderLoc
             Err(TryLockError::Error(e)) => return Err(io(e).into()),
         }
         let record = read_record(&path);
-        let same_part = access == Access::Part
-            && record.run == run
-            && record.access == Some(Access::Part);
+        let same_part =
+            access == Access::Part && record.run == run && record.access == Some(Access::Part);
         if same_part {
             match file.try_lock_shared() {
                 Ok(()) if still_at(&file, &path) => {
@@ -231,7 +230,10 @@ mod tests {
             }
         }
         drop(first);
-        assert!(!dir.path().join(LOCK_FILE).exists(), "the last holder removes the file");
+        assert!(
+            !dir.path().join(LOCK_FILE).exists(),
+            "the last holder removes the file"
+        );
         let again = acquire(dir.path(), "run-b", Access::Whole).unwrap();
         assert!(again.alone);
     }
@@ -256,7 +258,10 @@ mod tests {
             Err(PipelineError::Busy { same_run: true, .. })
         ));
         drop(first);
-        assert!(dir.path().join(LOCK_FILE).exists(), "the second part still holds it");
+        assert!(
+            dir.path().join(LOCK_FILE).exists(),
+            "the second part still holds it"
+        );
         drop(second);
         assert!(!dir.path().join(LOCK_FILE).exists());
     }

@@ -389,7 +389,11 @@ impl Prepared {
             .lock()
             .map_err(|_| PipelineError::Internal("a writer panicked".into()))?;
         if held.as_ref().is_none_or(|l| l.dir != *dir) {
-            *held = Some(lock::acquire(dir, &self.run_id(config_text), Access::Whole)?);
+            *held = Some(lock::acquire(
+                dir,
+                &self.run_id(config_text),
+                Access::Whole,
+            )?);
         }
         Ok(())
     }
