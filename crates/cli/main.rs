@@ -1,8 +1,9 @@
 //! The `psi` command-line tool: a thin shell over the psi crates.
 //!
 //! `main` parses the arguments, runs the command and maps the outcome to an exit code:
-//! 0 on success, 1 when the input is at fault (a bad config, a broken mesh, a failing
-//! `command`), 2 when psi itself failed. Errors are printed as `psi failed` followed by one
+//! 0 on success, 1 when the input is at fault (the command line, a bad config, a broken mesh,
+//! a failing `command`, a busy output folder), 2 when psi itself or the machine failed, 130
+//! when a signal stopped it (see `signals`). Errors are printed as `psi failed` followed by one
 //! `Cause:` line per link of the error chain.
 
 mod args;
@@ -12,6 +13,7 @@ mod morph;
 mod report;
 mod run;
 mod shard;
+mod signals;
 mod watch;
 
 use std::process::ExitCode;
@@ -22,7 +24,7 @@ use clap::Parser;
 pub struct Failure {
     /// The error chain.
     pub error: Box<dyn std::error::Error>,
-    /// 1 for a user error, 2 for an internal one.
+    /// 1 for a user error, 2 for an internal one, 130 for a signal.
     pub code: u8,
 }
 
@@ -36,7 +38,16 @@ impl<E: std::error::Error + 'static> From<E> for Failure {
 }
 
 fn main() -> ExitCode {
-    let args = args::Args::parse();
+    let args = match args::Args::try_parse() {
+        Ok(args) => args,
+        Err(e) => {
+            // Help and version go to stdout and succeed; a wrong command line is the input's
+            // fault (exit 1), like any other bad input.
+            let _ = e.print();
+            return ExitCode::from(u8::from(e.use_stderr()));
+        }
+    };
+    signals::install();
     let outcome = match args.command {
         args::Command::Run(a) => run::run(&a),
         args::Command::Check(a) => check::check(&a),

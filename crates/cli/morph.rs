@@ -1,7 +1,9 @@
 //! `psi morph A B [C…] --frames N --out DIR`: a run without a config file.
 //!
-//! The command line becomes a config (absolute paths), which is validated like any other and
-//! written to `DIR/morph.toml`, so `psi run DIR/morph.toml` repeats the morph.
+//! The command line becomes a config (absolute paths), which is validated like any other and,
+//! once the meshes are read and found to correspond, written to `DIR/morph.toml` beside the
+//! frames, so `psi run DIR/morph.toml` repeats the morph. Paths that are not UTF-8 cannot be
+//! written into a config and are refused.
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -16,8 +18,7 @@ use crate::run::execute;
 /// Writes the frames of a key sequence through the given meshes.
 pub fn morph(args: &MorphArgs) -> Result<ExitCode, Failure> {
     let console = Console::new(args.common.quiet);
-    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    let out = absolute(&args.out);
+    let out = utf8(&args.out, "--out")?;
     let mut names: Vec<String> = Vec::new();
     let mut toml = String::from(
         "# Written by psi morph; `psi run` on this file repeats the morph.\n[models]\n",
@@ -34,7 +35,7 @@ pub fn morph(args: &MorphArgs) -> Result<ExitCode, Failure> {
         toml.push_str(&format!(
             "{} = {}\n",
             quote(&name),
-            quote(&absolute(mesh).to_string_lossy())
+            quote(&utf8(mesh, "a mesh")?)
         ));
         names.push(name);
     }
@@ -56,13 +57,35 @@ pub fn morph(args: &MorphArgs) -> Result<ExitCode, Failure> {
         "\n[sequence]\nframes = {}\n\n[method]\ninterpolator = \"{method}\"\ndomain = {}\n\n[output]\ndir = {}\nmesh = [\"ply\"]\n",
         args.frames,
         quote(&domain),
-        quote(&out.to_string_lossy()),
+        quote(&out),
     ));
-    let file = out.join("morph.toml");
-    let plan = psi_config::parse(&toml, &file)?;
-    std::fs::create_dir_all(&out)?;
-    psi_io::write_atomic_bytes(&file, toml.as_bytes())?;
-    execute(&plan, &toml, &Selection::default(), &args.common, &console)
+    let plan = psi_config::parse(&toml, &Path::new(&out).join("morph.toml"))?;
+    execute(
+        &plan,
+        &toml,
+        &Selection::default(),
+        &args.common,
+        &console,
+        &|| {
+            std::fs::create_dir_all(&plan.output.dir)?;
+            psi_io::write_atomic_bytes(&plan.config_path, toml.as_bytes())?;
+            Ok(())
+        },
+    )
+}
+
+/// `path` made absolute and normalized, as UTF-8 (what a config file can hold).
+fn utf8(path: &Path, what: &str) -> Result<String, Failure> {
+    let path = psi_config::normalized(path);
+    path.to_str().map(str::to_string).ok_or_else(|| {
+        Failure::from(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "{what} {}: the path is not valid UTF-8, which morph.toml cannot hold",
+                path.display()
+            ),
+        ))
+    })
 }
 
 /// A TOML basic string.

@@ -93,4 +93,8 @@ impl Reporter for Console {
             bar.finish_and_clear();
         }
     }
+
+    fn cancelled(&self) -> bool {
+        crate::signals::interrupted()
+    }
 }

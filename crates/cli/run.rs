@@ -13,7 +13,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
     let console = Console::new(args.common.quiet);
     let psi_config::Config { text, mut plan } = psi_config::load(&args.config)?;
     if let Some(out) = &args.out {
-        plan.output.dir = std::path::absolute(out)?;
+        plan.output.dir = psi_config::normalized(out);
     }
     execute(
         &plan,
@@ -24,29 +24,36 @@ pub fn run(args: &RunArgs) -> Result<ExitCode, Failure> {
         },
         &args.common,
         &console,
+        &|| Ok(()),
     )
 }
 
-/// Runs a validated plan: shared by `psi run` and `psi morph`.
+/// Runs a validated plan: shared by `psi run` and `psi morph`. `prepared` runs once the inputs
+/// are read and checked, before any frame is written.
 pub fn execute(
     plan: &psi_config::Plan,
     config_text: &str,
     selection: &Selection,
     common: &crate::args::Common,
     console: &Console,
+    prepared: &dyn Fn() -> Result<(), Failure>,
 ) -> Result<ExitCode, Failure> {
     let threads = common.thread_count();
     let start = std::time::Instant::now();
-    let prepared = psi_pipeline::prepare(plan, threads).map_err(pipeline_failure)?;
+    let session = psi_pipeline::prepare(plan, threads).map_err(pipeline_failure)?;
+    prepared()?;
+    let prepared = session;
     for note in &prepared.notes {
         console.info(&format!("note: {note}"));
     }
     for w in &prepared.warnings {
         console.warn(w);
     }
-    let report = prepared
-        .run(selection, threads, config_text, console)
-        .map_err(pipeline_failure)?;
+    let report = {
+        let _writing = crate::signals::Writing::begin();
+        prepared.run(selection, threads, config_text, console)
+    }
+    .map_err(pipeline_failure)?;
     for summary in &report.summaries {
         console.info(summary);
     }
@@ -62,9 +69,18 @@ pub fn execute(
     Ok(ExitCode::SUCCESS)
 }
 
-/// A pipeline error with its exit code.
+/// A pipeline error with its exit code (130 once a signal asked psi to stop, whatever the
+/// error: a `command` killed by the same Ctrl-C fails its frame).
 pub fn pipeline_failure(e: psi_pipeline::PipelineError) -> Failure {
-    let code = if e.is_user_error() { 1 } else { 2 };
+    let interrupted = matches!(e, psi_pipeline::PipelineError::Interrupted { .. })
+        || crate::signals::interrupted();
+    let code = if interrupted {
+        crate::signals::EXIT_INTERRUPTED
+    } else if e.is_user_error() {
+        1
+    } else {
+        2
+    };
     Failure {
         error: Box::new(e),
         code,

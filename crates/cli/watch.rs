@@ -1,10 +1,8 @@
 //! `psi watch CONFIG`: a full run like `psi run`, then one generation per saved change (see
 //! `psi_watch`), one line each.
 //!
-//! Ctrl-C ends the process with the default action of SIGINT: no handler is installed. Every
-//! file psi writes is renamed into place whole, so an interrupted generation leaves each output
-//! either as it was or new, never half-written; at most the hidden `.NAME.XXXXXX.tmp` of the
-//! file being written stays behind.
+//! Ctrl-C (or SIGTERM) ends the loop: a generation being written stops between frames, the
+//! output folder's lock is released, and psi exits 130 (see `signals`).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -45,18 +43,17 @@ pub fn watch(args: &WatchArgs) -> Result<ExitCode, Failure> {
             }
         }
     };
-    psi_watch::watch(
-        &args.config,
-        &options,
-        &progress,
-        &mut on_event,
-        &Stop::new(),
-    )
-    .map_err(|e| match e {
-        WatchError::Pipeline(e) => pipeline_failure(e),
-        other => Failure::from(other),
-    })?;
-    Ok(ExitCode::SUCCESS)
+    let stop = Stop::new();
+    let raise = stop.clone();
+    crate::signals::on_stop(move || raise.stop());
+    let _writing = crate::signals::Writing::begin();
+    psi_watch::watch(&args.config, &options, &progress, &mut on_event, &stop).map_err(
+        |e| match e {
+            WatchError::Pipeline(e) => pipeline_failure(e),
+            other => Failure::from(other),
+        },
+    )?;
+    Ok(ExitCode::from(crate::signals::EXIT_INTERRUPTED))
 }
 
 /// The console, except that once watching, frames are counted only on a terminal (its bar is
@@ -83,6 +80,10 @@ impl Reporter for Progress<'_> {
 
     fn end(&self) {
         self.console.end();
+    }
+
+    fn cancelled(&self) -> bool {
+        self.console.cancelled()
     }
 }
 

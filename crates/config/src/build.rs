@@ -204,7 +204,7 @@ fn existing_file(
     span: Range<usize>,
     key: &str,
 ) -> PathBuf {
-    let path = base.join(raw);
+    let path = crate::normalized(&base.join(raw));
     if !path.is_file() {
         let what = if path.exists() {
             "is not a file"
@@ -647,7 +647,7 @@ fn output(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Option
         return root.get("output").is_none().then_some(plan);
     };
     if let Some((dir, _)) = o.string(r, "dir") {
-        plan.dir = base.join(dir);
+        plan.dir = crate::normalized(&base.join(dir));
     }
     if let Some(formats) = o.choices(r, "mesh", MESH_FORMATS) {
         plan.mesh = formats;

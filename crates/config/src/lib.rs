@@ -26,12 +26,14 @@
 #![deny(missing_docs)]
 
 mod build;
+mod paths;
 mod plan;
 mod reader;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+pub use paths::normalized;
 pub use plan::*;
 
 /// One problem in a configuration file.
@@ -95,7 +97,7 @@ pub struct Config {
 
 /// Reads the configuration file at `path` once and validates it.
 pub fn load(path: &Path) -> Result<Config, ConfigErrors> {
-    let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let absolute = normalized(path);
     match std::fs::read_to_string(&absolute) {
         Ok(text) => {
             let plan = parse(&text, &absolute)?;
@@ -113,7 +115,7 @@ pub fn load(path: &Path) -> Result<Config, ConfigErrors> {
 /// Validates configuration text `src` as if read from `file` (relative paths are resolved
 /// against `file`'s folder).
 pub fn parse(src: &str, file: &Path) -> Result<Plan, ConfigErrors> {
-    let file = std::path::absolute(file).unwrap_or_else(|_| file.to_path_buf());
+    let file = normalized(file);
     let base = file.parent().map_or_else(PathBuf::new, Path::to_path_buf);
     let mut r = reader::Reader::new(&file, src);
     let doc = match toml::de::DeTable::parse(src) {

@@ -91,11 +91,16 @@ pub struct Options {
     pub settle_interval: Duration,
     /// How many more looks are taken at most before loading the file anyway.
     pub settle_checks: usize,
+    /// How long a file must stay unchanged after a generation that failed on it before the
+    /// failure is reported (a program writing a file in pieces fails the generations of its
+    /// pieces; only the end counts).
+    pub failure_quiet: Duration,
 }
 
 impl Default for Options {
     /// One thread per core, native events, 100 ms batches capped at 1 s, stability looks 50 ms
-    /// apart (at most 20), polling every 500 ms when asked.
+    /// apart (at most 20), a failure reported after 1 s without change, polling every 500 ms
+    /// when asked.
     fn default() -> Self {
         Self {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -105,6 +110,7 @@ impl Default for Options {
             batch_cap: Duration::from_secs(1),
             settle_interval: Duration::from_millis(50),
             settle_checks: 20,
+            failure_quiet: Duration::from_secs(1),
         }
     }
 }
@@ -278,11 +284,16 @@ pub fn watch(
     }
     warn_ignored(&filter, on_event);
     let session = psi_pipeline::prepare(&plan, options.threads)?;
+    session.hold_folder(&text)?;
     for warning in &session.warnings {
         reporter.warn(warning);
     }
-    let all: Vec<usize> = (0..plan.sequence.frames).collect();
-    let report = session.run_frames(&all, options.threads, &text, reporter)?;
+    let report = session.run(
+        &psi_pipeline::Selection::default(),
+        options.threads,
+        &text,
+        reporter,
+    )?;
     let mut state = State::new(&session, text, &report, options.threads, reporter);
     on_event(Event::Started {
         report,
@@ -301,9 +312,17 @@ pub fn watch(
     )? {
         let files: Vec<PathBuf> = changed.iter().cloned().collect();
         wait_until_stable(&files, options.settle_interval, options.settle_checks);
+        let signatures: Vec<Signature> = files.iter().map(|f| signature(f)).collect();
         let before = state.filter.clone();
         let (next, event) = state.generation(session, &changed);
         session = next;
+        if matches!(event, Event::Failed { .. })
+            && still_written(&files, signatures, options, stop)
+        {
+            // A program is still writing the file: its next save brings the generation that
+            // counts, and this failure says nothing about it.
+            continue;
+        }
         // Watch the folders of a changed config before saying the generation is done: a save
         // that follows the report must be seen.
         if state.filter != before {
@@ -318,6 +337,27 @@ pub fn watch(
         on_event(event);
     }
     Ok(())
+}
+
+/// True when a file of `files` changes within [`Options::failure_quiet`] of `signatures` (taken
+/// before a generation that failed): a program is still writing it.
+fn still_written(
+    files: &[PathBuf],
+    signatures: Vec<Signature>,
+    options: &Options,
+    stop: &Stop,
+) -> bool {
+    let deadline = Instant::now() + options.failure_quiet;
+    loop {
+        if files.iter().map(|f| signature(f)).ne(signatures.iter().cloned()) {
+            return true;
+        }
+        let now = Instant::now();
+        if now >= deadline || stop.is_stopped() {
+            return false;
+        }
+        std::thread::sleep(options.settle_interval.min(deadline - now));
+    }
 }
 
 /// Reports the inputs that lie in the output folder (their changes are ignored).
