@@ -75,7 +75,8 @@ fn setup(frames: usize) -> (tempfile::TempDir, PathBuf) {
     (dir, config_path)
 }
 
-/// Every file under `dir/out`, relative; in the manifest, `dir` reads `<DIR>`.
+/// Every file under `dir/out`, relative, but for the lock a running watch holds (`.psi.lock`,
+/// removed when it ends); in the manifest, `dir` reads `<DIR>`.
 fn outputs(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(root: &Path, at: &Path, into: &mut BTreeMap<PathBuf, Vec<u8>>) {
         for entry in std::fs::read_dir(at).unwrap() {
@@ -93,6 +94,7 @@ fn outputs(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     let out = dir.join("out");
     let mut files = BTreeMap::new();
     walk(&out, &out, &mut files);
+    files.remove(Path::new(".psi.lock"));
     if let Some(manifest) = files.get_mut(Path::new("manifest.json")) {
         let text = String::from_utf8(manifest.clone()).unwrap();
         *manifest = text
@@ -339,6 +341,35 @@ fn a_deleted_then_recreated_input_fails_then_regenerates() {
     let (changed, _) = regenerated(watching.outcome());
     assert_eq!(changed, vec![bulged]);
     assert_same(&outputs(dir.path()), &fresh(dir.path()));
+    watching.finish();
+}
+
+#[test]
+fn a_slow_writer_gets_no_error_for_its_pieces() {
+    let (dir, config) = setup(9);
+    let watching = Watching::start(&config, false);
+    // A program writes the file in place in six pieces, 200 ms apart: longer than the stability
+    // wait, so the loop loads half files; their failures are not reported while pieces keep
+    // coming, and the end regenerates.
+    let bytes = moved(0.5);
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .truncate(true)
+        .open(dir.path().join("bent.ply"))
+        .unwrap();
+    use std::io::Write;
+    for piece in bytes.chunks(bytes.len().div_ceil(6)) {
+        file.write_all(piece).unwrap();
+        file.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    drop(file);
+    let events = watching.until_outputs(dir.path(), &fresh(dir.path()));
+    let failures: Vec<&Event> = events
+        .iter()
+        .filter(|e| matches!(e, Event::Failed { .. }))
+        .collect();
+    assert!(failures.is_empty(), "{failures:#?}");
     watching.finish();
 }
 
