@@ -5,5 +5,6 @@
 mod cli;
 mod farm;
 mod fit;
+mod output_folder;
 mod real_data;
 mod util;

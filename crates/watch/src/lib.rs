@@ -316,8 +316,7 @@ pub fn watch(
         let before = state.filter.clone();
         let (next, event) = state.generation(session, &changed);
         session = next;
-        if matches!(event, Event::Failed { .. })
-            && still_written(&files, signatures, options, stop)
+        if matches!(event, Event::Failed { .. }) && still_written(&files, signatures, options, stop)
         {
             // A program is still writing the file: its next save brings the generation that
             // counts, and this failure says nothing about it.
@@ -349,7 +348,11 @@ fn still_written(
 ) -> bool {
     let deadline = Instant::now() + options.failure_quiet;
     loop {
-        if files.iter().map(|f| signature(f)).ne(signatures.iter().cloned()) {
+        if files
+            .iter()
+            .map(|f| signature(f))
+            .ne(signatures.iter().cloned())
+        {
             return true;
         }
         let now = Instant::now();
