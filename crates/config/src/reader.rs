@@ -462,23 +462,6 @@ pub(crate) fn float(r: &mut Reader<'_>, v: &Value<'_>, path: &str) -> Option<f64
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn suggestions_are_close_names_only() {
-        let known = ["frames", "keys", "times", "easing"];
-        assert_eq!(closest("frmes", &known), Some("frames"));
-        assert_eq!(closest("kyes", &known), Some("keys"));
-        assert_eq!(closest("colour", &known), None);
-        assert_eq!(
-            unknown_key("frmes", &known),
-            "unknown key (did you mean `frames`?)"
-        );
-    }
-}
-
 /// The line of every key of the document (and of every element of an array, as `key[i]`).
 pub(crate) fn key_lines(doc: &Spanned<DeTable<'_>>, src: &str) -> crate::KeyLines {
     let newlines: Vec<usize> = src
@@ -513,4 +496,21 @@ pub(crate) fn key_lines(doc: &Spanned<DeTable<'_>>, src: &str) -> crate::KeyLine
         }
     }
     crate::KeyLines(lines)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn suggestions_are_close_names_only() {
+        let known = ["frames", "keys", "times", "easing"];
+        assert_eq!(closest("frmes", &known), Some("frames"));
+        assert_eq!(closest("kyes", &known), Some("keys"));
+        assert_eq!(closest("colour", &known), None);
+        assert_eq!(
+            unknown_key("frmes", &known),
+            "unknown key (did you mean `frames`?)"
+        );
+    }
 }

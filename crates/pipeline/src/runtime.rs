@@ -218,18 +218,18 @@ fn prepare_reusing(
 
 /// Every anchor of `[method] translation` names a vertex of the reference model.
 fn check_anchors(plan: &Plan, vertex_count: usize) -> Result<(), PipelineError> {
-    if let Some(Translation::Anchor(ids)) = &plan.method.translation {
-        if let Some(id) = ids.iter().find(|&&id| id as usize >= vertex_count) {
-            return Err(plan
-                .error_at(
-                    "method.translation.anchor",
-                    format!(
-                        "vertex id {id} is beyond the reference model's {vertex_count} vertices \
-                         (ids count from 0)"
-                    ),
-                )
-                .into());
-        }
+    if let Some(Translation::Anchor(ids)) = &plan.method.translation
+        && let Some(id) = ids.iter().find(|&&id| id as usize >= vertex_count)
+    {
+        return Err(plan
+            .error_at(
+                "method.translation.anchor",
+                format!(
+                    "vertex id {id} is beyond the reference model's {vertex_count} vertices \
+                     (ids count from 0)"
+                ),
+            )
+            .into());
     }
     Ok(())
 }
@@ -298,10 +298,11 @@ impl Prepared {
             Ok(p) => p,
             Err(e) => return Err(Box::new((self, e))),
         };
-        if let Ok(mut held) = self.held.lock() {
-            if held.as_ref().is_some_and(|l| l.dir == plan.output.dir) {
-                fresh.held = Mutex::new(held.take());
-            }
+        // The folder's lock goes with the session that writes there from now on.
+        if let Ok(mut held) = self.held.lock()
+            && held.as_ref().is_some_and(|l| l.dir == plan.output.dir)
+        {
+            fresh.held = Mutex::new(held.take());
         }
         let all: Vec<usize> = (0..plan.sequence.frames).collect();
         if *plan != self.plan {
@@ -315,12 +316,11 @@ impl Prepared {
         let changed: Vec<usize> = (0..fresh.inputs.len())
             .filter(|&i| fresh.inputs[i].hash != self.inputs[i].hash)
             .collect();
-        if changed.is_empty() {
-            if let (Ok(mut mine), Ok(mut theirs)) = (self.held.lock(), fresh.held.lock()) {
-                if mine.is_none() {
-                    *mine = theirs.take();
-                }
-            }
+        if changed.is_empty()
+            && let (Ok(mut mine), Ok(mut theirs)) = (self.held.lock(), fresh.held.lock())
+            && mine.is_none()
+        {
+            *mine = theirs.take();
         }
         let files = changed
             .iter()

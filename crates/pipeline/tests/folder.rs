@@ -101,10 +101,10 @@ impl Reporter for During<'_> {
     fn warn(&self, _: &str) {}
     fn begin(&self, _: usize) {}
     fn frame(&self, index: usize) {
-        if index % 6 == 1 {
-            if let Some(f) = self.during.lock().unwrap().take() {
-                f();
-            }
+        if index % 6 == 1
+            && let Some(f) = self.during.lock().unwrap().take()
+        {
+            f();
         }
     }
     fn end(&self) {}
