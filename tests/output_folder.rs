@@ -78,7 +78,7 @@ fn a_plan_whose_outputs_cannot_be_written_is_refused_at_check() {
         assert_eq!(out.status.code(), Some(1), "psi {command}");
         let message = stderr(&out, dir.path());
         assert!(
-            message.contains("<tmp>/bar.toml:10: sequence.frames: 1000000000000 frames is more than psi writes in one sequence (at most 1000000)"),
+            message.contains("<tmp>/bar.toml:10: sequence.frames: 1000000000000 frames is more than psi writes in one sequence (at most 100000)"),
             "{message}"
         );
     }

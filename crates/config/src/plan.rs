@@ -220,9 +220,9 @@ pub(crate) const CG_TOLERANCE: f64 = 1e-6;
 /// The conjugate gradient's iteration cap when the config gives none.
 pub(crate) const CG_MAX_ITERATIONS: usize = 20_000;
 
-/// Most frames in one sequence. Frame files are named with at least four digits, and psi keeps a
-/// few hundred bytes per frame for the manifest and the metrics until the run ends.
-pub const MAX_FRAMES: usize = 1_000_000;
+/// Most frames in one sequence (over an hour at 24 fps). A run keeps about 0.85 KB per frame
+/// for the manifest and the metrics until it ends: at most about 90 MB.
+pub const MAX_FRAMES: usize = 100_000;
 
 /// Most pixels of one preview image (`width × height`): a render keeps 20 bytes per pixel on
 /// each worker, and the contact sheet 16 tiles of 4 bytes per pixel.

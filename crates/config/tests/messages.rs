@@ -355,7 +355,7 @@ fn plans_whose_outputs_cannot_be_written_are_refused_with_their_line() {
     assert_eq!(
         errors,
         "1 problem in the configuration:\n  <dir>/run.toml:6: sequence.frames: 1000000000000 \
-         frames is more than psi writes in one sequence (at most 1000000); split the sequence \
+         frames is more than psi writes in one sequence (at most 100000); split the sequence \
          into several configs"
     );
     assert_eq!(

@@ -9,10 +9,24 @@ use std::sync::{Mutex, PoisonError};
 /// is 4.8 MB). Freshly allocated, every such buffer is freshly mapped memory, and its first
 /// touch costs a page fault per 4 KiB page. A pool hands back the buffers of earlier calls instead; with several threads
 /// it holds at most one buffer of a kind per thread that was working at the same time, and it
-/// frees them when it is dropped with its owner.
+/// frees them when it is dropped with its owner. Buffers given that were not taken (results a
+/// caller hands back) are kept only up to the most that were ever out at once, or
+/// [`KEPT_ANYWAY`], so the pool never grows with the number of calls.
 #[derive(Default)]
 pub struct ScratchPool {
-    free: Mutex<Vec<Box<dyn Any + Send>>>,
+    free: Mutex<Free>,
+}
+
+/// Buffers a pool keeps whatever was taken.
+const KEPT_ANYWAY: usize = 16;
+
+#[derive(Default)]
+struct Free {
+    buffers: Vec<Box<dyn Any + Send>>,
+    /// Buffers taken and not given back.
+    out: usize,
+    /// The most that were out at once.
+    peak: usize,
 }
 
 impl ScratchPool {
@@ -20,9 +34,11 @@ impl ScratchPool {
     /// one.
     pub fn take<T: Send + 'static>(&self) -> Vec<T> {
         let mut free = self.free.lock().unwrap_or_else(PoisonError::into_inner);
-        let found = free.iter().position(|b| b.is::<Vec<T>>());
+        free.out += 1;
+        free.peak = free.peak.max(free.out);
+        let found = free.buffers.iter().position(|b| b.is::<Vec<T>>());
         let mut vector = found
-            .and_then(|i| free.swap_remove(i).downcast::<Vec<T>>().ok())
+            .and_then(|i| free.buffers.swap_remove(i).downcast::<Vec<T>>().ok())
             .map_or_else(Vec::new, |b| *b);
         vector.clear();
         vector
@@ -30,10 +46,11 @@ impl ScratchPool {
 
     /// Keeps `vector` for a later [`ScratchPool::take`].
     pub fn give<T: Send + 'static>(&self, vector: Vec<T>) {
-        self.free
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push(Box::new(vector));
+        let mut free = self.free.lock().unwrap_or_else(PoisonError::into_inner);
+        free.out = free.out.saturating_sub(1);
+        if free.buffers.len() < free.peak.max(KEPT_ANYWAY) {
+            free.buffers.push(Box::new(vector));
+        }
     }
 }
 
@@ -43,6 +60,7 @@ impl std::fmt::Debug for ScratchPool {
             .free
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
+            .buffers
             .len();
         f.debug_struct("ScratchPool")
             .field("buffers", &count)
@@ -69,5 +87,14 @@ mod tests {
         assert!(c.is_empty() && c.capacity() >= 10);
         let d: Vec<f64> = pool.take();
         assert_eq!(d.capacity(), 0);
+    }
+
+    #[test]
+    fn buffers_given_without_taking_do_not_pile_up() {
+        let pool = ScratchPool::default();
+        for _ in 0..1000 {
+            pool.give(vec![0.0f64; 4]);
+        }
+        assert_eq!(format!("{pool:?}"), "ScratchPool { buffers: 16 }");
     }
 }
