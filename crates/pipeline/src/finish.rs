@@ -21,6 +21,7 @@ use serde::Deserialize;
 use crate::PipelineError;
 use crate::export::partial_metrics_name;
 use crate::load::{Input, load_inputs, union_bounds};
+use crate::lock::{self, Access};
 use crate::manifest::{FileEntry, MANIFEST, Manifest, partial_manifest_name, run_name};
 use crate::sequence::{self, SequenceInputs, hash_path};
 
@@ -100,6 +101,8 @@ pub fn finish(
             )],
         });
     }
+    // Alone in the folder while it checks and writes: no part (or other run) writes meanwhile.
+    let _lock = lock::acquire(out, "psi finish", Access::Whole)?;
     let inputs = load_inputs(&plan.input_files(), threads)?;
     let config_hash = blake3::hash(config_text.as_bytes()).to_hex().to_string();
     let numbers: Vec<Range<usize>> = found.iter().map(|f| f.numbers.clone()).collect();

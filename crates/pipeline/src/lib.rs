@@ -44,10 +44,12 @@
 #![deny(missing_docs)]
 
 mod check;
+mod cleanup;
 mod error;
 mod export;
 mod finish;
 mod load;
+mod lock;
 mod manifest;
 mod regions;
 mod runtime;
@@ -70,6 +72,11 @@ pub trait Reporter: Sync {
     fn frame(&self, number: usize);
     /// Every frame is written.
     fn end(&self);
+    /// True once the run should stop (Ctrl-C): the runtime stops between frames, writes no
+    /// manifest, and returns [`PipelineError::Interrupted`].
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// A [`Reporter`] that says nothing.
