@@ -127,7 +127,11 @@ fn main() {
         let start = Instant::now();
         let mut found = 0usize;
         for (p, n) in result.positions.iter().zip(&normals) {
-            found += usize::from(surface.closest_compatible(*p, *n, 0.1 * diag).is_some());
+            found += usize::from(
+                surface
+                    .closest_compatible(*p, *n, 0.1 * diag, None)
+                    .is_some(),
+            );
         }
         let ours = start.elapsed().as_secs_f64() * 1e6 / source.vertex_count() as f64;
         let parry = ParryMesh::new(

@@ -1,23 +1,29 @@
-//! The correspondence energy of Sumner & Popović (2004), §5, and its sparse least-squares solve.
+//! The correspondence energy of Sumner & Popović (2004), §5, with the vertices as the only
+//! unknowns, and its sparse least-squares solve.
 //!
-//! Unknowns, per coordinate: the deformed position of every source vertex on an active face,
-//! and one *fourth vertex* per active face, `v4 = v1 + (e1 × e2) / √|e1 × e2|`, which makes the
-//! face's affine map a full 3 × 3 matrix, linear in the unknowns: `T = [ṽ2 − ṽ1, ṽ3 − ṽ1,
-//! ṽ4 − ṽ1] · V⁻¹` with `V` the same frame of the undeformed face. Row `a` of `T` (coordinate
-//! `a`) is `Σ_k x_k g_k` over the face's four unknowns, with constant vectors `g_k` from `V⁻¹`,
-//! so the three coordinates share one matrix and differ only in their right-hand sides.
+//! Each active face `T` gets the deformation gradient
+//! `J_T(X) = Σ_c x_c ⊗ ∇φ_c + d_T ⊗ n_T`: the hat-function gradients `∇φ_c` and unit normal
+//! `n_T` of the aligned source face (psi-ops' [`FaceGeometry`]) carry the face's edges, and the
+//! *normal column* `d_T` says where the source normal goes. Sumner & Popović make that column
+//! an unknown (a fourth vertex per face, so three unknowns per source vertex). Here it is
+//! taken from the previous round's positions: the deformed face's unit normal scaled by
+//! `√(A'_T / A_T)` (where Sumner's fourth vertex lies when the face's map is a rotation and a
+//! stretch; the aligned source's own normal in the first round). So `J_T` is exactly `R` for a
+//! rigid motion `R`, row `a` of `J_T` (coordinate `a`) is `Σ_c x_c[a] ∇φ_c` plus a constant,
+//! and the three coordinates share one matrix whose unknowns are the vertices alone.
 //!
 //! Energy terms, each a sum of squares:
-//! - smoothness, `w_S Σ ‖T_f − T_h‖²_F` over pairs of faces that share an edge;
-//! - identity, `w_I Σ ‖T_f − I‖²_F`;
+//! - smoothness, `w_S Σ ‖J_T − J_U‖²_F` over pairs of faces that share an edge (it couples the
+//!   four vertices of the pair: the matrix has a 2-ring stencil);
+//! - identity, `w_I Σ ‖J_T − I‖²_F`;
 //! - per-vertex position terms (landmarks, closest points, a tiny pull to the previous
 //!   positions), `Σ w_v ‖ṽ_v − c_v‖²`: diagonal entries only.
 //!
-//! The normal equations `K x = b` (3 right-hand sides) have the same non-zero pattern in every
-//! round: the smoothness and identity part of `K` is assembled once, the rounds only add
-//! diagonal weights. So the fill-reducing ordering and the symbolic factorization (faer's, AMD)
-//! are computed once, and each round is a numeric Cholesky factorization and one solve with
-//! three columns.
+//! The normal columns enter only the right-hand side. So the smoothness and identity part of
+//! the normal equations' matrix `K` is assembled once, and the rounds only add diagonal
+//! weights: the fill-reducing ordering and the symbolic factorization (faer's, AMD) are
+//! computed once, and each round is a numeric Cholesky factorization (none when the diagonal
+//! weights repeat) and one solve with three columns.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::{LltError, LltRegularization};
@@ -27,8 +33,8 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Mat, Par, Side};
-use glam::DMat3;
 use psi_mesh::{DVec3, EdgeTopology};
+use psi_ops::FaceGeometry;
 
 /// Marks a vertex that is not an unknown (on no active face).
 const NONE: u32 = u32::MAX;
@@ -47,24 +53,43 @@ pub enum SystemError {
     NonFinite,
 }
 
+/// One active face of the source: its unknowns and its aligned geometry.
+struct Face {
+    /// The unknowns of its corners.
+    vars: [u32; 3],
+    /// The hat-function gradients of its corners on the aligned source.
+    gradients: [DVec3; 3],
+    /// Its unit normal on the aligned source.
+    normal: DVec3,
+    /// Twice its area on the aligned source.
+    double_area: f64,
+}
+
+/// The energy's terms over the active faces.
+struct Energy {
+    /// Per active face.
+    faces: Vec<Face>,
+    /// Pairs of active faces that share an edge (indices into `faces`).
+    pairs: Vec<[u32; 2]>,
+    /// `(w_S, w_I)`.
+    weights: (f64, f64),
+    /// Number of unknowns per coordinate.
+    unknowns: usize,
+}
+
 /// The assembled system of one source mesh.
 pub(crate) struct Deformation {
     /// Per source vertex: its unknown, or [`NONE`].
     vertex_var: Vec<u32>,
     /// Per active face: the source face index.
-    faces: Vec<u32>,
-    /// Per active face: its unknowns (three corners, then its fourth vertex).
-    face_vars: Vec<[u32; 4]>,
-    /// Number of unknowns per coordinate.
-    unknowns: usize,
+    face_ids: Vec<u32>,
+    energy: Energy,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     /// The smoothness and identity part of `K`, lower triangle.
     base: Vec<f64>,
     /// Index of each unknown's diagonal entry in the values.
     diagonal: Vec<usize>,
-    /// The identity term's right-hand side, per unknown (one component per coordinate).
-    identity_rhs: Vec<DVec3>,
     symbolic: SymbolicCholesky<usize>,
     factor: Vec<f64>,
     /// The diagonal weights `factor` was computed with, if any.
@@ -74,20 +99,22 @@ pub(crate) struct Deformation {
 }
 
 impl Deformation {
-    /// Assembles the system for the source with vertex positions `positions` (already aligned
-    /// to the target) and faces `faces`, of which `active[f]` take part (the others are
-    /// degenerate). `weights` are `(w_S, w_I)`.
+    /// Assembles the system for the source with faces `faces` and the per-face geometry
+    /// `geometry` of its aligned positions; the faces that geometry marks inactive (degenerate)
+    /// take no part. `weights` are `(w_S, w_I)`.
     pub fn new(
-        positions: &[DVec3],
+        vertex_count: usize,
         faces: &[[u32; 3]],
-        active: &[bool],
-        (smoothness, identity): (f64, f64),
+        geometry: &FaceGeometry,
+        weights: (f64, f64),
         par: Par,
     ) -> Result<Self, SystemError> {
-        let mut vertex_var = vec![NONE; positions.len()];
-        for (tri, _) in faces.iter().zip(active).filter(|(_, a)| **a) {
-            for &v in tri {
-                vertex_var[v as usize] = 0;
+        let mut vertex_var = vec![NONE; vertex_count];
+        for (f, tri) in faces.iter().enumerate() {
+            if geometry.is_active(f) {
+                for &v in tri {
+                    vertex_var[v as usize] = 0;
+                }
             }
         }
         let mut unknowns = 0u32;
@@ -98,21 +125,20 @@ impl Deformation {
             }
         }
         let mut active_index = vec![NONE; faces.len()];
-        let mut face_list = Vec::new();
-        let mut face_vars = Vec::new();
-        let mut coefficients = Vec::new();
+        let mut face_ids = Vec::new();
+        let mut active = Vec::new();
         for (f, tri) in faces.iter().enumerate() {
-            if !active[f] {
+            if !geometry.is_active(f) {
                 continue;
             }
-            active_index[f] = face_list.len() as u32;
-            face_list.push(f as u32);
-            let [a, b, c] = tri.map(|v| vertex_var[v as usize]);
-            face_vars.push([a, b, c, unknowns]);
-            unknowns += 1;
-            let inverse = frame(tri.map(|v| positions[v as usize])).inverse();
-            let rows = [inverse.row(0), inverse.row(1), inverse.row(2)];
-            coefficients.push([-(rows[0] + rows[1] + rows[2]), rows[0], rows[1], rows[2]]);
+            active_index[f] = face_ids.len() as u32;
+            face_ids.push(f as u32);
+            active.push(Face {
+                vars: tri.map(|v| vertex_var[v as usize]),
+                gradients: geometry.gradients()[f],
+                normal: geometry.normals()[f],
+                double_area: 2.0 * geometry.areas()[f],
+            });
         }
         let mut pairs = Vec::new();
         for edge in EdgeTopology::new(faces).edges() {
@@ -128,18 +154,18 @@ impl Deformation {
                 }
             }
         }
-        let unknowns = unknowns as usize;
-        let terms = Terms {
-            face_vars: &face_vars,
-            coefficients: &coefficients,
-            pairs: &pairs,
-            weights: (smoothness, identity),
+        let energy = Energy {
+            faces: active,
+            pairs,
+            weights,
+            unknowns: unknowns as usize,
         };
-        let (col_ptr, row_idx) = terms.pattern(unknowns);
+        let unknowns = energy.unknowns;
+        let (col_ptr, row_idx) = energy.pattern();
         let mut base = vec![0.0; row_idx.len()];
-        terms.for_each(|vars, coeffs, weight| {
-            for (i, &vi) in vars.iter().enumerate() {
-                for (j, &vj) in vars.iter().enumerate() {
+        energy.for_each_term(|term| {
+            for (i, &vi) in term.vars.iter().enumerate() {
+                for (j, &vj) in term.vars.iter().enumerate() {
                     if vi < vj {
                         continue;
                     }
@@ -148,7 +174,7 @@ impl Deformation {
                     let at = column
                         .binary_search(&row)
                         .expect("the pattern holds every coupled pair");
-                    base[col_ptr[col] + at] += weight * coeffs[i].dot(coeffs[j]);
+                    base[col_ptr[col] + at] += term.weight * term.coeffs[i].dot(term.coeffs[j]);
                 }
             }
         });
@@ -161,12 +187,6 @@ impl Deformation {
                         .expect("every unknown is on a term")
             })
             .collect();
-        let mut identity_rhs = vec![DVec3::ZERO; unknowns];
-        for (vars, g) in face_vars.iter().zip(&coefficients) {
-            for k in 0..4 {
-                identity_rhs[vars[k] as usize] += identity * g[k];
-            }
-        }
         let structure =
             SymbolicSparseColMatRef::new_checked(unknowns, unknowns, &col_ptr, None, &row_idx);
         let symbolic = factorize_symbolic_cholesky(
@@ -183,15 +203,13 @@ impl Deformation {
         factor.resize(symbolic.len_val(), 0.0);
         Ok(Self {
             vertex_var,
-            faces: face_list,
-            face_vars,
-            unknowns,
+            face_ids,
+            energy,
             values: vec![0.0; base.len()],
             col_ptr,
             row_idx,
             base,
             diagonal,
-            identity_rhs,
             symbolic,
             factor,
             factored: None,
@@ -201,7 +219,7 @@ impl Deformation {
 
     /// Number of unknowns per coordinate.
     pub fn unknowns(&self) -> usize {
-        self.unknowns
+        self.energy.unknowns
     }
 
     /// Non-zeros of the Cholesky factor.
@@ -217,32 +235,28 @@ impl Deformation {
 
     /// The source faces that take part, in order.
     pub fn active_faces(&self) -> &[u32] {
-        &self.faces
+        &self.face_ids
     }
 
-    /// The starting values of the unknowns: the vertices where they are, each fourth vertex
-    /// off its face as in the module documentation.
-    pub fn initial(&self, positions: &[DVec3], faces: &[[u32; 3]]) -> Vec<DVec3> {
-        let mut x = vec![DVec3::ZERO; self.unknowns];
-        for (v, &var) in self.vertex_var.iter().enumerate() {
-            if var != NONE {
-                x[var as usize] = positions[v];
-            }
-        }
-        for (i, &f) in self.faces.iter().enumerate() {
-            let corners = faces[f as usize].map(|v| positions[v as usize]);
-            x[self.face_vars[i][3] as usize] = corners[0] + frame(corners).z_axis;
-        }
-        x
+    /// Per active face, the normal column `d_T` of its deformation gradient for the unknowns'
+    /// positions `x`: the deformed unit normal scaled by `√(A'_T / A_T)`, zero for a face that
+    /// collapsed.
+    pub fn normal_columns(&self, x: &[DVec3]) -> Vec<DVec3> {
+        self.energy.normal_columns(x)
     }
 
-    /// Solves one round: `K` plus `weights[u]` on each unknown's diagonal, with right-hand side
-    /// the identity term plus `targets[u]` (already multiplied by the weight). Returns the
+    /// Solves one round: `K` plus `weights[u]` on each unknown's diagonal, with the normal
+    /// columns `columns` (one per active face, see [`Self::normal_columns`]) and the position
+    /// terms' right-hand side `targets[u]` (already multiplied by the weight). Returns the
     /// positions of all unknowns. The numeric factorization is redone only when `weights`
-    /// differ from the previous round's (a round that repeats the weight and matches the same
-    /// vertices costs one solve).
-    pub fn solve(&mut self, weights: &[f64], targets: &[DVec3]) -> Result<Vec<DVec3>, SystemError> {
-        let n = self.unknowns;
+    /// differ from the previous round's.
+    pub fn solve(
+        &mut self,
+        columns: &[DVec3],
+        weights: &[f64],
+        targets: &[DVec3],
+    ) -> Result<Vec<DVec3>, SystemError> {
+        let n = self.energy.unknowns;
         let scratch = StackReq::any_of(&[
             self.symbolic
                 .factorize_numeric_llt_scratch::<f64>(self.par, Default::default()),
@@ -275,9 +289,8 @@ impl Deformation {
                 })?;
             self.factored = Some(weights.to_vec());
         }
-        let mut rhs = Mat::<f64>::from_fn(n, 3, |u, a| {
-            (self.identity_rhs[u] + targets[u]).to_array()[a]
-        });
+        let rhs = self.energy.rhs(columns);
+        let mut rhs = Mat::<f64>::from_fn(n, 3, |u, a| (rhs[u] + targets[u]).to_array()[a]);
         let llt = LltRef::new(&self.symbolic, &self.factor);
         llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), self.par, stack);
         let x: Vec<DVec3> = (0..n)
@@ -290,71 +303,130 @@ impl Deformation {
         }
     }
 
-    /// Per active face, whether the solved affine map `T` reverses orientation (`det T ≤ 0`):
-    /// the face turned over against the way its neighbourhood carries the source.
+    /// Per active face, whether it turned over: its deformed normal points away from where the
+    /// maps of its edge neighbours (with their normal columns from the same positions) carry
+    /// its source normal, `(e1' × e2') · Σ_U J_U n_T ≤ 0`. A face without neighbours never
+    /// counts.
     pub fn flipped(&self, x: &[DVec3]) -> Vec<bool> {
-        self.face_vars
-            .iter()
-            .map(|vars| {
-                let [a, b, c, q] = vars.map(|v| x[v as usize]);
-                (q - a).dot((b - a).cross(c - a)) <= 0.0
-            })
-            .collect()
+        self.energy.flipped(x)
     }
 }
 
-/// `V = [e1, e2, (e1 × e2) / √|e1 × e2|]` of a face.
-fn frame([a, b, c]: [DVec3; 3]) -> DMat3 {
-    let (e1, e2) = (b - a, c - a);
-    let cross = e1.cross(e2);
-    DMat3::from_cols(e1, e2, cross / cross.length().sqrt())
-}
+impl Energy {
+    /// See [`Deformation::normal_columns`].
+    fn normal_columns(&self, x: &[DVec3]) -> Vec<DVec3> {
+        self.faces
+            .iter()
+            .map(|face| {
+                let [a, b, c] = face.vars.map(|v| x[v as usize]);
+                let cross = (b - a).cross(c - a);
+                let scale = (cross.length() * face.double_area).sqrt();
+                if scale > 0.0 {
+                    cross / scale
+                } else {
+                    DVec3::ZERO
+                }
+            })
+            .collect()
+    }
 
-/// The energy's terms: one identity term per active face and one smoothness term per pair.
-struct Terms<'a> {
-    face_vars: &'a [[u32; 4]],
-    coefficients: &'a [[DVec3; 4]],
-    pairs: &'a [[u32; 2]],
-    weights: (f64, f64),
-}
+    /// The smoothness and identity terms' right-hand side for the normal columns `columns`:
+    /// a term `w Σ_a ‖Σ_k x_k[a] c_k + C_a‖²` contributes `−w C c_k` to unknown `k`.
+    fn rhs(&self, columns: &[DVec3]) -> Vec<DVec3> {
+        let mut rhs = vec![DVec3::ZERO; self.unknowns];
+        self.for_each_term(|term| {
+            for (&v, &c) in term.vars.iter().zip(term.coeffs) {
+                let mut constant = DVec3::ZERO;
+                for &(face, sign) in term.faces {
+                    constant +=
+                        sign * c.dot(self.faces[face as usize].normal) * columns[face as usize];
+                }
+                if term.identity {
+                    constant -= c;
+                }
+                rhs[v as usize] -= term.weight * constant;
+            }
+        });
+        rhs
+    }
 
-impl Terms<'_> {
-    /// Calls `visit(unknowns, coefficient vectors, weight)` for every term; a smoothness term's
-    /// unknowns are those of both faces, shared ones merged (coefficients `g_f − g_h`).
-    fn for_each(&self, mut visit: impl FnMut(&[u32], &[DVec3], f64)) {
-        let (smoothness, identity) = self.weights;
-        for (vars, g) in self.face_vars.iter().zip(self.coefficients) {
-            visit(vars, g, identity);
+    /// See [`Deformation::flipped`].
+    fn flipped(&self, x: &[DVec3]) -> Vec<bool> {
+        let columns = self.normal_columns(x);
+        // J_U n for face U and a unit vector n.
+        let carry = |from: usize, normal: DVec3| -> DVec3 {
+            let face = &self.faces[from];
+            let mut image = columns[from] * face.normal.dot(normal);
+            for (&v, g) in face.vars.iter().zip(&face.gradients) {
+                image += x[v as usize] * g.dot(normal);
+            }
+            image
+        };
+        let mut carried = vec![DVec3::ZERO; self.faces.len()];
+        for &[t, u] in &self.pairs {
+            let (t, u) = (t as usize, u as usize);
+            carried[t] += carry(u, self.faces[t].normal);
+            carried[u] += carry(t, self.faces[u].normal);
         }
-        let mut vars = Vec::with_capacity(8);
-        let mut coeffs = Vec::with_capacity(8);
-        for &[f, h] in self.pairs {
+        self.faces
+            .iter()
+            .zip(&carried)
+            .map(|(face, &carried)| {
+                let [a, b, c] = face.vars.map(|v| x[v as usize]);
+                carried != DVec3::ZERO && (b - a).cross(c - a).dot(carried) <= 0.0
+            })
+            .collect()
+    }
+
+    /// Calls `visit` for every term: one identity term per active face and one smoothness term
+    /// per pair; a smoothness term's unknowns are those of both faces, shared ones merged
+    /// (coefficients `∇φ^T_c − ∇φ^U_c`).
+    fn for_each_term(&self, mut visit: impl FnMut(&Term<'_>)) {
+        let (smoothness, identity) = self.weights;
+        for (i, face) in self.faces.iter().enumerate() {
+            visit(&Term {
+                vars: &face.vars,
+                coeffs: &face.gradients,
+                faces: &[(i as u32, 1.0)],
+                identity: true,
+                weight: identity,
+            });
+        }
+        let mut vars = Vec::with_capacity(6);
+        let mut coeffs = Vec::with_capacity(6);
+        for &[t, u] in &self.pairs {
             vars.clear();
             coeffs.clear();
-            let (f, h) = (f as usize, h as usize);
-            vars.extend_from_slice(&self.face_vars[f]);
-            coeffs.extend_from_slice(&self.coefficients[f]);
-            for (k, &v) in self.face_vars[h].iter().enumerate() {
-                let g = -self.coefficients[h][k];
-                match vars.iter().position(|&u| u == v) {
-                    Some(i) => coeffs[i] += g,
+            let (first, second) = (&self.faces[t as usize], &self.faces[u as usize]);
+            vars.extend_from_slice(&first.vars);
+            coeffs.extend_from_slice(&first.gradients);
+            for (&v, &g) in second.vars.iter().zip(&second.gradients) {
+                match vars.iter().position(|&w| w == v) {
+                    Some(i) => coeffs[i] -= g,
                     None => {
                         vars.push(v);
-                        coeffs.push(g);
+                        coeffs.push(-g);
                     }
                 }
             }
-            visit(&vars, &coeffs, smoothness);
+            visit(&Term {
+                vars: &vars,
+                coeffs: &coeffs,
+                faces: &[(t, 1.0), (u, -1.0)],
+                identity: false,
+                weight: smoothness,
+            });
         }
     }
 
     /// The lower-triangular pattern of `K` (compressed columns, rows sorted): an entry for
     /// every pair of unknowns that share a term.
-    fn pattern(&self, unknowns: usize) -> (Vec<usize>, Vec<usize>) {
+    fn pattern(&self) -> (Vec<usize>, Vec<usize>) {
+        let unknowns = self.unknowns;
         // Unknown → terms, then each column is the union of its terms' unknowns below it.
         let mut count = vec![0usize; unknowns + 1];
-        self.for_each(|vars, _, _| {
-            for &v in vars {
+        self.for_each_term(|term| {
+            for &v in term.vars {
                 count[v as usize + 1] += 1;
             }
         });
@@ -363,19 +435,16 @@ impl Terms<'_> {
         }
         let mut fill = count.clone();
         let mut incidence = vec![0u32; count[unknowns]];
-        let mut term = 0u32;
-        self.for_each(|vars, _, _| {
-            for &v in vars {
-                incidence[fill[v as usize]] = term;
+        let mut term_vars: Vec<[u32; 6]> = Vec::new();
+        self.for_each_term(|term| {
+            let index = term_vars.len() as u32;
+            let mut t = [NONE; 6];
+            t[..term.vars.len()].copy_from_slice(term.vars);
+            term_vars.push(t);
+            for &v in term.vars {
+                incidence[fill[v as usize]] = index;
                 fill[v as usize] += 1;
             }
-            term += 1;
-        });
-        let mut term_vars: Vec<[u32; 8]> = Vec::with_capacity(term as usize);
-        self.for_each(|vars, _, _| {
-            let mut t = [NONE; 8];
-            t[..vars.len()].copy_from_slice(vars);
-            term_vars.push(t);
         });
         let mut col_ptr = Vec::with_capacity(unknowns + 1);
         let mut row_idx = Vec::new();
@@ -398,4 +467,14 @@ impl Terms<'_> {
         }
         (col_ptr, row_idx)
     }
+}
+
+/// One term of the energy, `weight Σ_a ‖Σ_k x_k[a] coeffs_k + C_a‖²` with the constant
+/// `C = Σ_(f, s) s d_f ⊗ n_f` over `faces`, minus `I` for an identity term.
+struct Term<'a> {
+    vars: &'a [u32],
+    coeffs: &'a [DVec3],
+    faces: &'a [(u32, f64)],
+    identity: bool,
+    weight: f64,
 }

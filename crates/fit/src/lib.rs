@@ -15,9 +15,12 @@
 //! 1. **Initial similarity.** The landmarks (source vertex → target point) give the rotation,
 //!    uniform scale and translation that best align the source with the target
 //!    ([`Similarity::fit`], Umeyama 1991): the target may be at any scale and position.
-//! 2. **Deformation by per-face affine maps.** Each source face `f` gets an affine map `T_f`
-//!    (with Sumner's fourth vertex, so it is a full 3 × 3 matrix, linear in the unknown vertex
-//!    positions). The energy is `w_S Σ ‖T_f − T_h‖²` over faces sharing an edge (smoothness),
+//! 2. **Deformation by per-face affine maps.** Each source face `f` gets an affine map `T_f`,
+//!    a full 3 × 3 matrix linear in the unknown vertex positions: its in-plane part is the
+//!    face's deformation gradient, and where the source normal goes (the part Sumner &
+//!    Popović give a fourth vertex per face as an unknown) is taken from the previous round,
+//!    so the vertices are the only unknowns (see the `deformation` module). The energy is
+//!    `w_S Σ ‖T_f − T_h‖²` over faces sharing an edge (smoothness),
 //!    plus `w_I Σ ‖T_f − I‖²` (identity: keep the source's shape), plus
 //!    `w_C Σ ‖ṽ_i − c_i‖²` (closest points), plus the landmarks `w_L Σ ‖ṽ_s − m_s‖²`.
 //! 3. **Rounds.** The first round has `w_C = 0`: landmarks only. Each later round finds, for
@@ -38,21 +41,23 @@
 //!
 //! # Closest points
 //!
-//! [`TargetSurface`] keeps the target's triangles in parry3d-f64's bounding-volume hierarchy
-//! (`Bvh`, binned SAH build) and finds the nearest compatible point by a best-first search
-//! whose leaf test skips incompatible faces; the exact point on a triangle is parry's
-//! projection, which also says whether it lies on an edge or a corner (for the rim test). The
-//! unit tests check both queries against brute force. The crate's benchmark
-//! (`cargo bench -p psi-fit`) measures the queries; they are a small share of a fit, whose time
-//! goes into the factorizations.
+//! [`TargetSurface`] keeps the target's triangles in a bounding-volume hierarchy of its own
+//! whose nodes bound their faces' normals by a cone as well as their corners by a box, so the
+//! nearest-first search for a compatible point skips whole subtrees that face away from the
+//! vertex normal; each vertex's search starts from the face its previous round matched, whose
+//! distance bounds the search. The exact point on a triangle is parry3d-f64's projection,
+//! which also says whether it lies on an edge or a corner (for the rim test). The unit tests
+//! check the queries, with and without a starting face, against brute force. The crate's
+//! benchmark (`cargo bench -p psi-fit`) measures a fit and its queries.
 //!
 //! # Quality and bounds
 //!
 //! [`fit`] measures the result ([`Quality`], serializable): the distance of every fitted vertex
 //! to the target (max and mean, relative to the target's diagonal), the reverse distance of the
 //! target's vertices to the fit (coverage), every landmark's residual, the faces whose
-//! orientation flipped against the source (`det T_f ≤ 0` for the solved affine map: the face
-//! turned over against the way its neighbourhood carries the source), and the worst stretch of a
+//! orientation flipped against the source (the deformed face's normal points away from where
+//! its edge neighbours' maps carry its source normal: the face turned over against its
+//! neighbourhood), and the worst stretch of a
 //! face against the aligned source (`max(σ1, 1/σ2)` of its in-plane map). A fit that exceeds
 //! one of its [`Bounds`] is an error, [`FitError::OutOfBounds`], that names each failed bound and
 //! the region of the worst elements as source vertex ids.
@@ -66,6 +71,7 @@
 #![deny(missing_docs)]
 
 mod deformation;
+mod hierarchy;
 mod landmarks;
 mod quality;
 mod similarity;
@@ -82,6 +88,7 @@ pub use surface::{NoSurface, SurfacePoint, TargetSurface};
 use std::fmt;
 
 use psi_mesh::{DVec3, TriMesh};
+use psi_ops::FaceGeometry;
 use serde::Serialize;
 
 use crate::deformation::Deformation;
@@ -138,7 +145,7 @@ pub struct Fit {
     pub similarity: Similarity,
     /// One entry per round.
     pub rounds: Vec<Round>,
-    /// Unknowns per coordinate (vertices and one fourth vertex per face).
+    /// Unknowns per coordinate (the source vertices on non-degenerate faces).
     pub unknowns: usize,
     /// Non-zeros of the Cholesky factor.
     pub factor_nonzeros: usize,
@@ -252,17 +259,7 @@ pub fn fit(
             .all(|w| w.is_finite() && *w > 0.0),
         "weights and the distance bound are finite and positive"
     );
-    let degenerate = source.degenerate_faces();
-    let mut active = vec![true; source.face_count()];
-    for &f in &degenerate {
-        active[f as usize] = false;
-    }
-    if degenerate.len() == source.face_count() {
-        return Err(FitError::NoSourceFaces {
-            faces: source.face_count(),
-        });
-    }
-    check_landmarks(source, &active, landmarks)?;
+    check_landmarks(source, landmarks)?;
     let from: Vec<DVec3> = landmarks
         .iter()
         .map(|l| source.positions()[l.source as usize])
@@ -285,20 +282,36 @@ pub fn fit(
         .map(|&p| unit(similarity.apply(p)))
         .collect();
     let faces = source.faces();
+    let geometry = FaceGeometry::new(
+        &source
+            .with_positions(aligned.clone())
+            .expect("the aligned source has the source's vertex count"),
+    );
+    if geometry.inactive_faces().len() == source.face_count() {
+        return Err(FitError::NoSourceFaces {
+            faces: source.face_count(),
+        });
+    }
+    check_landmarks_on_faces(source, &geometry, landmarks)?;
     let par = if options.threads > 1 {
         faer::Par::rayon(options.threads)
     } else {
         faer::Par::Seq
     };
     let mut system = Deformation::new(
-        &aligned,
+        source.vertex_count(),
         faces,
-        &active,
+        &geometry,
         (options.smoothness, options.identity),
         par,
     )?;
     let unknowns = system.unknowns();
-    let mut x = system.initial(&aligned, faces);
+    let mut x: Vec<DVec3> = vec![DVec3::ZERO; unknowns];
+    for (v, &p) in aligned.iter().enumerate() {
+        if let Some(u) = system.vertex_var(v) {
+            x[u] = p;
+        }
+    }
     let vertex_vars: Vec<(usize, usize)> = (0..source.vertex_count())
         .filter_map(|v| system.vertex_var(v).map(|u| (v, u)))
         .collect();
@@ -317,6 +330,8 @@ pub fn fit(
     let mut rounds = Vec::with_capacity(options.closest_weights.len() + 1);
     let mut positions = aligned.clone();
     let mut matched_last = vertex_vars.len();
+    // Per entry of `vertex_vars`: the target face of its last closest point.
+    let mut hints: Vec<Option<u32>> = vec![None; vertex_vars.len()];
     for &weight in std::iter::once(&0.0).chain(&options.closest_weights) {
         let mut weights = vec![PROXIMAL_WEIGHT; unknowns];
         let mut targets: Vec<DVec3> = x.iter().map(|&p| PROXIMAL_WEIGHT * p).collect();
@@ -330,9 +345,10 @@ pub fn fit(
             let max = options.max_distance * diagonal;
             let hits = parallel_map(vertex_vars.len(), options.threads, |i| {
                 let (v, u) = vertex_vars[i];
-                target.closest_compatible(back(x[u]), normals[v], max)
+                target.closest_compatible(back(x[u]), normals[v], max, hints[i])
             });
-            for (&(_, u), hit) in vertex_vars.iter().zip(&hits) {
+            for ((&(_, u), hit), hint) in vertex_vars.iter().zip(&hits).zip(&mut hints) {
+                *hint = hit.map(|hit| hit.face).or(*hint);
                 if let Some(hit) = hit {
                     weights[u] += weight;
                     targets[u] += weight * unit(hit.point);
@@ -341,7 +357,8 @@ pub fn fit(
             }
             matched_last = matched;
         }
-        let next = system.solve(&weights, &targets)?;
+        let columns = system.normal_columns(&x);
+        let next = system.solve(&columns, &weights, &targets)?;
         let moved = next
             .iter()
             .zip(&x)
@@ -372,8 +389,12 @@ pub fn fit(
         ));
     }
     let distances = parallel_map(vertex_vars.len(), options.threads, |i| {
-        let v = vertex_vars[i].0;
-        target.closest(fitted[v]).distance / diagonal
+        let p = fitted[vertex_vars[i].0];
+        let hit = match hints[i] {
+            Some(face) => target.closest_from(p, face),
+            None => target.closest(p),
+        };
+        hit.distance / diagonal
     });
     let mut distance = vec![None; source.vertex_count()];
     for (&(v, _), &d) in vertex_vars.iter().zip(&distances) {
@@ -444,31 +465,15 @@ pub fn fit(
     }
 }
 
-/// Landmarks name distinct source vertices on active faces and finite points.
-fn check_landmarks(
-    source: &TriMesh,
-    active: &[bool],
-    landmarks: &[Landmark],
-) -> Result<(), FitError> {
-    let mut on_active = vec![false; source.vertex_count()];
-    for (tri, _) in source.faces().iter().zip(active).filter(|(_, a)| **a) {
-        for &v in tri {
-            on_active[v as usize] = true;
-        }
-    }
+/// Landmarks name distinct source vertices and finite points.
+fn check_landmarks(source: &TriMesh, landmarks: &[Landmark]) -> Result<(), FitError> {
     let mut first = std::collections::HashMap::new();
     for (index, l) in landmarks.iter().enumerate() {
-        let Some(&used) = on_active.get(l.source as usize) else {
+        if l.source as usize >= source.vertex_count() {
             return Err(FitError::LandmarkOutOfRange {
                 index,
                 vertex: l.source,
                 count: source.vertex_count(),
-            });
-        };
-        if !used {
-            return Err(FitError::LandmarkUnused {
-                index,
-                vertex: l.source,
             });
         }
         if !l.target.is_finite() {
@@ -484,6 +489,33 @@ fn check_landmarks(
         first.insert(l.source, index);
     }
     Ok(())
+}
+
+/// Landmarks name source vertices on faces that take part (those `geometry` marks active).
+fn check_landmarks_on_faces(
+    source: &TriMesh,
+    geometry: &FaceGeometry,
+    landmarks: &[Landmark],
+) -> Result<(), FitError> {
+    let mut on_active = vec![false; source.vertex_count()];
+    for (f, tri) in source.faces().iter().enumerate() {
+        if geometry.is_active(f) {
+            for &v in tri {
+                on_active[v as usize] = true;
+            }
+        }
+    }
+    match landmarks
+        .iter()
+        .enumerate()
+        .find(|(_, l)| !on_active[l.source as usize])
+    {
+        Some((index, l)) => Err(FitError::LandmarkUnused {
+            index,
+            vertex: l.source,
+        }),
+        None => Ok(()),
+    }
 }
 
 /// `f(0) … f(n − 1)` computed on up to `threads` scoped threads, in order.

@@ -1,11 +1,11 @@
 //! The target surface: closest points on its triangles, through a bounding-volume hierarchy.
 
-use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::Vector;
-use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhLeafCost, BvhNode};
 use parry3d_f64::query::PointQueryWithLocation;
 use parry3d_f64::shape::{Triangle, TrianglePointLocation};
 use psi_mesh::{DVec3, EdgeTopology, TriMesh};
+
+use crate::hierarchy::{Hierarchy, Leaf};
 
 /// A point of the target surface found by a query.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,19 +20,14 @@ pub struct SurfacePoint {
     pub on_boundary: bool,
 }
 
-impl BvhLeafCost for SurfacePoint {
-    fn cost(&self) -> f64 {
-        self.distance
-    }
-}
-
 /// A triangle mesh prepared for closest-point queries.
 ///
-/// The hierarchy is parry's [`Bvh`] over the bounding boxes of the non-degenerate faces, searched
-/// best-first ([`Bvh::find_best`]); the exact distance to a triangle is parry's point projection.
-/// Degenerate faces (see [`TriMesh::degenerate_faces`]) are left out: they have no normal to be
-/// compatible with. Any mesh psi reads can be a target: holes, several components, non-manifold
-/// edges and unreferenced vertices change nothing here.
+/// The hierarchy (psi-fit's own) bounds the non-degenerate faces by boxes and their normals by
+/// cones, so that a search for a compatible point skips whole subtrees that face away from the
+/// query's normal; the exact point on a triangle is parry3d-f64's projection. Degenerate faces
+/// (see [`TriMesh::degenerate_faces`]) are left out: they have no normal to be compatible with.
+/// Any mesh psi reads can be a target: holes, several components, non-manifold edges and
+/// unreferenced vertices change nothing here.
 #[derive(Debug)]
 pub struct TargetSurface {
     mesh: TriMesh,
@@ -41,7 +36,7 @@ pub struct TargetSurface {
     /// Per face: bit `k` (0..3) when edge `k` in parry's numbering (AB, BC, AC) is a boundary
     /// edge, bit `3 + k` when corner `k` is on a boundary edge.
     boundary: Vec<u8>,
-    bvh: Bvh,
+    hierarchy: Hierarchy,
     diagonal: f64,
     usable_faces: usize,
 }
@@ -115,20 +110,18 @@ impl TargetSurface {
             .collect();
         let leaves = (0..mesh.face_count())
             .filter(|&f| !is_degenerate[f])
-            .map(|f| {
-                let [a, b, c] = mesh.corners(f);
-                (
-                    f,
-                    Aabb::new(to_parry(a.min(b).min(c)), to_parry(a.max(b).max(c))),
-                )
-            });
-        let bvh = Bvh::from_iter(BvhBuildStrategy::Binned, leaves);
+            .map(|f| Leaf {
+                face: f as u32,
+                corners: mesh.corners(f),
+                normal: normals[f],
+            })
+            .collect();
         Ok(Self {
             diagonal: mesh.bbox_diagonal(),
             mesh: mesh.clone(),
             normals,
             boundary,
-            bvh,
+            hierarchy: Hierarchy::new(leaves),
             usable_faces,
         })
     }
@@ -158,58 +151,92 @@ impl TargetSurface {
 
     /// The closest point of the surface to `p`.
     pub fn closest(&self, p: DVec3) -> SurfacePoint {
-        self.search(p, f64::MAX, |_| true)
+        self.search(p, f64::INFINITY, None, None)
             .expect("a target surface has at least one face")
     }
 
-    /// The closest *compatible* point to `p` for a vertex with unit normal `normal`: the nearest
+    /// The closest point of the surface to `p`, as [`Self::closest`], searched from face
+    /// `hint` (any face; one near `p` makes the search cheaper).
+    pub fn closest_from(&self, p: DVec3, hint: u32) -> SurfacePoint {
+        self.search(p, f64::INFINITY, None, Some(hint))
+            .expect("a target surface has at least one face")
+    }
+
+    /// The closest *compatible* point to `p` for a vertex with normal `normal`: the nearest
     /// point, within `max_distance`, on a face whose normal is within 90° of `normal`; `None`
-    /// when there is none, or when that point lies on the boundary of the target (a vertex that
-    /// hangs over a hole gets no correspondence instead of one on the hole's rim).
+    /// when there is none (or `normal` is zero), or when that point lies on the boundary of the
+    /// target (a vertex that hangs over a hole gets no correspondence instead of one on the
+    /// hole's rim).
+    ///
+    /// `hint` may name a face likely to be near, such as the previous query's for a point that
+    /// moved a little: when it is compatible, its distance bounds the search, which then visits
+    /// only the part of the hierarchy nearer than that. The result is the nearest point either
+    /// way (when two faces are exactly as near, either may be returned).
     pub fn closest_compatible(
         &self,
         p: DVec3,
         normal: DVec3,
         max_distance: f64,
+        hint: Option<u32>,
     ) -> Option<SurfacePoint> {
-        self.search(p, max_distance, |f| {
-            self.normals[f as usize].dot(normal) > 0.0
-        })
-        .filter(|hit| !hit.on_boundary)
+        let normal = normal.try_normalize()?;
+        self.search(p, max_distance, Some(normal), hint)
+            .filter(|hit| !hit.on_boundary)
     }
 
-    /// Best-first search for the nearest point on a face that `accept`s, closer than `max`.
-    fn search(&self, p: DVec3, max: f64, accept: impl Fn(u32) -> bool) -> Option<SurfacePoint> {
-        let query = to_parry(p);
-        let box_distance = |node: &BvhNode, _best: f64| {
-            let (lo, hi) = (from_parry(node.mins()), from_parry(node.maxs()));
-            (lo - p).max(p - hi).max(DVec3::ZERO).length()
+    /// The nearest point closer than `max` on a face within 90° of `normal` (any face without
+    /// one): the hint face's point when it qualifies and nothing is nearer, else the
+    /// hierarchy's best.
+    fn search(
+        &self,
+        p: DVec3,
+        max: f64,
+        normal: Option<DVec3>,
+        hint: Option<u32>,
+    ) -> Option<SurfacePoint> {
+        let accept = |f: u32| {
+            let m = self.normals[f as usize];
+            normal.map_or(m != DVec3::ZERO, |n| m.dot(n) > 0.0)
         };
-        let leaf = |f: u32, _best: f64| {
-            if !accept(f) {
+        let seed = hint
+            .filter(|&f| (f as usize) < self.normals.len() && accept(f))
+            .map(|f| self.project(p, f))
+            .filter(|hit| hit.distance < max);
+        let bound = seed.map_or(max, |hit| hit.distance);
+        let leaf = |f: u32, best: f64| {
+            // The distance to the face's plane bounds the distance to the face from below.
+            let corner = self.mesh.positions()[self.mesh.faces()[f as usize][0] as usize];
+            let plane = (p - corner).dot(self.normals[f as usize]);
+            if !accept(f) || plane * plane >= best {
                 return None;
             }
-            let [a, b, c] = self.mesh.corners(f as usize);
-            let triangle = Triangle::new(to_parry(a), to_parry(b), to_parry(c));
-            let (projection, location) =
-                triangle.project_local_point_and_get_location(query, false);
-            let point = from_parry(projection.point);
-            let bits = self.boundary[f as usize];
-            let on_boundary = match location {
-                TrianglePointLocation::OnVertex(k) => bits & (1 << (3 + k)) != 0,
-                TrianglePointLocation::OnEdge(k, _) => bits & (1 << k) != 0,
-                TrianglePointLocation::OnFace(..) | TrianglePointLocation::OnSolid => false,
-            };
-            Some(SurfacePoint {
-                point,
-                face: f,
-                distance: (point - p).length(),
-                on_boundary,
-            })
+            let hit = self.project(p, f);
+            Some((hit.distance * hit.distance, hit))
         };
-        self.bvh
-            .find_best(max, box_distance, leaf)
-            .map(|(_, hit)| hit)
+        self.hierarchy
+            .nearest(p, bound * bound, normal, leaf)
+            .or(seed)
+    }
+
+    /// The nearest point to `p` on face `f` (a non-degenerate one).
+    fn project(&self, p: DVec3, f: u32) -> SurfacePoint {
+        let [a, b, c] = self.mesh.corners(f as usize);
+        let triangle = Triangle::new(to_parry(a), to_parry(b), to_parry(c));
+        let (projection, location) =
+            triangle.project_local_point_and_get_location(to_parry(p), false);
+        let point = from_parry(projection.point);
+        let bits = self.boundary[f as usize];
+        let on_boundary = match location {
+            TrianglePointLocation::OnVertex(k) => bits & (1 << (3 + k)) != 0,
+            TrianglePointLocation::OnEdge(k, _) => bits & (1 << k) != 0,
+            TrianglePointLocation::OnFace(..) | TrianglePointLocation::OnSolid => false,
+        };
+        SurfacePoint {
+            point,
+            face: f,
+            distance: (point - p).length(),
+            on_boundary,
+        }
     }
 }
 
@@ -285,8 +312,10 @@ mod tests {
     fn closest_points_match_brute_force() {
         let mesh = shapes::torus(1.0, 0.35, 24, 12);
         let surface = TargetSurface::new(&mesh).unwrap();
-        for p in probes(400) {
+        for (i, p) in probes(400).into_iter().enumerate() {
             let hit = surface.closest(p);
+            let hint = (i * 53 % mesh.face_count()) as u32;
+            assert_eq!(surface.closest_from(p, hint).distance, hit.distance, "{p}");
             let expected = brute_force(&surface, p, |_| true).unwrap();
             assert!(
                 (hit.distance - expected).abs() < 1e-12,
@@ -305,7 +334,16 @@ mod tests {
         for (i, p) in probes(300).into_iter().enumerate() {
             let n = directions[i % 3];
             let max = 0.8;
-            let hit = surface.closest_compatible(p, n, max);
+            let hit = surface.closest_compatible(p, n, max, None);
+            // A starting face, near or far, changes nothing but the cost.
+            let hint = (i * 37 % mesh.face_count()) as u32;
+            assert_eq!(
+                surface
+                    .closest_compatible(p, n, max, Some(hint))
+                    .map(|h| h.distance),
+                hit.map(|h| h.distance),
+                "{p} from face {hint}"
+            );
             let expected = brute_force(&surface, p, |f| surface.face_normal(f).dot(n) > 0.0)
                 .filter(|&d| d < max);
             match (hit, expected) {
@@ -324,19 +362,22 @@ mod tests {
         // A flat grid in z = 0 with normals +z; a point beside the grid projects onto its rim.
         let grid = shapes::grid(6, 6);
         let surface = TargetSurface::new(&grid).unwrap();
-        let inside = surface.closest_compatible(DVec3::new(0.4, 0.5, 0.1), DVec3::Z, 1.0);
+        let inside = surface.closest_compatible(DVec3::new(0.4, 0.5, 0.1), DVec3::Z, 1.0, None);
         assert!(inside.is_some_and(|h| !h.on_boundary && (h.distance - 0.1).abs() < 1e-12));
         let outside = DVec3::new(1.3, 0.5, 0.1);
         assert!(surface.closest(outside).on_boundary);
-        assert_eq!(surface.closest_compatible(outside, DVec3::Z, 1.0), None);
+        assert_eq!(
+            surface.closest_compatible(outside, DVec3::Z, 1.0, None),
+            None
+        );
         // The wrong side: normals more than 90° apart.
         assert_eq!(
-            surface.closest_compatible(DVec3::new(0.4, 0.5, 0.1), -DVec3::Z, 1.0),
+            surface.closest_compatible(DVec3::new(0.4, 0.5, 0.1), -DVec3::Z, 1.0, None),
             None
         );
         // Too far.
         assert_eq!(
-            surface.closest_compatible(DVec3::new(0.4, 0.5, 0.1), DVec3::Z, 0.05),
+            surface.closest_compatible(DVec3::new(0.4, 0.5, 0.1), DVec3::Z, 0.05, None),
             None
         );
     }
