@@ -436,11 +436,13 @@ mod tests {
     /// Runs `sin_cos` on `x` with every implementation and checks that they agree bit for bit.
     fn sin_cos_everywhere(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
         let (s, c) = sin_cos(Portable, x);
-        let (s0, c0) = sin_cos(FirstLane, x[0]);
-        assert_eq!(
-            (s0.to_bits(), c0.to_bits()),
-            (s[0].to_bits(), c[0].to_bits())
-        );
+        for (l, &x) in x.iter().enumerate() {
+            let (s1, c1) = sin_cos(FirstLane, x);
+            assert_eq!(
+                (s1.to_bits(), c1.to_bits()),
+                (s[l].to_bits(), c[l].to_bits())
+            );
+        }
         let bits = |a: [f64; LANES]| a.map(f64::to_bits);
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
