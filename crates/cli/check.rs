@@ -6,27 +6,30 @@ use crate::Failure;
 use crate::args::CheckArgs;
 use crate::run::pipeline_failure;
 
-/// Loads the inputs, prints a report per mesh and whether they correspond; exits 1 when they
-/// do not.
+/// Loads the inputs (fitting a config's fitted models), prints a report per mesh, each fit's
+/// quality and whether they correspond; exits 1 when they do not.
 pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
     let is_config = args.inputs.len() == 1
         && args.inputs[0]
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    let files: Vec<(String, std::path::PathBuf)> = if is_config {
+    let (files, report) = if is_config {
         let plan = psi_config::load(&args.inputs[0])?.plan;
         println!("{}: configuration is valid", plan.config_path.display());
-        plan.input_files()
-            .into_iter()
-            .map(|f| (f.name, f.path))
-            .collect()
+        let inputs = plan.input_files();
+        let threads = std::thread::available_parallelism().map_or(1, usize::from);
+        let report = psi_pipeline::check_inputs(&inputs, threads).map_err(pipeline_failure)?;
+        let files: Vec<_> = inputs.into_iter().map(|f| (f.name, f.path)).collect();
+        (files, report)
     } else {
-        args.inputs
+        let files: Vec<(String, std::path::PathBuf)> = args
+            .inputs
             .iter()
             .map(|p| (p.display().to_string(), p.clone()))
-            .collect()
+            .collect();
+        let report = psi_pipeline::check(&files).map_err(pipeline_failure)?;
+        (files, report)
     };
-    let report = psi_pipeline::check(&files).map_err(pipeline_failure)?;
     for mesh in &report.meshes {
         println!("{} ({}):", mesh.path.display(), mesh.name);
         for line in mesh.report.lines() {
@@ -34,6 +37,18 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
         }
         for note in &mesh.notes {
             println!("  note: {note}");
+        }
+    }
+    for fit in &report.fits {
+        println!(
+            "{}: the reference model fitted onto {} from {}{}:",
+            fit.model,
+            fit.target.display(),
+            fit.landmarks.display(),
+            if fit.cached { " (from the cache)" } else { "" }
+        );
+        for line in fit.quality.to_string().lines() {
+            println!("  {line}");
         }
     }
     for mismatch in &report.mismatches {

@@ -58,6 +58,8 @@ const REGION: &[&str] = &[
     "name", "vertices", "sphere", "property", "falloff", "start", "end", "turns",
 ];
 const DEFORMATION: &[&str] = &["edited", "weight"];
+/// Keys of a model given as a table (`b = { path = "rabbit.obj", fit = "marks.txt" }`).
+const MODEL: &[&str] = &["path", "fit"];
 
 /// `sequence.mode`.
 #[derive(Clone, Copy, PartialEq)]
@@ -230,10 +232,15 @@ fn models(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<Mo
     for (key, value) in section.entries() {
         let name = key.get_ref().to_string();
         let path = section.key_path(&name);
-        if let Some(raw) = reader::string(r, value, &path) {
-            let file = existing_file(r, base, &raw, value.span(), &path);
-            models.push(ModelEntry { name, path: file });
-        }
+        let entry = match value.get_ref() {
+            DeValue::Table(_) => model_table(r, value, &name, path, base, models.is_empty()),
+            _ => reader::string(r, value, &path).map(|raw| ModelEntry {
+                path: existing_file(r, base, &raw, value.span(), &path),
+                name,
+                fit: None,
+            }),
+        };
+        models.extend(entry);
     }
     if models.len() < 2 && r.is_clean() {
         r.error(
@@ -244,6 +251,49 @@ fn models(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<Mo
     }
     section.finish(r, &[]);
     models
+}
+
+/// A model given as a table: `path`, and `fit` (a landmarks file), which the reference model
+/// (`first`) cannot have: its connectivity is the one every fit takes.
+fn model_table(
+    r: &mut Reader<'_>,
+    value: &Value<'_>,
+    name: &str,
+    key: String,
+    base: &Path,
+    first: bool,
+) -> Option<ModelEntry> {
+    let mut t = as_section(r, value, key)?;
+    let path = match t.string(r, "path") {
+        Some((raw, span)) => Some(existing_file(r, base, &raw, span, &t.key_path("path"))),
+        None => {
+            if t.get("path").is_none() {
+                r.error(
+                    t.span(),
+                    &t.key_path("path"),
+                    "missing `path` (the model's mesh file)",
+                );
+            }
+            None
+        }
+    };
+    let fit = t.string(r, "fit").map(|(raw, span)| {
+        let key = t.key_path("fit");
+        if first {
+            r.error(
+                span.clone(),
+                &key,
+                "the reference model (the first in [models]) cannot be fitted: every fit takes its connectivity",
+            );
+        }
+        existing_file(r, base, &raw, span, &key)
+    });
+    t.finish(r, MODEL);
+    Some(ModelEntry {
+        name: name.to_string(),
+        path: path?,
+        fit,
+    })
 }
 
 fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> Option<Sequence> {

@@ -45,6 +45,7 @@ impl Plan {
                 name: m.name.clone(),
                 path: m.path.clone(),
                 role: InputRole::Model(i),
+                fit: m.fit.clone(),
             })
             .collect();
         if let Some(d) = &self.deformation {
@@ -52,6 +53,7 @@ impl Plan {
                 name: EDITED_NAME.to_string(),
                 path: d.edited.clone(),
                 role: InputRole::Edited,
+                fit: None,
             });
         }
         files
@@ -72,6 +74,9 @@ pub struct InputFile {
     pub path: PathBuf,
     /// What the file is to the run.
     pub role: InputRole,
+    /// The landmarks file when the run fits the reference model onto this file's shape
+    /// ([`ModelEntry::fit`]), absolute.
+    pub fit: Option<PathBuf>,
 }
 
 /// What an input file is to a run.
@@ -90,6 +95,9 @@ pub struct ModelEntry {
     pub name: String,
     /// Its file, absolute.
     pub path: PathBuf,
+    /// `fit = "landmarks.txt"`: the file is a target of any connectivity, and the model is the
+    /// reference model fitted onto it from these landmarks (`psi fit`'s format), absolute.
+    pub fit: Option<PathBuf>,
 }
 
 /// Frames and the path through the models.

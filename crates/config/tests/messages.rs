@@ -347,3 +347,34 @@ fn a_model_named_like_the_edit_is_another_input() {
     );
     assert_eq!(inputs[2].path, f.dir.path().join("edit.ply"));
 }
+
+#[test]
+fn a_model_can_be_fitted_from_a_landmarks_file() {
+    let f = Fixture::new();
+    let plan = f.plan(
+        "[models]\na = \"a.ply\"\nb = { path = \"b.ply\", fit = \"arm.txt\" }\nc = { path = \"c.ply\" }\n[sequence]\nframes = 3\n",
+    );
+    let fits: Vec<_> = plan.models.iter().map(|m| m.fit.clone()).collect();
+    assert_eq!(fits, [None, Some(f.dir.path().join("arm.txt")), None]);
+    assert_eq!(plan.models[1].path, f.dir.path().join("b.ply"));
+    assert_eq!(
+        plan.input_files()[1].fit,
+        Some(f.dir.path().join("arm.txt"))
+    );
+}
+
+#[test]
+fn fit_errors_name_line_and_key() {
+    let f = Fixture::new();
+    assert_eq!(
+        f.errors(
+            "[models]\na = { path = \"a.ply\", fit = \"arm.txt\" }\nb = { path = \"b.ply\", fit = \"marks.txt\", fitt = 1 }\nc = { fit = \"arm.txt\" }\nd = 3\n[sequence]\nframes = 3\n"
+        ),
+        "5 problems in the configuration:
+  <dir>/run.toml:2: models.a.fit: the reference model (the first in [models]) cannot be fitted: every fit takes its connectivity
+  <dir>/run.toml:3: models.b.fit: file <dir>/marks.txt does not exist
+  <dir>/run.toml:3: models.b.fitt: unknown key (did you mean `fit`?)
+  <dir>/run.toml:4: models.c.path: missing `path` (the model's mesh file)
+  <dir>/run.toml:5: models.d: expected a string, found an integer"
+    );
+}

@@ -3,13 +3,13 @@
 use std::fmt;
 
 use psi_mesh::{DVec3, TriMesh};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::surface::TargetSurface;
 
 /// What a finished fit measures. Distances are fractions of the target's bounding-box
 /// diagonal.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Quality {
     /// The target's bounding-box diagonal, the unit of the distances below.
     pub diagonal: f64,
@@ -40,7 +40,7 @@ pub struct Quality {
 }
 
 /// One landmark's residual.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LandmarkResidual {
     /// The source vertex.
     pub source: u32,

@@ -9,8 +9,11 @@ use psi_mesh::ValidationReport;
 use psi_morph::branches::{LARGE_TURN, large_turns};
 use serde::Serialize;
 
+use psi_config::InputFile;
+
 use crate::PipelineError;
-use crate::load::{Input, check_pair, read_input};
+use crate::fit::FitCheck;
+use crate::load::{Input, check_pair, fit_inputs, read_input};
 
 /// What [`check`] found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -24,6 +27,8 @@ pub struct CheckReport {
     /// Models with faces that turn beyond [`LARGE_TURN`] from the first (where the shortest
     /// rotations may tear), when all correspond.
     pub turns: Vec<LargeTurns>,
+    /// The models fitted on load (`fit = "landmarks"` in a configuration), with their quality.
+    pub fits: Vec<FitCheck>,
 }
 
 /// One mesh as read.
@@ -90,6 +95,22 @@ pub fn check(files: &[(String, PathBuf)]) -> Result<CheckReport, PipelineError> 
         .iter()
         .map(|(name, path)| read_input(name, path))
         .collect::<Result<_, _>>()?;
+    Ok(report(inputs))
+}
+
+/// [`check`] for a configuration's inputs ([`psi_config::Plan::input_files`]): the models with
+/// a landmarks file are the reference fitted onto them (from the fit cache when it has them;
+/// a fit uses up to `threads` threads), reported with their quality in
+/// [`CheckReport::fits`]. A fit that fails its bounds is an error that names the model.
+pub fn check_inputs(files: &[InputFile], threads: usize) -> Result<CheckReport, PipelineError> {
+    let inputs: Vec<Input> = files
+        .iter()
+        .map(|f| read_input(&f.name, &f.path))
+        .collect::<Result<_, _>>()?;
+    Ok(report(fit_inputs(files, inputs, threads)?))
+}
+
+fn report(inputs: Vec<Input>) -> CheckReport {
     let meshes = inputs.iter().map(mesh_check).collect();
     let mismatches: Vec<String> = match inputs.split_first() {
         Some((reference, rest)) => rest
@@ -100,7 +121,7 @@ pub fn check(files: &[(String, PathBuf)]) -> Result<CheckReport, PipelineError> 
         None => Vec::new(),
     };
     let correspond = mismatches.is_empty() && inputs.len() > 1;
-    Ok(CheckReport {
+    CheckReport {
         meshes,
         models: correspond.then(|| model_range(&inputs)),
         turns: if correspond {
@@ -109,7 +130,8 @@ pub fn check(files: &[(String, PathBuf)]) -> Result<CheckReport, PipelineError> 
             Vec::new()
         },
         mismatches,
-    })
+        fits: inputs.iter().filter_map(|i| i.fit.clone()).collect(),
+    }
 }
 
 fn mesh_check(input: &Input) -> MeshCheck {

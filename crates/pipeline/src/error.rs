@@ -37,6 +37,17 @@ pub enum PipelineError {
         /// What is wrong (with the file and line where there is one).
         message: String,
     },
+    /// A model could not be fitted (`fit = "landmarks"`): bad landmarks, or a fit that fails
+    /// its bounds (the message names the region).
+    #[error("model \"{model}\" ({}): fitting the reference model onto it failed: {message}", .target.display())]
+    Fit {
+        /// The model's name.
+        model: String,
+        /// Its file (the target of the fit).
+        target: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
     /// The interpolation failed.
     #[error(transparent)]
     Morph(#[from] MorphError),

@@ -22,14 +22,16 @@
 mod check;
 mod error;
 mod export;
+mod fit;
 mod load;
 mod manifest;
 mod regions;
 mod runtime;
 mod schedule;
 
-pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check};
+pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check, check_inputs};
 pub use error::PipelineError;
+pub use fit::FitCheck;
 pub use runtime::{Prepared, RunReport, Selection, Update, prepare};
 
 /// Where the pipeline reports progress and warnings (a progress bar, plain lines, or nothing).

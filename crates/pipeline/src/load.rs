@@ -8,6 +8,7 @@ use psi_io::LoadedMesh;
 use psi_mesh::check_correspondence;
 
 use crate::PipelineError;
+use crate::fit::{FitCheck, fit_input};
 
 /// One input file, read.
 #[derive(Debug, Clone)]
@@ -18,8 +19,10 @@ pub(crate) struct Input {
     pub(crate) path: PathBuf,
     /// The mesh and its attributes.
     pub(crate) loaded: LoadedMesh,
-    /// BLAKE3 hash of the file's bytes, hex.
+    /// BLAKE3 hash of the file's bytes, hex; for a fitted model, of everything its fit read.
     pub(crate) hash: String,
+    /// For a fitted model (`fit = "landmarks"`), what the fit did.
+    pub(crate) fit: Option<FitCheck>,
 }
 
 /// Reads one mesh file and hashes its bytes (one read for both).
@@ -33,6 +36,7 @@ pub(crate) fn read_input(name: &str, path: &Path) -> Result<Input, PipelineError
         path: path.to_path_buf(),
         loaded,
         hash,
+        fit: None,
     })
 }
 
@@ -47,9 +51,11 @@ pub(crate) fn check_pair(reference: &Input, other: &Input) -> Result<(), Pipelin
     })
 }
 
-/// Reads every input file and checks that each corresponds to the first.
+/// Reads every input file, fits the reference model onto each that has a landmarks file
+/// ([`InputFile::fit`]; see [`crate::fit`]), and checks that each corresponds to the first.
 ///
-/// Up to `threads` files are read at once; the first error in input order is returned.
+/// Up to `threads` files are read at once, and a fit uses up to `threads` threads; the first
+/// error in input order is returned.
 pub(crate) fn load_inputs(
     files: &[InputFile],
     threads: usize,
@@ -74,10 +80,33 @@ pub(crate) fn load_inputs(
             inputs.push(r?);
         }
     }
+    let inputs = fit_inputs(files, inputs, threads)?;
     if let Some((reference, rest)) = inputs.split_first() {
         for other in rest {
             check_pair(reference, other)?;
         }
     }
     Ok(inputs)
+}
+
+/// `inputs` (read from `files`) with the reference model fitted onto each that names a
+/// landmarks file.
+pub(crate) fn fit_inputs(
+    files: &[InputFile],
+    inputs: Vec<Input>,
+    threads: usize,
+) -> Result<Vec<Input>, PipelineError> {
+    let mut inputs = inputs.into_iter();
+    let Some(reference) = inputs.next() else {
+        return Ok(Vec::new());
+    };
+    let mut fitted = Vec::with_capacity(files.len());
+    for (input, file) in inputs.zip(&files[1..]) {
+        fitted.push(match &file.fit {
+            Some(landmarks) => fit_input(&reference, input, landmarks, threads)?,
+            None => input,
+        });
+    }
+    fitted.insert(0, reference);
+    Ok(fitted)
 }

@@ -26,7 +26,8 @@ pub struct Filter {
 
 impl Filter {
     /// The filter of `plan`: its config, its models and edited mesh (the inputs), the vertex
-    /// lists of its regions (the extras) and its output folder.
+    /// lists of its regions and the landmarks files of its fitted models (the extras) and its
+    /// output folder.
     pub fn new(plan: &Plan) -> Self {
         let inputs = plan.input_files().into_iter().map(|f| f.path).collect();
         let extras = plan
@@ -36,6 +37,7 @@ impl Filter {
                 Selection::Vertices(path) => Some(path.clone()),
                 _ => None,
             })
+            .chain(plan.models.iter().filter_map(|m| m.fit.clone()))
             .collect();
         Self {
             config: plan.config_path.clone(),
@@ -56,7 +58,8 @@ impl Filter {
         self.inputs.contains(path) || self.extras.contains(path)
     }
 
-    /// True for a file the plan reads besides its meshes and config (a region's vertex list),
+    /// True for a file the plan reads besides its meshes and config (a region's vertex list, a
+    /// landmarks file),
     /// whose change the pipeline's update does not see by itself.
     pub fn is_extra(&self, path: &Path) -> bool {
         self.extras.contains(path)
