@@ -293,3 +293,130 @@ fn a_wolf_fitted_onto_a_dog_morphs_into_it() {
         "the last frame is the fitted dog, off by {off}"
     );
 }
+
+/// Runs `psi` with `args` in `dir`, with the fit cache in `dir/cache`.
+fn psi_cached(dir: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_psi"))
+        .args(args)
+        .current_dir(dir)
+        .env("PSI_CACHE_DIR", dir.join("cache"))
+        .output()
+        .expect("the psi binary runs")
+}
+
+/// A config morphing the source into the target fitted on load from `marks`.
+fn fit_config(dir: &Path, marks: &str) {
+    std::fs::write(
+        dir.join("run.toml"),
+        format!(
+            "[models]\nsource = \"source.ply\"\ntarget = {{ path = \"target.obj\", fit = \"{marks}\" }}\n[sequence]\nframes = 3\n[output]\ndir = \"out\"\nmetrics = false\n"
+        ),
+    )
+    .unwrap();
+}
+
+/// The cache files under `dir/cache/fit`.
+fn cache_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    std::fs::read_dir(dir.join("cache").join("fit"))
+        .map(|entries| entries.map(|e| e.unwrap().path()).collect())
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_config_model_is_fitted_on_load_once_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    inputs(dir);
+    fit_config(dir, "marks.txt");
+    let out = psi_cached(dir, &["run", "run.toml", "-q"]);
+    assert!(out.status.success(), "{}", stderr(&out, dir));
+    assert_eq!(cache_files(dir).len(), 1);
+    // The last frame is the target model: the same positions as `psi fit` writes.
+    let fit = psi(
+        dir,
+        &[
+            "fit",
+            "source.ply",
+            "target.obj",
+            "--landmarks",
+            "marks.txt",
+            "--out",
+            "fitted.ply",
+            "-q",
+        ],
+    );
+    assert!(fit.status.success(), "{}", stderr(&fit, dir));
+    let fitted = psi_io::read_mesh(dir.join("fitted.ply")).unwrap().mesh;
+    let last = psi_io::read_mesh(dir.join("out/frames/0002.ply")).unwrap();
+    let source = psi_io::read_mesh(dir.join("source.ply")).unwrap();
+    assert_eq!(last.mesh.faces(), source.mesh.faces());
+    assert_eq!(last.attributes, source.attributes);
+    let diag = fitted.bbox_diagonal();
+    for (p, q) in last.mesh.positions().iter().zip(fitted.positions()) {
+        assert!(p.distance(*q) < 1e-6 * diag, "{p} against {q}");
+    }
+    // `psi check` reports the fit's quality, from the cache.
+    let check = psi_cached(dir, &["check", "run.toml"]);
+    assert!(check.status.success(), "{}", stderr(&check, dir));
+    let text = crate::util::stdout(&check, dir);
+    assert!(
+        text.contains(
+            "target: the reference model fitted onto <tmp>/target.obj from <tmp>/marks.txt (from the cache):\n  distance to the target: max "
+        ),
+        "{text}"
+    );
+    assert!(text.contains("flipped faces: 0 of 1536"), "{text}");
+    assert!(text.contains("all 2 inputs correspond"), "{text}");
+    // A changed landmarks file is another fit, with a cache file of its own.
+    let moved: String = landmarks().replacen("0 ", "0  ", 1);
+    std::fs::write(dir.join("marks2.txt"), moved).unwrap();
+    fit_config(dir, "marks2.txt");
+    let again = psi_cached(dir, &["check", "run.toml"]);
+    assert!(again.status.success(), "{}", stderr(&again, dir));
+    assert!(!crate::util::stdout(&again, dir).contains("(from the cache)"));
+    assert_eq!(cache_files(dir).len(), 2);
+}
+
+#[test]
+fn a_config_fit_that_fails_names_the_model_and_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    inputs(dir);
+    std::fs::write(dir.join("bad.txt"), "0 1 2\n5 x\n").unwrap();
+    fit_config(dir, "bad.txt");
+    let out = psi_cached(dir, &["run", "run.toml", "-q"]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stderr(&out, dir);
+    assert!(
+        text.contains("model \"target\" (<tmp>/target.obj): fitting the reference model onto it failed: <tmp>/bad.txt: line 1: "),
+        "{text}"
+    );
+    assert!(
+        text.contains("<tmp>/bad.txt: line 2: \"x\" is not a vertex id"),
+        "{text}"
+    );
+    // Landmarks that put two far vertices in each other's place: the fit folds.
+    let mut lines: Vec<String> = landmarks().lines().map(str::to_string).collect();
+    let (a, b) = (lines[1].clone(), lines[5].clone());
+    let (ia, pa) = a.split_once(' ').unwrap();
+    let (ib, pb) = b.split_once(' ').unwrap();
+    lines[1] = format!("{ia} {pb}");
+    lines[5] = format!("{ib} {pa}");
+    std::fs::write(dir.join("swapped.txt"), lines.join("\n")).unwrap();
+    fit_config(dir, "swapped.txt");
+    for args in [&["run", "run.toml", "-q"][..], &["check", "run.toml"]] {
+        let out = psi_cached(dir, args);
+        assert_eq!(out.status.code(), Some(1), "{args:?}");
+        let text = stderr(&out, dir);
+        assert!(
+            text.contains(
+                "model \"target\" (<tmp>/target.obj): fitting the reference model onto it failed: "
+            ),
+            "{text}"
+        );
+        assert!(text.contains("the fit fails its bounds:"), "{text}");
+        assert!(text.contains("; region: vertices "), "{text}");
+    }
+    assert!(cache_files(dir).is_empty());
+    assert!(!dir.join("out/frames").exists());
+}
