@@ -6,6 +6,7 @@ use std::path::Path;
 use crate::util::{config_copy, files, psi, root, stderr, stdout};
 
 const CONFIGS: &[&str] = &[
+    "avatars-fit.toml",
     "bar.toml",
     "bar-local.toml",
     "bar-edit.toml",

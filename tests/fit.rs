@@ -294,16 +294,6 @@ fn a_wolf_fitted_onto_a_dog_morphs_into_it() {
     );
 }
 
-/// Runs `psi` with `args` in `dir`, with the fit cache in `dir/cache`.
-fn psi_cached(dir: &Path, args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_psi"))
-        .args(args)
-        .current_dir(dir)
-        .env("PSI_CACHE_DIR", dir.join("cache"))
-        .output()
-        .expect("the psi binary runs")
-}
-
 /// A config morphing the source into the target fitted on load from `marks`.
 fn fit_config(dir: &Path, marks: &str) {
     std::fs::write(
@@ -328,7 +318,7 @@ fn a_config_model_is_fitted_on_load_once_and_checked() {
     let dir = dir.path();
     inputs(dir);
     fit_config(dir, "marks.txt");
-    let out = psi_cached(dir, &["run", "run.toml", "-q"]);
+    let out = psi(dir, &["run", "run.toml", "-q"]);
     assert!(out.status.success(), "{}", stderr(&out, dir));
     assert_eq!(cache_files(dir).len(), 1);
     // The last frame is the target model: the same positions as `psi fit` writes.
@@ -356,7 +346,7 @@ fn a_config_model_is_fitted_on_load_once_and_checked() {
         assert!(p.distance(*q) < 1e-6 * diag, "{p} against {q}");
     }
     // `psi check` reports the fit's quality, from the cache.
-    let check = psi_cached(dir, &["check", "run.toml"]);
+    let check = psi(dir, &["check", "run.toml"]);
     assert!(check.status.success(), "{}", stderr(&check, dir));
     let text = crate::util::stdout(&check, dir);
     assert!(
@@ -371,7 +361,7 @@ fn a_config_model_is_fitted_on_load_once_and_checked() {
     let moved: String = landmarks().replacen("0 ", "0  ", 1);
     std::fs::write(dir.join("marks2.txt"), moved).unwrap();
     fit_config(dir, "marks2.txt");
-    let again = psi_cached(dir, &["check", "run.toml"]);
+    let again = psi(dir, &["check", "run.toml"]);
     assert!(again.status.success(), "{}", stderr(&again, dir));
     assert!(!crate::util::stdout(&again, dir).contains("(from the cache)"));
     assert_eq!(cache_files(dir).len(), 2);
@@ -384,7 +374,7 @@ fn a_config_fit_that_fails_names_the_model_and_where() {
     inputs(dir);
     std::fs::write(dir.join("bad.txt"), "0 1 2\n5 x\n").unwrap();
     fit_config(dir, "bad.txt");
-    let out = psi_cached(dir, &["run", "run.toml", "-q"]);
+    let out = psi(dir, &["run", "run.toml", "-q"]);
     assert_eq!(out.status.code(), Some(1));
     let text = stderr(&out, dir);
     assert!(
@@ -405,7 +395,7 @@ fn a_config_fit_that_fails_names_the_model_and_where() {
     std::fs::write(dir.join("swapped.txt"), lines.join("\n")).unwrap();
     fit_config(dir, "swapped.txt");
     for args in [&["run", "run.toml", "-q"][..], &["check", "run.toml"]] {
-        let out = psi_cached(dir, args);
+        let out = psi(dir, args);
         assert_eq!(out.status.code(), Some(1), "{args:?}");
         let text = stderr(&out, dir);
         assert!(
@@ -419,4 +409,39 @@ fn a_config_fit_that_fails_names_the_model_and_where() {
     }
     assert!(cache_files(dir).is_empty());
     assert!(!dir.join("out/frames").exists());
+}
+
+/// The bundled example `configs/avatars-fit.toml` fits avatar_001 onto a remeshed avatar_005;
+/// cfg-avatars' own avatar_005 (same connectivity as avatar_001) is the truth it must find.
+#[test]
+fn the_bundled_avatar_fit_finds_the_true_body() {
+    let Some(data) = data() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let config = crate::util::config_copy("avatars-fit.toml", dir.path(), 2);
+    let out = psi(dir.path(), &["check", config.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out, dir.path()));
+    assert!(
+        crate::util::stdout(&out, dir.path()).contains("flipped faces: 0 of 55152"),
+        "{}",
+        crate::util::stdout(&out, dir.path())
+    );
+    let out = psi(dir.path(), &["run", config.to_str().unwrap(), "-q"]);
+    assert!(out.status.success(), "{}", stderr(&out, dir.path()));
+    let fitted = psi_io::read_mesh(dir.path().join("out/frames/0001.ply"))
+        .unwrap()
+        .mesh;
+    let truth = psi_io::read_mesh(data.join("cfg-avatars/avatar_005.ply"))
+        .unwrap()
+        .mesh;
+    let diag = truth.bbox_diagonal();
+    let errors: Vec<f64> = fitted
+        .positions()
+        .iter()
+        .zip(truth.positions())
+        .map(|(p, q)| p.distance(*q) / diag)
+        .collect();
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let max = errors.iter().copied().fold(0.0, f64::max);
+    eprintln!("avatar fit against the truth: mean {mean:.2e}, max {max:.2e} of the diagonal");
+    assert!(mean < 5e-3 && max < 4e-2, "mean {mean}, max {max}");
 }

@@ -25,11 +25,12 @@ pub fn data() -> Option<PathBuf> {
     }
 }
 
-/// Runs `psi` with `args` in `cwd`.
+/// Runs `psi` with `args` in `cwd`, with the fit cache in `cwd/cache` (not the user's).
 pub fn psi(cwd: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_psi"))
         .args(args)
         .current_dir(cwd)
+        .env("PSI_CACHE_DIR", cwd.join("cache"))
         .output()
         .expect("the psi binary runs")
 }
