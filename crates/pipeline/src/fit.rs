@@ -43,8 +43,8 @@ pub struct FitCheck {
 }
 
 /// The reference model fitted onto `target`'s shape from the landmarks in `landmarks`: an
-/// input with the reference's connectivity and attributes, `target`'s name and path, and a
-/// hash of everything the fit read. An error, naming the model, when the landmarks are bad or
+/// input with the reference's connectivity and attributes and `target`'s name, path and hash
+/// (its file's). An error, naming the model, when the landmarks are bad or
 /// the fit fails its bounds (with the region where it fails).
 pub(crate) fn fit_input(
     reference: &Input,
@@ -116,7 +116,7 @@ pub(crate) fn fit_input(
             format: reference.loaded.format.clone(),
             notes,
         },
-        hash: key,
+        hash: target.hash,
     })
 }
 

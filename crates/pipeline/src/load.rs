@@ -19,7 +19,7 @@ pub(crate) struct Input {
     pub(crate) path: PathBuf,
     /// The mesh and its attributes.
     pub(crate) loaded: LoadedMesh,
-    /// BLAKE3 hash of the file's bytes, hex; for a fitted model, of everything its fit read.
+    /// BLAKE3 hash of the file's bytes, hex.
     pub(crate) hash: String,
     /// For a fitted model (`fit = "landmarks"`), what the fit did.
     pub(crate) fit: Option<FitCheck>,
