@@ -113,7 +113,7 @@ pub(crate) fn fit_input(
         loaded: LoadedMesh {
             mesh,
             attributes: reference.loaded.attributes.clone(),
-            format: reference.loaded.format.clone(),
+            format: reference.loaded.format,
             notes,
         },
         hash: target.hash,

@@ -4,6 +4,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use psi_config::{InputFile, InputRole};
 use psi_pipeline::{Reporter, Selection};
 use pyo3::exceptions::{PyOSError, PyRuntimeError};
 use pyo3::prelude::*;
@@ -169,12 +170,9 @@ pub fn run<'py>(
     py.import("json")?.call_method1("loads", (text,))
 }
 
-/// Inputs to check: (name, file) pairs.
-type Files = Vec<(String, PathBuf)>;
-
 /// The config named by `paths` (if any) and the inputs to check: the config's models (and
 /// edited mesh), or the meshes themselves.
-fn check_inputs(paths: &[PathBuf]) -> PyResult<(Option<PathBuf>, Files)> {
+fn check_inputs(paths: &[PathBuf]) -> PyResult<(Option<PathBuf>, Vec<InputFile>)> {
     let is_config = |p: &Path| {
         p.extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
@@ -184,18 +182,20 @@ fn check_inputs(paths: &[PathBuf]) -> PyResult<(Option<PathBuf>, Files)> {
             let plan = psi_config::load(config)
                 .map_err(|e| input(e.to_string()))?
                 .plan;
-            let files = plan
-                .input_files()
-                .into_iter()
-                .map(|f| (f.name, f.path))
-                .collect();
+            let files = plan.input_files();
             Ok((Some(plan.config_path), files))
         }
         _ => Ok((
             None,
             paths
                 .iter()
-                .map(|p| (p.display().to_string(), p.clone()))
+                .enumerate()
+                .map(|(i, p)| InputFile {
+                    name: p.display().to_string(),
+                    path: p.clone(),
+                    role: InputRole::Model(i),
+                    fit: None,
+                })
                 .collect(),
         )),
     }
@@ -214,7 +214,9 @@ fn check_inputs(paths: &[PathBuf]) -> PyResult<(Option<PathBuf>, Files)> {
 /// several and all correspond: ``volume``, the smallest and largest volume relative to the
 /// first's, ``distortion_max`` and ``most_distorted``; else ``None``) and ``turns`` (per model
 /// with faces turning beyond 170° from the first: ``model``, ``faces``,
-/// ``max_angle_degrees``, ``summary``). A file that cannot be read, or an invalid config,
+/// ``max_angle_degrees``, ``summary``) and ``fits`` (per model a config fits on load:
+/// ``model``, ``target``, ``landmarks``, ``cached`` and ``quality``, ``psi fit``'s measures;
+/// a fit beyond its bounds raises ``InputError``). A file that cannot be read, or an invalid config,
 /// raises ``InputError`` (``OSError`` when the system refused).
 #[pyfunction]
 pub fn check<'py>(py: Python<'py>, paths: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
@@ -232,7 +234,8 @@ pub fn check<'py>(py: Python<'py>, paths: &Bound<'py, PyAny>) -> PyResult<Bound<
     let json = py.detach(|| {
         no_panic(|| {
             let (config, files) = check_inputs(&paths)?;
-            let report = psi_pipeline::check(&files).map_err(pipeline)?;
+            let threads = std::thread::available_parallelism().map_or(1, usize::from);
+            let report = psi_pipeline::check_inputs(&files, threads).map_err(pipeline)?;
             let mut json = serde_json::to_value(&report)
                 .map_err(|e| PyRuntimeError::new_err(format!("check report: {e}")))?;
             json["config"] = config.map(|c| c.display().to_string()).into();
