@@ -296,10 +296,15 @@ fn a_wolf_fitted_onto_a_dog_morphs_into_it() {
 
 /// A config morphing the source into the target fitted on load from `marks`.
 fn fit_config(dir: &Path, marks: &str) {
+    fit_config_with(dir, &format!("\"{marks}\""));
+}
+
+/// A config morphing the source into the target fitted on load as `fit` (a TOML value) says.
+fn fit_config_with(dir: &Path, fit: &str) {
     std::fs::write(
         dir.join("run.toml"),
         format!(
-            "[models]\nsource = \"source.ply\"\ntarget = {{ path = \"target.obj\", fit = \"{marks}\" }}\n[sequence]\nframes = 3\n[output]\ndir = \"out\"\nmetrics = false\n"
+            "[models]\nsource = \"source.ply\"\ntarget = {{ path = \"target.obj\", fit = {fit} }}\n[sequence]\nframes = 3\n[output]\ndir = \"out\"\nmetrics = false\n"
         ),
     )
     .unwrap();
@@ -407,6 +412,19 @@ fn a_config_fit_that_fails_names_the_model_and_where() {
         assert!(text.contains("the fit fails its bounds:"), "{text}");
         assert!(text.contains("; region: vertices "), "{text}");
     }
+    // The config's own bounds: the fit that passes the defaults fails a tighter one.
+    fit_config_with(dir, "{ landmarks = \"marks.txt\", max_distance = 1e-6 }");
+    let out = psi(dir, &["check", "run.toml"]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stderr(&out, dir);
+    assert!(
+        text.contains("the fit fails its bounds:\n  distance to the target "),
+        "{text}"
+    );
+    assert!(
+        text.contains("exceeds 1.000e-6; worst at source vertex "),
+        "{text}"
+    );
     assert!(cache_files(dir).is_empty());
     assert!(!dir.join("out/frames").exists());
 }

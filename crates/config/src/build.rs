@@ -60,6 +60,16 @@ const REGION: &[&str] = &[
 const DEFORMATION: &[&str] = &["edited", "weight"];
 /// Keys of a model given as a table (`b = { path = "rabbit.obj", fit = "marks.txt" }`).
 const MODEL: &[&str] = &["path", "fit"];
+/// Keys of `fit` given as a table: the landmarks and `psi fit`'s bounds.
+const FIT: &[&str] = &[
+    "landmarks",
+    "max_distance",
+    "mean_distance",
+    "max_landmark",
+    "max_flipped",
+    "max_stretch",
+    "max_stretched",
+];
 
 /// `sequence.mode`.
 #[derive(Clone, Copy, PartialEq)]
@@ -277,22 +287,75 @@ fn model_table(
             None
         }
     };
-    let fit = t.string(r, "fit").map(|(raw, span)| {
+    let fit = t.get("fit").and_then(|v| {
         let key = t.key_path("fit");
         if first {
             r.error(
-                span.clone(),
+                v.span(),
                 &key,
                 "the reference model (the first in [models]) cannot be fitted: every fit takes its connectivity",
             );
         }
-        existing_file(r, base, &raw, span, &key)
+        fit_plan(r, v, key, base)
     });
     t.finish(r, MODEL);
     Some(ModelEntry {
         name: name.to_string(),
         path: path?,
         fit,
+    })
+}
+
+/// `fit = "landmarks.txt"` or `fit = { landmarks = "…", max_distance = …, … }`.
+fn fit_plan(r: &mut Reader<'_>, v: &Value<'_>, key: String, base: &Path) -> Option<FitPlan> {
+    if !matches!(v.get_ref(), DeValue::Table(_)) {
+        let raw = reader::string(r, v, &key)?;
+        return Some(FitPlan {
+            landmarks: existing_file(r, base, &raw, v.span(), &key),
+            bounds: FitBounds::default(),
+        });
+    }
+    let mut t = as_section(r, v, key)?;
+    let landmarks = match t.string(r, "landmarks") {
+        Some((raw, span)) => Some(existing_file(r, base, &raw, span, &t.key_path("landmarks"))),
+        None => {
+            if t.get("landmarks").is_none() {
+                r.error(
+                    t.span(),
+                    &t.key_path("landmarks"),
+                    "missing `landmarks` (the landmarks file)",
+                );
+            }
+            None
+        }
+    };
+    let mut bounds = FitBounds::default();
+    let fields: [(&str, &mut f64, bool); 6] = [
+        ("max_distance", &mut bounds.max_distance, false),
+        ("mean_distance", &mut bounds.mean_distance, false),
+        ("max_landmark", &mut bounds.max_landmark, false),
+        ("max_flipped", &mut bounds.max_flipped, true),
+        ("max_stretch", &mut bounds.max_stretch, false),
+        ("max_stretched", &mut bounds.max_stretched, true),
+    ];
+    for (name, field, zero_allowed) in fields {
+        if let Some((value, span)) = t.float(r, name) {
+            if value.is_finite() && (value > 0.0 || (zero_allowed && value == 0.0)) {
+                *field = value;
+            } else {
+                let what = if zero_allowed {
+                    "must be zero or positive"
+                } else {
+                    "must be positive"
+                };
+                r.error(span, &t.key_path(name), format!("{name} {what}"));
+            }
+        }
+    }
+    t.finish(r, FIT);
+    Some(FitPlan {
+        landmarks: landmarks?,
+        bounds,
     })
 }
 

@@ -7,6 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
+pub use psi_fit::Bounds as FitBounds;
 use psi_io::{FileKind, PlyOptions};
 use psi_morph::branches::RotationBranch;
 use psi_morph::{Method, SolverKind, Translation};
@@ -65,7 +66,7 @@ impl Plan {
 pub(crate) const EDITED_NAME: &str = "deformation.edited";
 
 /// A mesh file a plan reads.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct InputFile {
     /// A name for messages: the model's name in `[models]`, or `deformation.edited` for the
     /// edited mesh.
@@ -74,9 +75,8 @@ pub struct InputFile {
     pub path: PathBuf,
     /// What the file is to the run.
     pub role: InputRole,
-    /// The landmarks file when the run fits the reference model onto this file's shape
-    /// ([`ModelEntry::fit`]), absolute.
-    pub fit: Option<PathBuf>,
+    /// How the run fits the reference model onto this file's shape ([`ModelEntry::fit`]).
+    pub fit: Option<FitPlan>,
 }
 
 /// What an input file is to a run.
@@ -95,9 +95,19 @@ pub struct ModelEntry {
     pub name: String,
     /// Its file, absolute.
     pub path: PathBuf,
-    /// `fit = "landmarks.txt"`: the file is a target of any connectivity, and the model is the
-    /// reference model fitted onto it from these landmarks (`psi fit`'s format), absolute.
-    pub fit: Option<PathBuf>,
+    /// `fit = "landmarks.txt"` (or a table): the file is a target of any connectivity, and the
+    /// model is the reference model fitted onto it.
+    pub fit: Option<FitPlan>,
+}
+
+/// How a model is fitted on load: `fit = "landmarks.txt"`, or `fit = { landmarks = …,
+/// max_distance = …, … }` with any of the bounds of `psi fit`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitPlan {
+    /// The landmarks file (`psi fit`'s format), absolute.
+    pub landmarks: PathBuf,
+    /// The bounds the fit must keep (default: `psi fit`'s).
+    pub bounds: FitBounds,
 }
 
 /// Frames and the path through the models.

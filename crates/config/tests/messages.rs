@@ -355,11 +355,40 @@ fn a_model_can_be_fitted_from_a_landmarks_file() {
         "[models]\na = \"a.ply\"\nb = { path = \"b.ply\", fit = \"arm.txt\" }\nc = { path = \"c.ply\" }\n[sequence]\nframes = 3\n",
     );
     let fits: Vec<_> = plan.models.iter().map(|m| m.fit.clone()).collect();
-    assert_eq!(fits, [None, Some(f.dir.path().join("arm.txt")), None]);
+    let fit = psi_config::FitPlan {
+        landmarks: f.dir.path().join("arm.txt"),
+        bounds: psi_config::FitBounds::default(),
+    };
+    assert_eq!(fits, [None, Some(fit.clone()), None]);
     assert_eq!(plan.models[1].path, f.dir.path().join("b.ply"));
+    assert_eq!(plan.input_files()[1].fit, Some(fit.clone()));
+    // A table sets bounds; the others keep psi fit's defaults.
+    let plan = f.plan(
+        "[models]\na = \"a.ply\"\nb = { path = \"b.ply\", fit = { landmarks = \"arm.txt\", max_stretch = 40, max_flipped = 0 } }\n[sequence]\nframes = 3\n",
+    );
+    let bounds = plan.models[1].fit.as_ref().unwrap().bounds;
     assert_eq!(
-        plan.input_files()[1].fit,
-        Some(f.dir.path().join("arm.txt"))
+        bounds,
+        psi_config::FitBounds {
+            max_stretch: 40.0,
+            max_flipped: 0.0,
+            ..fit.bounds
+        }
+    );
+}
+
+#[test]
+fn fit_bounds_are_checked() {
+    let f = Fixture::new();
+    assert_eq!(
+        f.errors(
+            "[models]\na = \"a.ply\"\nb = { path = \"b.ply\", fit = { max_distance = 0, max_flipped = -1, max_strech = 3 } }\n[sequence]\nframes = 3\n"
+        ),
+        "4 problems in the configuration:
+  <dir>/run.toml:3: models.b.fit.landmarks: missing `landmarks` (the landmarks file)
+  <dir>/run.toml:3: models.b.fit.max_distance: max_distance must be positive
+  <dir>/run.toml:3: models.b.fit.max_flipped: max_flipped must be zero or positive
+  <dir>/run.toml:3: models.b.fit.max_strech: unknown key (did you mean `max_stretch`?)"
     );
 }
 

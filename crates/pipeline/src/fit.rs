@@ -1,6 +1,6 @@
 //! Models fitted on load: a model given as `b = { path = "rabbit.obj", fit = "marks.txt" }` is
 //! the reference model fitted onto that file's shape ([`psi_fit::fit`], with its default
-//! options and bounds), so that it shares the reference's connectivity.
+//! options and the plan's bounds), so that it shares the reference's connectivity.
 //!
 //! A fit is cached by the hash of everything it reads: the reference's and the target's bytes,
 //! the landmarks file's bytes, the fit's options and bounds, and psi's version. The cache
@@ -16,6 +16,7 @@
 
 use std::path::{Path, PathBuf};
 
+use psi_config::FitPlan;
 use psi_fit::{FitError, FitOptions, LandmarkFile, Quality, TargetSurface};
 use psi_io::LoadedMesh;
 use psi_mesh::DVec3;
@@ -42,16 +43,17 @@ pub struct FitCheck {
     pub quality: Quality,
 }
 
-/// The reference model fitted onto `target`'s shape from the landmarks in `landmarks`: an
+/// The reference model fitted onto `target`'s shape as `plan` says: an
 /// input with the reference's connectivity and attributes and `target`'s name, path and hash
 /// (its file's). An error, naming the model, when the landmarks are bad or
 /// the fit fails its bounds (with the region where it fails).
 pub(crate) fn fit_input(
     reference: &Input,
     target: Input,
-    landmarks: &Path,
+    plan: &FitPlan,
     threads: usize,
 ) -> Result<Input, PipelineError> {
+    let landmarks = plan.landmarks.as_path();
     let failed = |message: String| PipelineError::Fit {
         model: target.name.clone(),
         target: target.path.clone(),
@@ -60,6 +62,7 @@ pub(crate) fn fit_input(
     let bytes = std::fs::read(landmarks)
         .map_err(|e| psi_io::IoError::from_io(landmarks, "cannot read", e))?;
     let options = FitOptions {
+        bounds: plan.bounds,
         threads: threads.max(1),
         ..FitOptions::default()
     };

@@ -103,7 +103,7 @@ pub(crate) fn fit_inputs(
     let mut fitted = Vec::with_capacity(files.len());
     for (input, file) in inputs.zip(&files[1..]) {
         fitted.push(match &file.fit {
-            Some(landmarks) => fit_input(&reference, input, landmarks, threads)?,
+            Some(plan) => fit_input(&reference, input, plan, threads)?,
             None => input,
         });
     }

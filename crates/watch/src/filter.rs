@@ -37,7 +37,11 @@ impl Filter {
                 Selection::Vertices(path) => Some(path.clone()),
                 _ => None,
             })
-            .chain(plan.models.iter().filter_map(|m| m.fit.clone()))
+            .chain(
+                plan.models
+                    .iter()
+                    .filter_map(|m| m.fit.as_ref().map(|f| f.landmarks.clone())),
+            )
             .collect();
         Self {
             config: plan.config_path.clone(),

@@ -235,9 +235,11 @@ def check(paths: Union[PathLike, Sequence[PathLike]]) -> Dict[str, Any]:
     ``vertices``, ``faces``, ``components``, ``boundary_loops``, ``non_manifold_edges``,
     ``degenerate_faces``, ``duplicate_faces``, ``unreferenced_vertices``, ``notes``),
     ``mismatches`` (one message per input that does not correspond to the first, naming the
-    first differing face or both vertex counts) and ``correspond`` (whether every input
-    corresponds to the first). A file that cannot be read, or an invalid config, raises
-    ``InputError`` (``OSError`` when the system refused)."""
+    first differing face or both vertex counts), ``correspond`` (whether every input
+    corresponds to the first) and ``fits`` (per model a config fits on load: ``model``,
+    ``target``, ``landmarks``, ``cached``, ``quality``). A file that cannot be read, an
+    invalid config, or a fit beyond its bounds raises ``InputError`` (``OSError`` when the
+    system refused)."""
 
 def bar(
     around: int, along: int, radius: float, length: float, capped: bool = True
