@@ -13,22 +13,30 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
         && args.inputs[0]
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
-    let (files, report) = if is_config {
+    let plan = if is_config {
         let plan = psi_config::load(&args.inputs[0])?.plan;
         println!("{}: configuration is valid", plan.config_path.display());
-        let inputs = plan.input_files();
-        let threads = std::thread::available_parallelism().map_or(1, usize::from);
-        let report = psi_pipeline::check_inputs(&inputs, threads).map_err(pipeline_failure)?;
-        let files: Vec<_> = inputs.into_iter().map(|f| (f.name, f.path)).collect();
-        (files, report)
+        Some(plan)
     } else {
-        let files: Vec<(String, std::path::PathBuf)> = args
-            .inputs
-            .iter()
-            .map(|p| (p.display().to_string(), p.clone()))
-            .collect();
-        let report = psi_pipeline::check(&files).map_err(pipeline_failure)?;
-        (files, report)
+        None
+    };
+    let (files, report) = match &plan {
+        Some(plan) => {
+            let inputs = plan.input_files();
+            let threads = std::thread::available_parallelism().map_or(1, usize::from);
+            let report = psi_pipeline::check_inputs(&inputs, threads).map_err(pipeline_failure)?;
+            let files: Vec<_> = inputs.into_iter().map(|f| (f.name, f.path)).collect();
+            (files, report)
+        }
+        None => {
+            let files: Vec<(String, std::path::PathBuf)> = args
+                .inputs
+                .iter()
+                .map(|p| (p.display().to_string(), p.clone()))
+                .collect();
+            let report = psi_pipeline::check(&files).map_err(pipeline_failure)?;
+            (files, report)
+        }
     };
     for mesh in &report.meshes {
         println!("{} ({}):", mesh.path.display(), mesh.name);
@@ -69,6 +77,12 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             report.meshes.len()
         );
         println!("models against the first: {models}");
+    }
+    if let Some(plan) = &plan {
+        println!("a run writes to {}:", plan.output.dir.display());
+        for line in psi_pipeline::planned_files(plan).map_err(pipeline_failure)? {
+            println!("  {line}");
+        }
     }
     let first = report.meshes.first().map_or("", |m| m.name.as_str());
     for turns in &report.turns {

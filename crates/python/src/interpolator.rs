@@ -180,8 +180,7 @@ impl Interpolator {
             return FrameSpec::pair(0, 0, t);
         }
         let times: Vec<f64> = (0..=last).map(|i| i as f64 / last as f64).collect();
-        let segment = times[1..last].partition_point(|&k| k <= t).min(last - 1);
-        let s = (t - times[segment]) / (times[segment + 1] - times[segment]);
+        let (segment, s) = psi_morph::key_segment(&times, t);
         FrameSpec::pair(segment, segment + 1, s)
     }
 
@@ -277,11 +276,7 @@ impl Interpolator {
             for (p, o) in frame.positions.iter().zip(out.chunks_exact_mut(3)) {
                 o.copy_from_slice(&p.to_array());
             }
-            // The Poisson method takes its buffers from the ones given back; the linear method
-            // allocates its frames and would only pile them up.
-            if self.inner.method() == Method::Poisson {
-                self.inner.recycle(frame);
-            }
+            self.inner.recycle(frame);
         }
         Ok(())
     }
