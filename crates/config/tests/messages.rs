@@ -349,6 +349,35 @@ fn a_model_named_like_the_edit_is_another_input() {
 }
 
 #[test]
+fn a_model_can_be_fitted_from_a_landmarks_file() {
+    let f = Fixture::new();
+    let plan = f.plan(
+        "[models]\na = \"a.ply\"\nb = { path = \"b.ply\", fit = \"arm.txt\" }\nc = { path = \"c.ply\" }\n[sequence]\nframes = 3\n",
+    );
+    let fits: Vec<_> = plan.models.iter().map(|m| m.fit.clone()).collect();
+    let fit = psi_config::FitPlan {
+        landmarks: f.dir.path().join("arm.txt"),
+        bounds: psi_config::FitBounds::default(),
+    };
+    assert_eq!(fits, [None, Some(fit.clone()), None]);
+    assert_eq!(plan.models[1].path, f.dir.path().join("b.ply"));
+    assert_eq!(plan.input_files()[1].fit, Some(fit.clone()));
+    // A table sets bounds; the others keep psi fit's defaults.
+    let plan = f.plan(
+        "[models]\na = \"a.ply\"\nb = { path = \"b.ply\", fit = { landmarks = \"arm.txt\", max_stretch = 40, max_flipped = 0 } }\n[sequence]\nframes = 3\n",
+    );
+    let bounds = plan.models[1].fit.as_ref().unwrap().bounds;
+    assert_eq!(
+        bounds,
+        psi_config::FitBounds {
+            max_stretch: 40.0,
+            max_flipped: 0.0,
+            ..fit.bounds
+        }
+    );
+}
+
+#[test]
 fn animation_output_is_read_and_its_errors_named() {
     let f = Fixture::new();
     let plan = f.plan(&format!("{MODELS}[sequence]\nframes = 10\n"));
@@ -378,6 +407,37 @@ fn animation_output_is_read_and_its_errors_named() {
         )),
         "1 problem in the configuration:
   <dir>/run.toml: output.first_frame: the last frame would be number 16777219; frame numbers must stay below 16777216 (PC2 stores them as 32-bit floats)"
+    );
+}
+
+#[test]
+fn fit_bounds_are_checked() {
+    let f = Fixture::new();
+    assert_eq!(
+        f.errors(
+            "[models]\na = \"a.ply\"\nb = { path = \"b.ply\", fit = { max_distance = 0, max_flipped = -1, max_strech = 3 } }\n[sequence]\nframes = 3\n"
+        ),
+        "4 problems in the configuration:
+  <dir>/run.toml:3: models.b.fit.landmarks: missing `landmarks` (the landmarks file)
+  <dir>/run.toml:3: models.b.fit.max_distance: max_distance must be positive
+  <dir>/run.toml:3: models.b.fit.max_flipped: max_flipped must be zero or positive
+  <dir>/run.toml:3: models.b.fit.max_strech: unknown key (did you mean `max_stretch`?)"
+    );
+}
+
+#[test]
+fn fit_errors_name_line_and_key() {
+    let f = Fixture::new();
+    assert_eq!(
+        f.errors(
+            "[models]\na = { path = \"a.ply\", fit = \"arm.txt\" }\nb = { path = \"b.ply\", fit = \"marks.txt\", fitt = 1 }\nc = { fit = \"arm.txt\" }\nd = 3\n[sequence]\nframes = 3\n"
+        ),
+        "5 problems in the configuration:
+  <dir>/run.toml:2: models.a.fit: the reference model (the first in [models]) cannot be fitted: every fit takes its connectivity
+  <dir>/run.toml:3: models.b.fit: file <dir>/marks.txt does not exist
+  <dir>/run.toml:3: models.b.fitt: unknown key (did you mean `fit`?)
+  <dir>/run.toml:4: models.c.path: missing `path` (the model's mesh file)
+  <dir>/run.toml:5: models.d: expected a string, found an integer"
     );
 }
 

@@ -48,6 +48,7 @@ mod cleanup;
 mod error;
 mod export;
 mod finish;
+mod fit;
 mod load;
 mod lock;
 mod manifest;
@@ -56,9 +57,10 @@ mod runtime;
 mod schedule;
 mod sequence;
 
-pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check};
+pub use check::{CheckReport, LargeTurns, MeshCheck, ModelRange, check, check_inputs};
 pub use error::PipelineError;
 pub use finish::{FinishReport, finish};
+pub use fit::FitCheck;
 pub use runtime::{Prepared, RunReport, Selection, Update, prepare};
 pub use sequence::planned_files;
 

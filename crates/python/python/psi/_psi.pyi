@@ -238,10 +238,12 @@ def check(paths: Union[PathLike, Sequence[PathLike]]) -> Dict[str, Any]:
     not correspond to the first, naming the first differing face or both vertex counts),
     ``correspond`` (whether every input corresponds to the first), ``models`` (when there
     are several and all correspond: ``volume``, the smallest and largest volume relative to
-    the first's, ``distortion_max`` and ``most_distorted``; else ``None``) and ``turns``
-    (per model with faces turning beyond 170° from the first: ``model``, ``faces``,
-    ``max_angle_degrees``, ``summary``). A file that cannot be read, or an invalid config,
-    raises ``InputError`` (``OSError`` when the system refused)."""
+    the first's, ``distortion_max`` and ``most_distorted``; else ``None``), ``turns`` (per
+    model with faces turning beyond 170° from the first: ``model``, ``faces``,
+    ``max_angle_degrees``, ``summary``) and ``fits`` (per model a config fits on load:
+    ``model``, ``target``, ``landmarks``, ``cached``, ``quality``). A file that cannot be
+    read, an invalid config, or a fit beyond its bounds raises ``InputError`` (``OSError``
+    when the system refused)."""
 
 def bar(
     around: int, along: int, radius: float, length: float, capped: bool = True
