@@ -256,7 +256,7 @@ fn check_reports_each_mesh() {
       note: positions stored as float
     all 2 inputs correspond (same vertex count and faces)
     models against the first: volume 1.000–1.000 of it, largest face distortion 0.089 (bent)
-    a run writes to <repo>/configs/../out/bar:
+    a run writes to <repo>/out/bar:
       frames/0000.ply … frames/0047.ply (48 frames)
       preview/0000.exr … preview/0047.exr (48 previews, 384 × 384 pixels)
       preview/0000.png … preview/0047.png (48 previews, 384 × 384 pixels)
