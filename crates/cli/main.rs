@@ -7,9 +7,11 @@
 
 mod args;
 mod check;
+mod fit;
 mod morph;
 mod report;
 mod run;
+mod shard;
 mod watch;
 
 use std::process::ExitCode;
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         args::Command::Run(a) => run::run(&a),
         args::Command::Check(a) => check::check(&a),
         args::Command::Morph(a) => morph::morph(&a),
+        args::Command::Fit(a) => fit::fit(&a),
         args::Command::Watch(a) => watch::watch(&a),
     };
     match outcome {

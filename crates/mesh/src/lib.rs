@@ -11,18 +11,24 @@
 //!   the Poisson solve, so that eyes and teeth do not drift).
 //! - [`EdgeTopology`]: undirected edges with their incident faces, boundary loops and
 //!   non-manifold edges.
+//! - [`Adjacency`]: vertices joined by edges or faces joined by manifold edges, in compressed
+//!   rows, with shortest edge paths ([`Adjacency::distances`], the falloff of regions) and a
+//!   spanning-tree traversal ([`Adjacency::spanning_order`], the rotation branches).
 //! - [`ValidationReport`]: what `psi check` prints about a mesh.
 //! - [`check_correspondence`]: do two models share one connectivity?
 //! - [`shapes`]: procedural meshes (icosphere, bar, torus) for tests, examples and benchmarks.
 //!
-//! Connectivity and geometry are kept apart where it matters: [`Components`] and
-//! [`EdgeTopology`] read the faces only, so they are computed once per domain and reused for every
+//! Connectivity and geometry are kept apart where it matters: [`Components`], [`EdgeTopology`]
+//! and [`Adjacency`] read the faces only, so they are computed once per domain and reused for every
 //! model.
 
 #![deny(missing_docs)]
 
+use std::sync::Arc;
+
 mod components;
 mod correspondence;
+mod graph;
 mod report;
 pub mod shapes;
 mod topology;
@@ -30,6 +36,7 @@ mod topology;
 pub use components::Components;
 pub use correspondence::{Mismatch, check_correspondence};
 pub use glam::DVec3;
+pub use graph::Adjacency;
 pub use report::ValidationReport;
 pub use topology::{EdgeTopology, TopoEdge};
 
@@ -85,10 +92,14 @@ pub enum MeshError {
 /// no face repeats a vertex, and every coordinate is finite. Vertices that no face uses are
 /// allowed (they are kept, in place, because the vertex order carries the correspondence between
 /// models).
+///
+/// A mesh never changes once built, and its positions and faces are shared: a clone costs two
+/// reference counts, and the meshes made by [`TriMesh::with_positions`] share the face list of
+/// the mesh they came from (which [`check_correspondence`] then recognises at once).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TriMesh {
-    positions: Vec<DVec3>,
-    faces: Vec<[u32; 3]>,
+    positions: Arc<Vec<DVec3>>,
+    faces: Arc<Vec<[u32; 3]>>,
 }
 
 impl TriMesh {
@@ -122,7 +133,10 @@ impl TriMesh {
                 });
             }
         }
-        Ok(Self { positions, faces })
+        Ok(Self {
+            positions: Arc::new(positions),
+            faces: Arc::new(faces),
+        })
     }
 
     /// The vertex positions, in file order.
@@ -170,9 +184,15 @@ impl TriMesh {
         }
         check_finite(&positions)?;
         Ok(Self {
-            positions,
-            faces: self.faces.clone(),
+            positions: Arc::new(positions),
+            faces: Arc::clone(&self.faces),
         })
+    }
+
+    /// True when `other` holds this mesh's face list itself (not a copy of it): a clone, or a
+    /// mesh made by [`TriMesh::with_positions`].
+    pub(crate) fn shares_faces(&self, other: &TriMesh) -> bool {
+        Arc::ptr_eq(&self.faces, &other.faces)
     }
 
     /// `(p1 − p0) × (p2 − p0)` of face `f`: its normal scaled by twice its area.

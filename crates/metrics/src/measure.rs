@@ -12,7 +12,7 @@ pub const LISTED_FLIPS: usize = 16;
 
 /// The mean of the vertex positions: the apex of the cones that [`signed_volume`] adds up.
 /// Every vertex counts, also one that no face uses. Zero for an empty point set.
-pub fn vertex_centroid(positions: &[DVec3]) -> DVec3 {
+pub(crate) fn vertex_centroid(positions: &[DVec3]) -> DVec3 {
     if positions.is_empty() {
         return DVec3::ZERO;
     }
@@ -117,7 +117,7 @@ impl Shape {
 }
 
 /// Signed volume by the divergence theorem: the sum over the faces of the signed volumes of the
-/// tetrahedra from the vertex centroid ([`vertex_centroid`]) to each face.
+/// tetrahedra from the vertex centroid (the mean of every vertex position) to each face.
 ///
 /// For a closed, consistently oriented surface this is the enclosed volume (positive when the
 /// faces are counter-clockwise seen from outside), and the apex does not matter: the cones of a
@@ -255,15 +255,40 @@ pub struct Distortion {
 /// # Panics
 /// If `faces` and `geometry` differ in length or a face index is out of range for `positions`.
 pub fn distortion(geometry: &FaceGeometry, faces: &[[u32; 3]], positions: &[DVec3]) -> Distortion {
-    assert_eq!(faces.len(), geometry.face_count(), "one face per face");
     let mut sum = DistortionSum::default();
-    for (f, &tri) in faces.iter().enumerate() {
-        if geometry.is_active(f) {
-            let d = TangentMap::new(geometry, f).distortion(&Triangle::new(positions, tri));
-            sum.add(d, geometry.areas()[f]);
-        }
+    for (d, area) in face_distortions(geometry, faces, positions)
+        .into_iter()
+        .zip(geometry.areas())
+    {
+        sum.add(d, *area);
     }
     sum.finish(domain_area(geometry))
+}
+
+/// [`face_distortion`] of the embedding `positions` on each face of the domain (`geometry` and
+/// its `faces`), in face order; 0 on an inactive (degenerate) domain face, which has no
+/// Jacobian. What a model's faces already have against the domain: the frames between models
+/// are measured beyond it ([`crate::Sample::keys`]).
+///
+/// # Panics
+/// If `faces` and `geometry` differ in length or a face index is out of range for `positions`.
+pub fn face_distortions(
+    geometry: &FaceGeometry,
+    faces: &[[u32; 3]],
+    positions: &[DVec3],
+) -> Vec<f64> {
+    assert_eq!(faces.len(), geometry.face_count(), "one face per face");
+    faces
+        .iter()
+        .enumerate()
+        .map(|(f, &tri)| {
+            if geometry.is_active(f) {
+                TangentMap::new(geometry, f).distortion(&Triangle::new(positions, tri))
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 /// Running area-weighted sum and maximum of [`face_distortion`], in the order the faces are

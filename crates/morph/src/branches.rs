@@ -1,7 +1,7 @@
 //! Rotation branches: which way round, and how many times, each face turns.
 //!
 //! [`FaceTransforms::between`] stores each face's rotation as the *shortest* rotation vector
-//! `ω` (`|ω| ≤ π`, see [`crate::rotation::log_rotation`]), and the interpolator turns a face by
+//! `ω` (`|ω| ≤ π`, the logarithm of the rotation), and the interpolator turns a face by
 //! `R(hω)`. Every vector `ω + 2πk ω̂` (`k` an integer) is the same rotation at `h = 1`, but a
 //! different path in between. Where a part turns by about half a turn or more, the shortest choice
 //! flips between neighbouring faces (one takes 179° one way, its neighbour 179° the other way) and
@@ -9,7 +9,8 @@
 //! goes the wrong way round.
 //!
 //! [`consistent_rotations`] chooses one branch per face so that neighbouring faces' rotation
-//! vectors are close, by a deterministic traversal of the face adjacency graph ([`FaceGraph`]):
+//! vectors are close, by a deterministic traversal of the face adjacency graph
+//! ([`Adjacency::of_faces`]):
 //!
 //! 1. Faces that have no transform ([`FaceTransforms::is_singular`]) are left out of the graph
 //!    and keep their (zero) vector.
@@ -54,12 +55,11 @@
 //! threshold, for `psi check`.
 
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 use std::f64::consts::{PI, TAU};
 use std::fmt;
 
 use glam::{DQuat, DVec3};
-use psi_mesh::{EdgeTopology, TriMesh};
+use psi_mesh::{Adjacency, TriMesh};
 
 use crate::FaceTransforms;
 
@@ -90,107 +90,24 @@ pub enum RotationBranch {
 
 impl RotationBranch {
     /// Applies the choice to transforms with shortest rotation vectors (as made by
-    /// [`FaceTransforms::between`]) on the faces `faces` of the models; `before` is the
+    /// [`FaceTransforms::between`]); `graph` gives the models' face graph
+    /// ([`Adjacency::of_faces`], asked for only by the consistent choice) and `before` is the
     /// rotation field of the previous pair of a key sequence, the time reference of
     /// [`consistent_rotations`].
     ///
     /// # Panics
-    /// If the face count differs from the transforms'.
-    pub fn choose(
+    /// If the graph's node count differs from the transforms' face count.
+    pub(crate) fn choose<'a>(
         self,
-        faces: &[[u32; 3]],
+        graph: impl FnOnce() -> &'a Adjacency,
         mut transforms: FaceTransforms,
         before: Option<&[DVec3]>,
     ) -> FaceTransforms {
         if self == RotationBranch::Consistent {
-            let rotations = consistent_rotations(&FaceGraph::new(faces), &transforms, before);
+            let rotations = consistent_rotations(graph(), &transforms, before);
             transforms.set_rotations(rotations);
         }
         transforms
-    }
-}
-
-/// The face adjacency graph: faces as nodes, an edge between two faces that share a manifold
-/// edge (an edge with exactly two faces, [`EdgeTopology::face_adjacency`]). Built once per
-/// connectivity and reused for every pair of models.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FaceGraph {
-    offsets: Vec<usize>,
-    neighbours: Vec<u32>,
-}
-
-impl FaceGraph {
-    /// The graph of a face list.
-    pub fn new(faces: &[[u32; 3]]) -> Self {
-        Self::from_adjacency(faces.len(), EdgeTopology::new(faces).face_adjacency())
-    }
-
-    /// The graph of `face_count` faces with the given adjacent pairs (in any order, repeats
-    /// allowed; a pair of a face with itself is ignored).
-    ///
-    /// # Panics
-    /// If a pair names a face `≥ face_count`.
-    pub fn from_adjacency(face_count: usize, pairs: impl IntoIterator<Item = (u32, u32)>) -> Self {
-        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); face_count];
-        for (f, g) in pairs {
-            if f != g {
-                lists[f as usize].push(g);
-                lists[g as usize].push(f);
-            }
-        }
-        let mut offsets = Vec::with_capacity(face_count + 1);
-        let mut neighbours = Vec::new();
-        offsets.push(0);
-        for mut list in lists {
-            list.sort_unstable();
-            list.dedup();
-            neighbours.extend(list);
-            offsets.push(neighbours.len());
-        }
-        Self {
-            offsets,
-            neighbours,
-        }
-    }
-
-    /// Number of faces (nodes).
-    pub fn face_count(&self) -> usize {
-        self.offsets.len() - 1
-    }
-
-    /// The faces adjacent to face `f`, in increasing order.
-    ///
-    /// # Panics
-    /// If `f` is not a face index.
-    pub fn neighbours(&self, f: usize) -> &[u32] {
-        &self.neighbours[self.offsets[f]..self.offsets[f + 1]]
-    }
-}
-
-/// A candidate tree edge of the traversal: reach `to` from the placed face `from`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Reach {
-    distance: f64,
-    from: u32,
-    to: u32,
-}
-
-impl Eq for Reach {}
-
-impl Ord for Reach {
-    /// Reversed, so that the max-heap pops the smallest distance first; ties by face indices.
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .distance
-            .total_cmp(&self.distance)
-            .then_with(|| other.to.cmp(&self.to))
-            .then_with(|| other.from.cmp(&self.from))
-    }
-}
-
-impl PartialOrd for Reach {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
     }
 }
 
@@ -217,7 +134,8 @@ fn nearest_branch(omega: DVec3, target: DVec3, ks: (f64, f64)) -> DVec3 {
 
 /// Rotation vectors, one per face, that are continuous across neighbouring faces: each face's
 /// shortest vector of `transforms` moved to the branch `ω + 2πk ω̂` chosen by the traversal of the
-/// module documentation. Singular faces keep their vector and do not connect their neighbours.
+/// module documentation over the face graph `graph` ([`Adjacency::of_faces`]). Singular faces
+/// keep their vector and do not connect their neighbours.
 ///
 /// `previous`, the consistent vectors of the preceding pair of a key sequence (one per face),
 /// decides which way round a component turns when its least-turning face turns by more than
@@ -230,12 +148,12 @@ fn nearest_branch(omega: DVec3, target: DVec3, ks: (f64, f64)) -> DVec3 {
 /// # Panics
 /// If `graph` or `previous` has another face count than `transforms`.
 pub fn consistent_rotations(
-    graph: &FaceGraph,
+    graph: &Adjacency,
     transforms: &FaceTransforms,
     previous: Option<&[DVec3]>,
 ) -> Vec<DVec3> {
     let m = transforms.face_count();
-    assert_eq!(graph.face_count(), m, "one graph node per face");
+    assert_eq!(graph.node_count(), m, "one graph node per face");
     if let Some(p) = previous {
         assert_eq!(p.len(), m, "one previous rotation per face");
     }
@@ -246,26 +164,20 @@ pub fn consistent_rotations(
         .map(|&w| DQuat::from_scaled_axis(w))
         .collect();
     // The faces adjacent to `f` that have a transform.
-    let links = move |f: usize| {
+    let links = |f: usize| {
         graph
             .neighbours(f)
             .iter()
             .map(|&g| g as usize)
             .filter(|&g| !transforms.is_singular(g))
     };
-    let quats = &quats;
-    let reach = move |f: usize| {
-        links(f).map(move |g| Reach {
-            distance: chord(quats[f], quats[g]),
-            from: f as u32,
-            to: g as u32,
-        })
-    };
+    // Links between faces with a transform, as long as the chord between their rotations.
+    let distance =
+        |f: usize, g: usize| (!transforms.is_singular(g)).then(|| chord(quats[f], quats[g]));
     let mut out = shortest.to_vec();
     let mut seen = vec![false; m];
     let mut placed = vec![false; m];
     let mut stack = Vec::new();
-    let mut heap = BinaryHeap::new();
     for start in 0..m {
         if seen[start] || transforms.is_singular(start) {
             continue;
@@ -289,22 +201,14 @@ pub fn consistent_rotations(
             out[seed] = nearest_branch(shortest[seed], reference[seed], (-1.0, 0.0));
         }
         // Prim's algorithm from the seed, the most similar neighbour first.
-        placed[seed] = true;
-        heap.extend(reach(seed));
-        while let Some(Reach { from, to, .. }) = heap.pop() {
-            let to = to as usize;
-            if placed[to] {
-                continue;
-            }
-            placed[to] = true;
+        graph.spanning_order(seed, &mut placed, distance, |from, to| {
             // Only a rotation near or beyond half a turn, of this face or of the one it is
             // reached from, can call for another branch.
-            let target = out[from as usize];
+            let target = out[from];
             if angle[to] > LARGE_TURN || target.length() > LARGE_TURN {
                 out[to] = nearest_branch(shortest[to], target, (f64::NEG_INFINITY, f64::INFINITY));
             }
-            heap.extend(reach(to).filter(|r| !placed[r.to as usize]));
-        }
+        });
     }
     out
 }
@@ -432,7 +336,7 @@ pub fn large_turns(source: &TriMesh, target: &TriMesh, threshold: f64) -> TurnRe
     largest.sort_unstable_by(by_angle);
     largest.truncate(LISTED_FACES);
 
-    let graph = FaceGraph::new(source.faces());
+    let graph = Adjacency::of_faces(source.faces());
     let mut seen = vec![false; m];
     let mut patches = Vec::new();
     for start in 0..m {
@@ -516,185 +420,10 @@ fn patch(
     }
 }
 
-/// The limit of [`TearCheck`] on edge lengths: a frame's edge may be at most this factor longer
-/// or shorter than the linear blend of its source and target lengths.
-pub const EDGE_RATIO_LIMIT: f64 = 1.5;
-
-/// The limit of [`TearCheck`] on dihedral angles: 30° (in radians) from the linear blend of the
-/// source and target dihedral angles.
-pub const DIHEDRAL_LIMIT: f64 = 30.0 * (PI / 180.0);
-
-/// A tear detector for in-between frames of a pair: compares every edge length and every
-/// dihedral angle of a frame with the linear blend, at the frame's transition value `t`, of the
-/// source's and target's values. A frame without a tear stays near the blend; a tear (neighbouring
-/// faces turning opposite ways round) shows as edges stretched far beyond both models' lengths
-/// and hinges folded far from both models' angles.
-///
-/// The dihedral angle of an edge `(lo, hi)` with faces `f < g` is the signed angle from `f`'s
-/// normal to `g`'s about the direction `hi − lo`, in `(−π, π]`; deviations are wrapped into the
-/// same range. Edges with other than two faces, and hinges with a face degenerate in either model,
-/// are left out of the dihedral measure; edges of zero length in both models, out of the lengths.
-#[derive(Debug, Clone)]
-pub struct TearCheck {
-    edges: Vec<[u32; 2]>,
-    lengths: Vec<(f64, f64)>,
-    hinges: Vec<Hinge>,
-    angles: Vec<(f64, f64)>,
-}
-
-/// An interior edge `(lo, hi)` and the third corners of its two faces.
-#[derive(Debug, Clone, Copy)]
-struct Hinge {
-    lo: u32,
-    hi: u32,
-    left: u32,
-    right: u32,
-}
-
-/// What [`TearCheck::measure`] found in one frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TearMeasure {
-    /// The largest factor by which an edge is longer or shorter than the blend (≥ 1).
-    pub max_edge_ratio: f64,
-    /// The mean over edges of that factor's logarithm, `|ln(l / l_blend)|`.
-    pub mean_edge_log: f64,
-    /// Edges beyond [`EDGE_RATIO_LIMIT`].
-    pub edges_beyond: usize,
-    /// The largest dihedral deviation from the blend, radians.
-    pub max_dihedral: f64,
-    /// The mean dihedral deviation, radians.
-    pub mean_dihedral: f64,
-    /// Hinges beyond [`DIHEDRAL_LIMIT`].
-    pub hinges_beyond: usize,
-}
-
-impl TearMeasure {
-    /// True when every edge and hinge is within the limits.
-    pub fn is_within_limits(&self) -> bool {
-        self.edges_beyond == 0 && self.hinges_beyond == 0
-    }
-}
-
-/// The signed dihedral angle of a hinge in `positions`, or `None` if a face is degenerate.
-fn dihedral(positions: &[DVec3], h: Hinge) -> Option<f64> {
-    let p = |v: u32| positions[v as usize];
-    let (a, b) = (p(h.lo), p(h.hi));
-    let axis = (b - a).normalize_or_zero();
-    let n0 = (b - a).cross(p(h.left) - a).normalize_or_zero();
-    let n1 = (p(h.right) - a).cross(b - a).normalize_or_zero();
-    if n0 == DVec3::ZERO || n1 == DVec3::ZERO {
-        return None;
-    }
-    Some(n0.cross(n1).dot(axis).atan2(n0.dot(n1)))
-}
-
-/// `x` wrapped into `(−π, π]`.
-fn wrap(x: f64) -> f64 {
-    let y = x.rem_euclid(TAU);
-    if y > PI { y - TAU } else { y }
-}
-
-impl TearCheck {
-    /// Prepares the check of frames between `source` and `target`, which share their faces.
-    ///
-    /// # Panics
-    /// If the models have different vertex or face counts.
-    pub fn new(source: &TriMesh, target: &TriMesh) -> Self {
-        assert_eq!(
-            source.faces().len(),
-            target.faces().len(),
-            "models must share their faces"
-        );
-        assert_eq!(
-            source.vertex_count(),
-            target.vertex_count(),
-            "models must share their vertices"
-        );
-        let (ps, pt) = (source.positions(), target.positions());
-        let topology = EdgeTopology::new(source.faces());
-        let mut edges = Vec::new();
-        let mut lengths = Vec::new();
-        let mut hinges = Vec::new();
-        let mut angles = Vec::new();
-        let third = |f: u32, e: [u32; 2]| {
-            let tri = source.faces()[f as usize];
-            *tri.iter()
-                .find(|v| !e.contains(v))
-                .expect("a face has a third corner")
-        };
-        for e in topology.edges() {
-            let [lo, hi] = e.vertices;
-            let len = |p: &[DVec3]| (p[hi as usize] - p[lo as usize]).length();
-            let (ls, lt) = (len(ps), len(pt));
-            if ls > 0.0 || lt > 0.0 {
-                edges.push(e.vertices);
-                lengths.push((ls, lt));
-            }
-            if let [f, g] = e.faces[..] {
-                let h = Hinge {
-                    lo,
-                    hi,
-                    left: third(f, e.vertices),
-                    right: third(g, e.vertices),
-                };
-                if let (Some(a), Some(b)) = (dihedral(ps, h), dihedral(pt, h)) {
-                    hinges.push(h);
-                    angles.push((a, b));
-                }
-            }
-        }
-        Self {
-            edges,
-            lengths,
-            hinges,
-            angles,
-        }
-    }
-
-    /// Measures a frame at transition value `t` (positions in the models' vertex order).
-    ///
-    /// # Panics
-    /// If `positions` has too few vertices.
-    pub fn measure(&self, positions: &[DVec3], t: f64) -> TearMeasure {
-        let mut out = TearMeasure {
-            max_edge_ratio: 1.0,
-            mean_edge_log: 0.0,
-            edges_beyond: 0,
-            max_dihedral: 0.0,
-            mean_dihedral: 0.0,
-            hinges_beyond: 0,
-        };
-        for (&[lo, hi], &(ls, lt)) in self.edges.iter().zip(&self.lengths) {
-            let blend = (1.0 - t) * ls + t * lt;
-            let l = (positions[hi as usize] - positions[lo as usize]).length();
-            let ratio = if l > 0.0 && blend > 0.0 {
-                (l / blend).max(blend / l)
-            } else {
-                f64::INFINITY
-            };
-            out.max_edge_ratio = out.max_edge_ratio.max(ratio);
-            out.mean_edge_log += ratio.ln();
-            out.edges_beyond += usize::from(ratio > EDGE_RATIO_LIMIT);
-        }
-        for (&h, &(a, b)) in self.hinges.iter().zip(&self.angles) {
-            // A hinge degenerate in the frame has no angle: count it as folded flat back.
-            let deviation =
-                dihedral(positions, h).map_or(PI, |d| wrap(d - ((1.0 - t) * a + t * b)).abs());
-            out.max_dihedral = out.max_dihedral.max(deviation);
-            out.mean_dihedral += deviation;
-            out.hinges_beyond += usize::from(deviation > DIHEDRAL_LIMIT);
-        }
-        out.mean_edge_log /= self.edges.len().max(1) as f64;
-        out.mean_dihedral /= self.hinges.len().max(1) as f64;
-        out
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rotation::exp_rotation;
-    use psi_mesh::shapes;
 
     fn max_abs(m: glam::DMat3) -> f64 {
         m.to_cols_array()
@@ -728,44 +457,6 @@ mod tests {
             nearest_branch(DVec3::ZERO, DVec3::X, (-9.0, 9.0)),
             DVec3::ZERO
         );
-    }
-
-    #[test]
-    fn graph_of_a_grid_is_symmetric_and_sorted() {
-        let g = FaceGraph::new(shapes::grid(3, 2).faces());
-        assert_eq!(g.face_count(), 12);
-        for f in 0..g.face_count() {
-            let n = g.neighbours(f);
-            assert!(n.windows(2).all(|w| w[0] < w[1]));
-            for &h in n {
-                assert!(g.neighbours(h as usize).contains(&(f as u32)));
-            }
-        }
-        let repeated = FaceGraph::from_adjacency(3, [(0, 1), (1, 0), (2, 2)]);
-        assert_eq!(repeated.neighbours(0), &[1]);
-        assert!(repeated.neighbours(2).is_empty());
-    }
-
-    #[test]
-    fn tear_check_of_the_models_themselves_is_clean() {
-        let a = shapes::bar(8, 6, 0.5, 3.0, true);
-        let b = shapes::bend_bar(&a, 3.0, 1.0);
-        let check = TearCheck::new(&a, &b);
-        for (t, p) in [(0.0, a.positions()), (1.0, b.positions())] {
-            let m = check.measure(p, t);
-            assert!(
-                m.max_edge_ratio - 1.0 < 1e-12 && m.max_dihedral < 1e-12,
-                "{m:?}"
-            );
-            assert!(m.is_within_limits());
-        }
-        // The source measured as if it were halfway: the bend's hinges are off by half of it.
-        let m = check.measure(a.positions(), 0.5);
-        assert!(
-            m.max_dihedral > 0.0 && m.max_dihedral < DIHEDRAL_LIMIT,
-            "{m:?}"
-        );
-        assert!((wrap(3.0 * PI) - PI).abs() < 1e-12 && (wrap(-PI / 2.0) + PI / 2.0).abs() < 1e-15);
     }
 
     #[test]

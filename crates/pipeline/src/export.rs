@@ -12,49 +12,65 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-use psi_config::{MeshFormat, OutputPlan, PreviewPlan};
-use psi_io::{Attributes, FileKind, PlyOptions};
+use psi_config::{OutputPlan, PreviewPlan};
+use psi_io::{Encoded, MeshEncoder};
 use psi_mesh::DVec3;
 use psi_metrics::{Expected, FrameMetrics, Metrics, Sample, Surface, Thresholds};
-use psi_morph::SolveStats;
+use psi_morph::{FrameSpec, Mix, SolveStats};
 use psi_ops::FaceGeometry;
 use psi_render::{Camera, CameraSettings, Projection, Style};
 
 use crate::PipelineError;
 
 /// A file to write, relative to the output folder.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Artifact {
+#[derive(Debug, Clone)]
+pub(crate) struct Artifact {
     /// Path relative to the output folder (`frames/0007.ply`).
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
     /// The file's content.
-    pub bytes: Vec<u8>,
+    pub(crate) content: Encoded,
+}
+
+impl Artifact {
+    /// The file `path` with the bytes `bytes`.
+    pub(crate) fn new(path: impl Into<PathBuf>, bytes: impl Into<Encoded>) -> Self {
+        Self {
+            path: path.into(),
+            content: bytes.into(),
+        }
+    }
 }
 
 /// A computed frame, as exporters see it.
 #[derive(Debug, Clone, Copy)]
-pub struct SolvedFrame<'a> {
+pub(crate) struct SolvedFrame<'a> {
     /// Frame index in the whole sequence.
-    pub index: usize,
+    pub(crate) index: usize,
     /// Its time.
-    pub t: f64,
+    pub(crate) t: f64,
+    /// What it mixes.
+    pub(crate) spec: &'a FrameSpec,
     /// The file stem shared by the frame's files (`0007`).
-    pub stem: &'a str,
+    pub(crate) stem: &'a str,
     /// The computed positions.
-    pub positions: &'a [DVec3],
+    pub(crate) positions: &'a [DVec3],
     /// The vertex-wise linear blend at the same time.
-    pub linear: &'a [DVec3],
+    pub(crate) linear: &'a [DVec3],
     /// What the solve achieved.
-    pub stats: SolveStats,
+    pub(crate) stats: SolveStats,
     /// The normals the frame's target gradient field asks for, one per face, not of unit
-    /// length (`psi_morph::Frame::normals`; `None` for the linear method).
-    pub expected_normals: Option<&'a [DVec3]>,
+    /// length (`psi_morph::Frame::normals`): there when an exporter
+    /// [needs them](Exporter::needs_normals), except for the linear method.
+    pub(crate) expected_normals: Option<&'a [DVec3]>,
 }
 
 /// One way of exporting frames.
-pub trait Exporter: Send + Sync {
-    /// The built-in's name, for messages.
-    fn name(&self) -> &'static str;
+pub(crate) trait Exporter: Send + Sync {
+    /// Whether [`Exporter::frame`] reads [`SolvedFrame::expected_normals`] (the interpolator
+    /// computes them only when an exporter needs them).
+    fn needs_normals(&self) -> bool {
+        false
+    }
 
     /// The files of one frame (runs on worker threads, in any order).
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError>;
@@ -75,6 +91,11 @@ pub trait Exporter: Send + Sync {
         Ok(Vec::new())
     }
 
+    /// The inputs of the run changed, but not the reference model nor the domain (a session
+    /// updated for new inputs keeps its exporters and their per-frame state); `inputs` are
+    /// every input's new positions, in input order.
+    fn inputs_changed(&mut self, _inputs: &[&[DVec3]]) {}
+
     /// A one-line summary for the end of the run, if the exporter has one.
     fn summary(&self) -> Option<String> {
         None
@@ -82,48 +103,53 @@ pub trait Exporter: Send + Sync {
 }
 
 /// What every exporter may need of the reference model and the sequence.
-pub struct ExportContext {
+pub(crate) struct ExportContext<'a> {
+    /// Every input's positions, in input order (the models, then the edited mesh).
+    pub(crate) inputs: Vec<&'a [DVec3]>,
     /// The reference model's faces.
-    pub faces: Arc<Vec<[u32; 3]>>,
+    pub(crate) faces: Arc<Vec<[u32; 3]>>,
     /// The reference model's attributes (carried to every output).
-    pub attributes: Arc<Attributes>,
+    pub(crate) attributes: Arc<psi_io::Attributes>,
+    /// The number of vertices of every model.
+    pub(crate) vertex_count: usize,
     /// The union of the bounds of every input model.
-    pub bounds: (DVec3, DVec3),
+    pub(crate) bounds: (DVec3, DVec3),
     /// Number of frames in the sequence.
-    pub frame_count: usize,
+    pub(crate) frame_count: usize,
     /// The domain's per-face geometry (for metrics).
-    pub geometry: Arc<FaceGeometry>,
+    pub(crate) geometry: Arc<FaceGeometry>,
 }
 
 /// The exporters an output plan asks for, in the order their files are listed.
-pub fn exporters(
+pub(crate) fn exporters(
     output: &OutputPlan,
-    ctx: &ExportContext,
+    ctx: &ExportContext<'_>,
 ) -> Result<Vec<Box<dyn Exporter>>, PipelineError> {
     let mut out: Vec<Box<dyn Exporter>> = Vec::new();
-    for format in &output.mesh {
+    for &kind in &output.mesh {
         out.push(Box::new(MeshExporter {
-            kind: match format {
-                MeshFormat::Ply => FileKind::Ply,
-                MeshFormat::Obj => FileKind::Obj,
-            },
-            faces: ctx.faces.clone(),
-            attributes: ctx.attributes.clone(),
-            options: PlyOptions {
-                ascii: output.ply_ascii,
-                double: output.double,
-            },
+            encoder: MeshEncoder::new(
+                kind,
+                ctx.vertex_count,
+                &ctx.faces,
+                &ctx.attributes,
+                output.ply,
+            )?,
         }));
     }
     if let Some(preview) = &output.preview {
         out.push(Box::new(PreviewExporter::new(preview, ctx)?));
     }
     if output.metrics {
-        out.push(Box::new(MetricsExporter {
+        let mut metrics = MetricsExporter {
             metrics: Metrics::new(&ctx.geometry, &ctx.faces),
+            geometry: ctx.geometry.clone(),
+            keys: Vec::new(),
             faces: ctx.faces.clone(),
             rows: Mutex::new(BTreeMap::new()),
-        }));
+        };
+        metrics.inputs_changed(&ctx.inputs);
+        out.push(Box::new(metrics));
     }
     if let Some(words) = &output.command {
         out.push(Box::new(CommandExporter {
@@ -135,35 +161,16 @@ pub fn exporters(
 
 /// Frame meshes: `frames/NNNN.ply` or `.obj`, with the reference's attributes.
 struct MeshExporter {
-    kind: FileKind,
-    faces: Arc<Vec<[u32; 3]>>,
-    attributes: Arc<Attributes>,
-    options: PlyOptions,
+    encoder: MeshEncoder,
 }
 
 impl Exporter for MeshExporter {
-    fn name(&self) -> &'static str {
-        match self.kind {
-            FileKind::Ply => "ply",
-            FileKind::Obj => "obj",
-            FileKind::Off => "off",
-        }
-    }
-
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
-        let mut bytes = Vec::new();
-        psi_io::encode_mesh(
-            &mut bytes,
-            self.kind,
-            frame.positions,
-            &self.faces,
-            &self.attributes,
-            self.options,
-        )?;
-        Ok(vec![Artifact {
-            path: Path::new("frames").join(format!("{}.{}", frame.stem, self.kind.extension())),
-            bytes,
-        }])
+        let kind = self.encoder.kind();
+        Ok(vec![Artifact::new(
+            Path::new("frames").join(format!("{}.{}", frame.stem, kind.extension())),
+            self.encoder.encode(frame.positions)?,
+        )])
     }
 }
 
@@ -196,7 +203,7 @@ struct Kept {
 }
 
 impl PreviewExporter {
-    fn new(plan: &PreviewPlan, ctx: &ExportContext) -> Result<Self, PipelineError> {
+    fn new(plan: &PreviewPlan, ctx: &ExportContext<'_>) -> Result<Self, PipelineError> {
         let settings = |width: u32, height: u32| CameraSettings {
             azimuth_deg: plan.azimuth,
             elevation_deg: plan.elevation,
@@ -254,10 +261,6 @@ impl PreviewExporter {
 }
 
 impl Exporter for PreviewExporter {
-    fn name(&self) -> &'static str {
-        "preview"
-    }
-
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
         if !frame.index.is_multiple_of(self.plan.every) {
             return Ok(Vec::new());
@@ -268,10 +271,10 @@ impl Exporter for PreviewExporter {
         if self.plan.exr {
             let bytes =
                 psi_io::encode_exr_rgbaz(image.width, image.height, &image.rgba, &image.depth)?;
-            files.push(Artifact {
-                path: dir.join(format!("{}.exr", frame.stem)),
+            files.push(Artifact::new(
+                dir.join(format!("{}.exr", frame.stem)),
                 bytes,
-            });
+            ));
         }
         let wants_sheet = self.sheet_frames.binary_search(&frame.index).is_ok();
         let wants_animation = self.animation_frames.binary_search(&frame.index).is_ok();
@@ -279,10 +282,10 @@ impl Exporter for PreviewExporter {
             let srgb = psi_render::to_srgb8(&image);
             if self.plan.png {
                 let bytes = psi_io::encode_png_rgba8(image.width, image.height, &srgb)?;
-                files.push(Artifact {
-                    path: dir.join(format!("{}.png", frame.stem)),
+                files.push(Artifact::new(
+                    dir.join(format!("{}.png", frame.stem)),
                     bytes,
-                });
+                ));
             }
             self.keep(frame.index, |k| {
                 k.t = frame.t;
@@ -327,19 +330,13 @@ impl Exporter for PreviewExporter {
             let (w, h, rgba) =
                 psi_render::contact_sheet(&sheet, self.plan.width, self.plan.height, columns);
             let bytes = psi_io::encode_png_rgba8(w, h, &rgba)?;
-            files.push(Artifact {
-                path: PathBuf::from("preview/sheet.png"),
-                bytes,
-            });
+            files.push(Artifact::new(PathBuf::from("preview/sheet.png"), bytes));
         }
         let frames: Vec<&Vec<u8>> = kept.values().filter_map(|k| k.animation.as_ref()).collect();
         if !frames.is_empty() {
             let camera = self.small.as_ref().unwrap_or(&self.camera);
             let bytes = psi_io::encode_gif(camera.width(), camera.height(), &frames, 1000 / 24)?;
-            files.push(Artifact {
-                path: PathBuf::from("preview/animation.gif"),
-                bytes,
-            });
+            files.push(Artifact::new(PathBuf::from("preview/animation.gif"), bytes));
         }
         Ok(files)
     }
@@ -352,6 +349,10 @@ const REPORT_SIZE: (u32, u32) = (960, 720);
 struct MetricsExporter {
     /// What every frame's metrics need of the domain, computed once.
     metrics: Metrics,
+    /// The domain's geometry.
+    geometry: Arc<FaceGeometry>,
+    /// Every input's distortions face by face, which the frames between them may have.
+    keys: Vec<Vec<f64>>,
     faces: Arc<Vec<[u32; 3]>>,
     rows: Mutex<BTreeMap<usize, FrameMetrics>>,
 }
@@ -367,12 +368,23 @@ impl MetricsExporter {
 }
 
 impl Exporter for MetricsExporter {
-    fn name(&self) -> &'static str {
-        "metrics"
+    /// Flipped faces are counted against the normals the frame's field asks for.
+    fn needs_normals(&self) -> bool {
+        true
     }
 
     fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
+        let keys: Vec<&[f64]> = keys(frame.spec)
+            .into_iter()
+            .filter_map(|k| self.keys.get(k).map(Vec::as_slice))
+            .collect();
+        let edit = frame
+            .spec
+            .edit
+            .and_then(|e| Some((self.keys.get(e.model)?.as_slice(), e.weight)));
         let row = self.metrics.frame(&Sample {
+            keys: &keys,
+            edit,
             frame: frame.index,
             t: frame.t,
             positions: frame.positions,
@@ -389,6 +401,13 @@ impl Exporter for MetricsExporter {
         Ok(Vec::new())
     }
 
+    fn inputs_changed(&mut self, inputs: &[&[DVec3]]) {
+        self.keys = inputs
+            .iter()
+            .map(|p| psi_metrics::face_distortions(&self.geometry, &self.faces, p))
+            .collect();
+    }
+
     fn finish(
         &self,
         frames: &Range<usize>,
@@ -400,10 +419,10 @@ impl Exporter for MetricsExporter {
         } else {
             format!("metrics.frames-{}-{}.csv", frames.start, frames.end)
         };
-        let mut files = vec![Artifact {
-            path: PathBuf::from(name),
-            bytes: psi_metrics::csv(&rows, Surface::of(&self.faces)).into_bytes(),
-        }];
+        let mut files = vec![Artifact::new(
+            PathBuf::from(name),
+            psi_metrics::csv(&rows, Surface::of(&self.faces)).into_bytes(),
+        )];
         if complete {
             let (w, h) = REPORT_SIZE;
             let rgb = psi_metrics::report_png_rgb(&rows, &Thresholds::default(), w, h)
@@ -412,17 +431,26 @@ impl Exporter for MetricsExporter {
                 .chunks_exact(3)
                 .flat_map(|p| [p[0], p[1], p[2], 255])
                 .collect();
-            files.push(Artifact {
-                path: PathBuf::from("report.png"),
-                bytes: psi_io::encode_png_rgba8(w, h, &rgba)?,
-            });
+            files.push(Artifact::new(
+                PathBuf::from("report.png"),
+                psi_io::encode_png_rgba8(w, h, &rgba)?,
+            ));
         }
         Ok(files)
     }
 
     fn summary(&self) -> Option<String> {
         let rows = self.rows().ok()?;
-        (!rows.is_empty()).then(|| psi_metrics::summary(&rows))
+        (!rows.is_empty()).then(|| psi_metrics::summary(&rows, &Thresholds::default()))
+    }
+}
+
+/// The models a frame lies between, whose distortions its faces may have: a pair's source and
+/// target, the models a blend weighs (an edit on top is allowed its own, `Sample::edit`).
+fn keys(spec: &FrameSpec) -> Vec<usize> {
+    match &spec.mix {
+        Mix::Pair { source, target, .. } => vec![*source, *target],
+        Mix::Blend { weights } => (0..weights.len()).filter(|&k| weights[k] != 0.0).collect(),
     }
 }
 
@@ -433,10 +461,6 @@ struct CommandExporter {
 }
 
 impl Exporter for CommandExporter {
-    fn name(&self) -> &'static str {
-        "command"
-    }
-
     fn frame(&self, _frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
         Ok(Vec::new())
     }
