@@ -16,6 +16,9 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
     let files: Vec<(String, std::path::PathBuf)> = if is_config {
         let plan = psi_config::load(&args.inputs[0])?.plan;
         println!("{}: configuration is valid", plan.config_path.display());
+        if let psi_config::Mode::Rig(psi_config::RigWeights::Curves(curves)) = &plan.sequence.mode {
+            print_take(curves);
+        }
         plan.input_files()
             .into_iter()
             .map(|f| (f.name, f.path))
@@ -63,4 +66,25 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A rig's take: its rows and rate, every column's role, and the mapping's warnings.
+fn print_take(curves: &psi_config::Curves) {
+    let take = &curves.take;
+    let rate = match (take.rate(), curves.fps) {
+        (Some(rate), _) => format!("{rate} frames per second from its time column"),
+        (None, Some(fps)) => format!("{fps} frames per second from `fps`"),
+        (None, None) => "no frame rate (no time column, no `fps`)".to_string(),
+    };
+    println!(
+        "{}: take of {} rows (one frame each), {rate}",
+        take.path().display(),
+        take.len()
+    );
+    for line in take.mapping().describe() {
+        println!("  {line}");
+    }
+    for warning in take.mapping().warnings() {
+        println!("warning: {warning}");
+    }
 }

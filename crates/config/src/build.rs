@@ -10,6 +10,7 @@ use toml::de::DeValue;
 
 use crate::plan::*;
 use crate::reader::{self, Choices, Reader, Section, Value, as_section, type_name};
+use crate::rig;
 
 const TOP: &[&str] = &[
     "models",
@@ -30,6 +31,9 @@ const SEQUENCE: &[&str] = &[
     "normalize",
     "extrapolate",
     "rest",
+    "curves",
+    "fps",
+    "columns",
 ];
 const METHOD: &[&str] = &["interpolator", "domain", "translation", "rotation"];
 const SOLVER: &[&str] = &["kind", "tolerance", "max_iterations"];
@@ -64,8 +68,13 @@ const DEFORMATION: &[&str] = &["edited", "weight"];
 enum ModeName {
     Keys,
     Blend,
+    Rig,
 }
-const MODES: &Choices<ModeName> = &[("keys", ModeName::Keys), ("blend", ModeName::Blend)];
+const MODES: &Choices<ModeName> = &[
+    ("keys", ModeName::Keys),
+    ("blend", ModeName::Blend),
+    ("rig", ModeName::Rig),
+];
 const EASINGS: &Choices<Easing> = &[
     ("linear", Easing::Linear),
     ("smoothstep", Easing::Smoothstep),
@@ -104,13 +113,13 @@ const IMAGE_FORMATS: &Choices<ImageFormat> =
 const PROJECTIONS: &Choices<bool> = &[("perspective", false), ("orthographic", true)];
 
 /// Names of the models, for resolving references.
-struct Models {
-    names: Vec<String>,
+pub(crate) struct Models {
+    pub(crate) names: Vec<String>,
 }
 
 impl Models {
     /// The index of model `name`, or an error naming the defined models.
-    fn resolve(
+    pub(crate) fn resolve(
         &self,
         r: &mut Reader<'_>,
         name: &str,
@@ -148,7 +157,7 @@ pub(crate) fn build(
     let names = Models {
         names: models.iter().map(|m| m.name.clone()).collect(),
     };
-    let sequence = sequence(r, &mut root, &names);
+    let sequence = sequence(r, &mut root, &names, base);
     let method = method(r, &mut root, &names);
     let solver = solver(r, &mut root);
     let output = output(r, &mut root, base);
@@ -169,8 +178,18 @@ pub(crate) fn build(
                     "regions",
                     "local interpolation works on a key sequence, not on mode = \"blend\"",
                 ),
+                Mode::Rig(_) => r.error_nowhere(
+                    "regions",
+                    "local interpolation works on a key sequence, not on mode = \"rig\"",
+                ),
                 _ => {}
             }
+        }
+        if matches!(sequence.mode, Mode::Rig(_)) && method.domain != 0 {
+            r.error_nowhere(
+                "method.domain",
+                "in mode = \"rig\" the first model is the base and the domain",
+            );
         }
         if method.interpolator == Method::Linear && method.rotation == RotationBranch::Consistent {
             r.error_nowhere(
@@ -246,7 +265,12 @@ fn models(r: &mut Reader<'_>, root: &mut Section<'_, '_>, base: &Path) -> Vec<Mo
     models
 }
 
-fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> Option<Sequence> {
+fn sequence(
+    r: &mut Reader<'_>,
+    root: &mut Section<'_, '_>,
+    models: &Models,
+    base: &Path,
+) -> Option<Sequence> {
     let span = root.span();
     let Some(mut s) = root.table(r, "sequence") else {
         if root.get("sequence").is_none() {
@@ -258,14 +282,108 @@ fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> 
         }
         return None;
     };
-    let frames = match s.count(r, "frames") {
-        Some((0, sp)) => {
+    let frames = s.count(r, "frames");
+    let mode_name = s
+        .choice(r, "mode", MODES)
+        .map_or(ModeName::Keys, |(m, _)| m);
+    let easing = s
+        .choice(r, "easing", EASINGS)
+        .map(|c| c.0)
+        .unwrap_or_default();
+    let rest = s.choice(r, "rest", RESTS).map(|c| c.0).unwrap_or_default();
+    let normalize = s.boolean(r, "normalize").unwrap_or(false);
+    let extrapolate = s.boolean(r, "extrapolate").unwrap_or(false);
+    if mode_name != ModeName::Rig {
+        for key in rig::KEYS {
+            if let Some(v) = s.get(key) {
+                r.error(v.span(), &s.key_path(key), "only used with mode = \"rig\"");
+            }
+        }
+    }
+    // The take's rows, which are the frames, when the weights come from one.
+    let mut rows = None;
+    let mode = match mode_name {
+        ModeName::Rig => {
+            for key in ["keys", "times", "normalize", "extrapolate"] {
+                if let Some(v) = s.get(key) {
+                    r.error(
+                        v.span(),
+                        &s.key_path(key),
+                        "not used with mode = \"rig\" (weights are neither normalised nor limited)",
+                    );
+                }
+            }
+            let (mode, take_rows) = rig::rig(r, &mut s, models, base);
+            rows = take_rows;
+            mode
+        }
+        ModeName::Blend => {
+            for key in ["keys", "times"] {
+                if let Some(v) = s.get(key) {
+                    r.error(
+                        v.span(),
+                        &s.key_path(key),
+                        "only used with mode = \"keys\"; a blend uses [[sequence.weights]]",
+                    );
+                }
+            }
+            let policy = match (normalize, extrapolate) {
+                (true, true) => {
+                    r.error(
+                        s.span(),
+                        &s.key_path("normalize"),
+                        "choose one of `normalize` and `extrapolate`",
+                    );
+                    WeightPolicy::default()
+                }
+                (true, false) => WeightPolicy::Normalize,
+                (false, true) => WeightPolicy::Extrapolate,
+                (false, false) => WeightPolicy::default(),
+            };
+            let keyframes = weights(r, &mut s, models, policy, false);
+            Some(Mode::Blend {
+                keyframes: keyframes?,
+                policy,
+            })
+        }
+        ModeName::Keys => {
+            if let Some(v) = s.get("weights") {
+                r.error(
+                    v.span(),
+                    &s.key_path("weights"),
+                    "only used with mode = \"blend\" or \"rig\"",
+                );
+            }
+            for key in ["normalize", "extrapolate"] {
+                if let Some(v) = s.get(key) {
+                    r.error(
+                        v.span(),
+                        &s.key_path(key),
+                        "only used with mode = \"blend\"",
+                    );
+                }
+            }
+            keys(r, &mut s, models, easing)
+        }
+    };
+    let frames = match (frames, rows) {
+        (Some((0, sp)), _) => {
             r.error(sp, &s.key_path("frames"), "at least one frame is needed");
             None
         }
-        Some((n, _)) => Some(n as usize),
-        None => {
-            if s.get("frames").is_none() {
+        (Some((n, sp)), Some(rows)) if n as usize != rows => {
+            r.error(
+                sp,
+                &s.key_path("frames"),
+                format!("frames = {n}, but the take has {rows} rows (one frame per row); leave `frames` out"),
+            );
+            None
+        }
+        (Some((n, _)), _) => Some(n as usize),
+        (None, Some(rows)) => Some(rows),
+        (None, None) => {
+            let from_take = mode_name == ModeName::Rig && s.get("curves").is_some();
+            if s.get("frames").is_none() && !from_take {
                 r.error(
                     s.span(),
                     &s.key_path("frames"),
@@ -274,63 +392,6 @@ fn sequence(r: &mut Reader<'_>, root: &mut Section<'_, '_>, models: &Models) -> 
             }
             None
         }
-    };
-    let blend = s
-        .choice(r, "mode", MODES)
-        .is_some_and(|(m, _)| m == ModeName::Blend);
-    let easing = s
-        .choice(r, "easing", EASINGS)
-        .map(|c| c.0)
-        .unwrap_or_default();
-    let rest = s.choice(r, "rest", RESTS).map(|c| c.0).unwrap_or_default();
-    let normalize = s.boolean(r, "normalize").unwrap_or(false);
-    let extrapolate = s.boolean(r, "extrapolate").unwrap_or(false);
-    let mode = if blend {
-        for key in ["keys", "times"] {
-            if let Some(v) = s.get(key) {
-                r.error(
-                    v.span(),
-                    &s.key_path(key),
-                    "only used with mode = \"keys\"; a blend uses [[sequence.weights]]",
-                );
-            }
-        }
-        let policy = match (normalize, extrapolate) {
-            (true, true) => {
-                r.error(
-                    s.span(),
-                    &s.key_path("normalize"),
-                    "choose one of `normalize` and `extrapolate`",
-                );
-                WeightPolicy::default()
-            }
-            (true, false) => WeightPolicy::Normalize,
-            (false, true) => WeightPolicy::Extrapolate,
-            (false, false) => WeightPolicy::default(),
-        };
-        let keyframes = weights(r, &mut s, models, policy);
-        Some(Mode::Blend {
-            keyframes: keyframes?,
-            policy,
-        })
-    } else {
-        if let Some(v) = s.get("weights") {
-            r.error(
-                v.span(),
-                &s.key_path("weights"),
-                "only used with mode = \"blend\"",
-            );
-        }
-        for key in ["normalize", "extrapolate"] {
-            if let Some(v) = s.get(key) {
-                r.error(
-                    v.span(),
-                    &s.key_path(key),
-                    "only used with mode = \"blend\"",
-                );
-            }
-        }
-        keys(r, &mut s, models, easing)
     };
     s.finish(r, SEQUENCE);
     Some(Sequence {
@@ -405,18 +466,25 @@ fn keys(
     })
 }
 
-fn weights(
+/// The `[[sequence.weights]]` keyframes; for a rig (`rig`), of the targets only, checked
+/// with `policy` = extrapolate.
+pub(crate) fn weights(
     r: &mut Reader<'_>,
     s: &mut Section<'_, '_>,
     models: &Models,
     policy: WeightPolicy,
+    rig: bool,
 ) -> Option<Vec<Keyframe<Vec<f64>>>> {
     let tables = s.tables(r, "weights");
     if tables.is_empty() {
         r.error(
             s.span(),
             &s.key_path("weights"),
-            "mode = \"blend\" needs at least one [[sequence.weights]] keyframe",
+            if rig {
+                "mode = \"rig\" needs `curves` (a take) or at least one [[sequence.weights]] keyframe"
+            } else {
+                "mode = \"blend\" needs at least one [[sequence.weights]] keyframe"
+            },
         );
         return None;
     }
@@ -451,6 +519,14 @@ fn weights(
                 models.resolve(r, name, key.span(), &path),
                 reader::float(r, value, &path),
             ) {
+                if rig && i == 0 {
+                    r.error(
+                        key.span(),
+                        &path,
+                        format!("\"{name}\" is the rig's base: its weight is 1 minus the targets' weights"),
+                    );
+                    continue;
+                }
                 w[i] = v;
                 if v < 0.0 {
                     negative.push(name.to_string());

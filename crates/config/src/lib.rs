@@ -28,6 +28,7 @@
 mod build;
 mod plan;
 mod reader;
+mod rig;
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -124,6 +124,36 @@ pub enum Mode {
         /// What to do with weights that are negative or do not sum to 1.
         policy: WeightPolicy,
     },
+    /// A rig: the first model is the base (and the domain), every other model a target, mixed
+    /// with unnormalised per-frame weights ([`psi_morph::Mix::Rig`]).
+    Rig(RigWeights),
+}
+
+/// Where a rig's weights come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RigWeights {
+    /// A captured take, one frame per row.
+    Curves(Curves),
+    /// `[[sequence.weights]]` keyframes: one weight per model in model order (the base's,
+    /// index 0, is always 0: its weight is `1 − Σ` the targets'), sorted by time, at least one.
+    Keyframes(Vec<Keyframe<Vec<f64>>>),
+}
+
+/// A take of weight curves (`[sequence] curves`), checked whole when the config is read: its
+/// mapping of columns to targets and its row count (the frame count).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curves {
+    /// The take; its targets are the models after the base, in model order.
+    pub take: psi_curves::Take,
+    /// `[sequence] fps`, for a take without a usable time column.
+    pub fps: Option<f64>,
+}
+
+impl Curves {
+    /// Frames per second: the take's time column's, else `fps`; `None` when neither tells.
+    pub fn rate(&self) -> Option<f64> {
+        self.take.rate().or(self.fps)
+    }
 }
 
 /// The times of `n` keys spread evenly over the sequence (`0, 1/(n−1), …, 1`): the times of a

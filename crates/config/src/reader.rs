@@ -61,6 +61,21 @@ impl<'s> Reader<'s> {
         });
     }
 
+    /// Records an error found in another file the config names (a take's bad cell).
+    pub(crate) fn error_elsewhere(&mut self, error: ConfigError) {
+        self.errors.push(error);
+    }
+
+    /// The config file, for messages that point into it from another file.
+    pub(crate) fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// The 1-based line of a span's start.
+    pub(crate) fn line_of(&self, span: &Range<usize>) -> usize {
+        self.line(span.start)
+    }
+
     /// True when no error has been recorded.
     pub(crate) fn is_clean(&self) -> bool {
         self.errors.is_empty()

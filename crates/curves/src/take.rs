@@ -140,6 +140,11 @@ impl Rows<'_> {
         Ok(Some(self.row - 1))
     }
 
+    /// The frame the next row read is.
+    pub fn position(&self) -> usize {
+        self.row
+    }
+
     /// Skips rows until the next one read is frame `frame`.
     pub fn skip_to(&mut self, frame: usize) -> Result<(), CurveError> {
         let path = &self.take.path;

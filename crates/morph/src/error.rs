@@ -47,6 +47,17 @@ pub enum MorphError {
         /// What was given.
         what: &'static str,
     },
+    /// A rig frame lists the base (model 0) among its targets.
+    #[error(
+        "a rig frame's targets are models 1 and up; the base (model 0) has no weight of its own"
+    )]
+    RigBase,
+    /// A rig frame lists a target twice.
+    #[error("rig target {index} is listed twice")]
+    RepeatedTarget {
+        /// The target's model index.
+        index: usize,
+    },
     /// The solver failed.
     #[error(transparent)]
     Solve(#[from] SolveError),

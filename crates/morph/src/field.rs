@@ -161,8 +161,8 @@ impl Fields {
     /// Adds the right-hand sides of a panel of specs (the divergences of their target fields)
     /// to `b`, spec `l` in lane `l`, and, when `normals` is given (one vector of one value per
     /// face for each spec), writes their expected normals. Two-model morphs go through
-    /// [`PairPanel`] together, one lane each; any other spec is assembled on its own from
-    /// [`Fields::field_terms`].
+    /// [`PairPanel`] together, one lane each; blends and rig frames are assembled together
+    /// face by face ([`Fields::weighted_terms`]); any other spec is assembled on its own.
     pub(crate) fn assemble<B: Sums + ?Sized>(
         &self,
         specs: &[FrameSpec],
@@ -185,128 +185,221 @@ impl Fields {
             }
             .dispatch();
         }
-        for (l, spec) in specs.iter().enumerate() {
-            if lanes[l].is_none() {
-                let normals = normals.as_deref_mut().map(|n| &mut n[l]);
-                pulp::Arch::new().dispatch(Lane {
-                    fields: self,
-                    spec,
-                    l,
-                    b: &mut *b,
-                    normals,
-                });
-            }
+        let rest = |weighted: bool| -> Vec<usize> {
+            (0..specs.len())
+                .filter(|&l| lanes[l].is_none())
+                .filter(|&l| specs[l].mix.model_weights().is_some() == weighted)
+                .collect()
+        };
+        let mut groups: Vec<(Vec<usize>, bool)> = vec![(rest(true), true)];
+        groups.extend(rest(false).into_iter().map(|l| (vec![l], false)));
+        for (group, weighted) in groups.into_iter().filter(|g| !g.0.is_empty()) {
+            pulp::Arch::new().dispatch(Group {
+                fields: self,
+                specs,
+                group: &group,
+                weighted,
+                b: &mut *b,
+                normals: normals.as_deref_mut(),
+            });
         }
     }
 
-    /// Adds the right-hand side of any spec to lane `l` of `b`, term by term, and writes its
-    /// expected normals when asked. Run through [`Lane`], so that the transforms' sines and
-    /// cosines are compiled for the CPU.
+    /// Adds the right-hand sides of the specs of lanes `group` to `b`, term by term, and writes
+    /// their expected normals when asked: all of them together through
+    /// [`Fields::weighted_terms`] when `weighted`, else the one spec through
+    /// [`Fields::field_terms`]. Run through [`Group`], so that the transforms' sines and cosines
+    /// are compiled for the CPU.
     #[inline(always)]
-    fn assemble_lane<B: Sums + ?Sized>(
+    fn assemble_group<B: Sums + ?Sized>(
         &self,
-        spec: &FrameSpec,
-        l: usize,
+        specs: &[FrameSpec],
+        group: &[usize],
+        weighted: bool,
         b: &mut B,
-        normals: Option<&mut Vec<DVec3>>,
+        mut normals: Option<&mut [Vec<DVec3>]>,
     ) {
         let faces = self.faces();
-        let corners: Vec<&[[DVec3; 3]]> = (0..self.models.len())
-            .map(|k| self.corner_terms(k))
-            .collect();
-        let mut field = normals.is_some().then(|| vec![DMat3::ZERO; faces.len()]);
-        self.field_terms(spec, |f, m, k| {
+        let mut fields: Vec<Vec<DMat3>> = match normals {
+            Some(_) => group
+                .iter()
+                .map(|_| vec![DMat3::ZERO; faces.len()])
+                .collect(),
+            None => Vec::new(),
+        };
+        let mut sink = |i: usize, f: usize, m: DMat3, k: usize| {
             let tri = faces[f];
-            for (c, term) in corners[k][f].iter().enumerate() {
-                b.add_lane(tri[c] as usize, l, m * *term);
+            for (c, term) in self.corner_terms(k)[f].iter().enumerate() {
+                b.add_lane(tri[c] as usize, group[i], m * *term);
             }
-            if let Some(field) = &mut field {
+            if let Some(field) = fields.get_mut(i) {
                 let model = self.models[k].mesh.positions();
                 field[f] += m * self.geometry.jacobian(f, tri, model);
             }
-        });
-        if let (Some(normals), Some(field)) = (normals, field) {
-            for ((normal, g), &n) in normals.iter_mut().zip(&field).zip(self.geometry.normals()) {
-                *normal = cofactor_times(*g, n);
+        };
+        if weighted {
+            let lanes: Vec<&FrameSpec> = group.iter().map(|&l| &specs[l]).collect();
+            self.weighted_terms(&lanes, &mut sink);
+        } else {
+            self.field_terms(&specs[group[0]], |f, m, k| sink(0, f, m, k));
+        }
+        if let Some(normals) = normals.as_deref_mut() {
+            for (&l, field) in group.iter().zip(&fields) {
+                let normals = normals[l].iter_mut();
+                for ((normal, g), &n) in normals.zip(field).zip(self.geometry.normals()) {
+                    *normal = cofactor_times(*g, n);
+                }
             }
         }
     }
 
-    /// The target field of a spec, face by face, as terms: `sink(f, M, k)` adds `M · J_f(V_k)`
-    /// to face `f`'s target gradient `G_f`. A face with a transform gives one term; a face
-    /// without one (degenerate in a source model) is blended linearly, one term per model.
+    /// The target field of a two-model spec, face by face, as terms: `sink(f, M, k)` adds
+    /// `M · J_f(V_k)` to face `f`'s target gradient `G_f`. A face with a transform gives one
+    /// term; a face without one (degenerate in a source model) is blended linearly, one term per
+    /// model.
     #[inline(always)]
     fn field_terms(&self, spec: &FrameSpec, mut sink: impl FnMut(usize, DMat3, usize)) {
+        let Mix::Pair { source, target, h } = &spec.mix else {
+            return;
+        };
         let faces = self.faces();
-        let scaled = |w: f64| DMat3::from_diagonal(DVec3::splat(w));
         let edit = spec
             .edit
             .filter(|e| e.weight != 0.0)
             .map(|e| (self.pair(0, e.model, None), e.model, e.weight));
-        // The linear terms of an edit: + w (J_e − J_r).
-        let linear_edit = |f: usize, sink: &mut dyn FnMut(usize, DMat3, usize)| {
-            if let Some((_, e, w)) = edit {
-                sink(f, scaled(w), e);
-                sink(f, scaled(-w), 0);
+        let (s, t) = (*source, *target);
+        let tr = self.pair(s, t, None);
+        // With an edit the morph's transform acts after the edit, in the reference's frame:
+        // G = H_h(s→t) · H(r→s) · D_w · J(V_r).
+        let to_source = edit.map(|_| self.pair(0, s, None));
+        for f in 0..faces.len() {
+            let hf = h.face(faces[f]);
+            let singular = tr.is_singular(f)
+                || to_source.is_some_and(|p| p.is_singular(f))
+                || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+            if singular {
+                sink(f, scaled(1.0 - hf), s);
+                sink(f, scaled(hf), t);
+                linear_edit(edit, f, &mut |f, m, k| sink(f, m, k));
+                continue;
             }
-        };
-        match &spec.mix {
-            Mix::Pair { source, target, h } => {
-                let (s, t) = (*source, *target);
-                let tr = self.pair(s, t, None);
-                // With an edit the morph's transform acts after the edit, in the reference's
-                // frame: G = H_h(s→t) · H(r→s) · D_w · J(V_r).
-                let to_source = edit.map(|_| self.pair(0, s, None));
-                for f in 0..faces.len() {
-                    let hf = h.face(faces[f]);
-                    let singular = tr.is_singular(f)
-                        || to_source.is_some_and(|p| p.is_singular(f))
-                        || edit.is_some_and(|(d, _, _)| d.is_singular(f));
-                    if singular {
-                        sink(f, scaled(1.0 - hf), s);
-                        sink(f, scaled(hf), t);
-                        linear_edit(f, &mut sink);
-                        continue;
-                    }
-                    match (edit, to_source) {
-                        (Some((d, _, w)), Some(p)) => {
-                            sink(f, tr.at(f, hf) * p.full(f) * d.at(f, w), 0);
+            match (edit, to_source) {
+                (Some((d, _, w)), Some(p)) => {
+                    sink(f, tr.at(f, hf) * p.full(f) * d.at(f, w), 0);
+                }
+                _ => sink(f, tr.at(f, hf), s),
+            }
+        }
+    }
+
+    /// The target fields of blend and rig specs, read together face by face as terms:
+    /// `sink(i, f, M, k)` adds `M · J_f(V_k)` to face `f`'s target gradient in spec `i`. A
+    /// spec's field is `exp(Σ w_k ω_k) (Σ w_k S_k) J_f(V_0)` over its non-zero model weights
+    /// ([`Mix::model_weights`]; the base's `S_0 = I`, `ω_0 = 0`), with its edit after it; on a
+    /// face where one of its transforms is singular, the linear blend. Per face every model's
+    /// transform is read once for all the specs, and each spec only adds its own weights, in
+    /// model order: a spec's field has the same bits whatever specs it is read with.
+    #[inline(always)]
+    fn weighted_terms(
+        &self,
+        specs: &[&FrameSpec],
+        sink: &mut impl FnMut(usize, usize, DMat3, usize),
+    ) {
+        let n = specs.len();
+        let mut lanes: Vec<Vec<(usize, f64)>> = specs
+            .iter()
+            .map(|s| s.mix.model_weights().unwrap_or_default())
+            .collect();
+        for lane in &mut lanes {
+            lane.sort_by_key(|&(k, _)| k);
+        }
+        let mut used: Vec<usize> = lanes.iter().flatten().map(|&(k, _)| k).collect();
+        used.sort_unstable();
+        used.dedup();
+        let base: Vec<f64> = lanes
+            .iter()
+            .map(|lane| lane.iter().find(|m| m.0 == 0).map_or(0.0, |m| m.1))
+            .collect();
+        used.retain(|&k| k != 0);
+        let transforms: Vec<&FaceTransforms> =
+            used.iter().map(|&k| self.pair(0, k, None)).collect();
+        // weights[j][i]: the weight of model used[j] in spec i (0 when it has none).
+        let weights: Vec<[f64; FRAMES_PER_PANEL]> = used
+            .iter()
+            .map(|&k| {
+                std::array::from_fn(|i| {
+                    lanes
+                        .get(i)
+                        .and_then(|lane| lane.iter().find(|m| m.0 == k))
+                        .map_or(0.0, |m| m.1)
+                })
+            })
+            .collect();
+        let edits: Vec<_> = specs
+            .iter()
+            .map(|s| {
+                s.edit
+                    .filter(|e| e.weight != 0.0)
+                    .map(|e| (self.pair(0, e.model, None), e.model, e.weight))
+            })
+            .collect();
+        let may_be_singular = transforms.iter().any(|t| !t.singular_faces().is_empty())
+            || edits
+                .iter()
+                .flatten()
+                .any(|e| !e.0.singular_faces().is_empty());
+        // Faces go in blocks, and within a block model by model, so that each model's
+        // transforms are read in one sequential pass rather than all models' side by side.
+        let mut sums = vec![[[0.0; FRAMES_PER_PANEL]; 12]; WEIGHTED_BLOCK];
+        let face_count = self.faces().len();
+        for start in (0..face_count).step_by(WEIGHTED_BLOCK) {
+            let block = start..(start + WEIGHTED_BLOCK).min(face_count);
+            // Per face, per component of ω and S (columns in order), per spec: Σ w_k ω_k and
+            // Σ w_k S_k. A spec adds 0 · x for the models only other specs weigh, which leaves
+            // its sums' bits as they are (they start at +0 or the base's weight and never
+            // become −0).
+            for face in &mut sums[..block.len()] {
+                *face = [[0.0; FRAMES_PER_PANEL]; 12];
+                for c in [3, 7, 11] {
+                    face[c] = std::array::from_fn(|i| base.get(i).copied().unwrap_or(0.0));
+                }
+            }
+            for (t, w) in transforms.iter().zip(&weights) {
+                let rotations = &t.rotations()[block.clone()];
+                let stretches = &t.stretches()[block.clone()];
+                for ((face, r), s) in sums.iter_mut().zip(rotations).zip(stretches) {
+                    let s = s.to_cols_array();
+                    let values: [f64; 12] =
+                        std::array::from_fn(|c| if c < 3 { r[c] } else { s[c - 3] });
+                    for (row, value) in face.iter_mut().zip(values) {
+                        for i in 0..FRAMES_PER_PANEL {
+                            row[i] += w[i] * value;
                         }
-                        _ => sink(f, tr.at(f, hf), s),
                     }
                 }
             }
-            Mix::Blend { weights } => {
-                let active: Vec<(usize, f64)> = weights
-                    .iter()
-                    .copied()
-                    .enumerate()
-                    .filter(|(_, w)| *w != 0.0)
-                    .collect();
-                let pairs: Vec<(&FaceTransforms, f64)> = active
-                    .iter()
-                    .map(|&(k, w)| (self.pair(0, k, None), w))
-                    .collect();
-                for f in 0..faces.len() {
-                    let singular = pairs.iter().any(|(p, _)| p.is_singular(f))
-                        || edit.is_some_and(|(d, _, _)| d.is_singular(f));
+            for (f, face) in block.zip(&sums) {
+                for i in 0..n {
+                    let edit = edits[i];
+                    let singular = may_be_singular
+                        && (transforms
+                            .iter()
+                            .zip(&weights)
+                            .any(|(t, w)| w[i] != 0.0 && t.is_singular(f))
+                            || edit.is_some_and(|(d, _, _)| d.is_singular(f)));
                     if singular {
-                        for &(k, w) in &active {
-                            sink(f, scaled(w), k);
+                        for &(k, w) in &lanes[i] {
+                            sink(i, f, scaled(w), k);
                         }
-                        linear_edit(f, &mut sink);
+                        linear_edit(edit, f, &mut |f, m, k| sink(i, f, m, k));
                         continue;
                     }
-                    let mut omega = DVec3::ZERO;
-                    let mut stretch = DMat3::ZERO;
-                    for &(p, w) in &pairs {
-                        omega += w * p.rotations()[f];
-                        stretch += p.stretches()[f] * w;
-                    }
+                    let omega = DVec3::new(face[0][i], face[1][i], face[2][i]);
+                    let stretch = DMat3::from_cols_array(&std::array::from_fn(|c| face[3 + c][i]));
                     let blended = crate::rotation::exp_rotation(omega) * stretch;
                     match edit {
-                        Some((d, _, w)) => sink(f, blended * d.at(f, w), 0),
-                        None => sink(f, blended, 0),
+                        Some((d, _, w)) => sink(i, f, blended * d.at(f, w), 0),
+                        None => sink(i, f, blended, 0),
                     }
                 }
             }
@@ -326,13 +419,11 @@ impl Fields {
                     .enumerate()
                     .map(|(v, (a, b))| a.lerp(*b, h.vertex(v))),
             ),
-            Mix::Blend { weights } => {
+            mix => {
                 out.resize(pos(0).len(), DVec3::ZERO);
-                for (k, &w) in weights.iter().enumerate() {
-                    if w != 0.0 {
-                        for (a, p) in out.iter_mut().zip(pos(k)) {
-                            *a += w * *p;
-                        }
+                for (k, w) in mix.model_weights().unwrap_or_default() {
+                    for (a, p) in out.iter_mut().zip(pos(k)) {
+                        *a += w * *p;
                     }
                 }
             }
@@ -345,29 +436,51 @@ impl Fields {
     }
 }
 
-/// [`Fields::assemble_lane`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
-/// for the CPU's SIMD level, into which it, the field terms and [`FaceTransforms::at`] are
-/// inlined.
-struct Lane<'a, B: Sums + ?Sized> {
-    fields: &'a Fields,
-    spec: &'a FrameSpec,
-    l: usize,
-    b: &'a mut B,
-    normals: Option<&'a mut Vec<DVec3>>,
+/// Faces per block of [`Fields::weighted_terms`] (its sums: 48 KiB, within the L2 cache).
+const WEIGHTED_BLOCK: usize = 64;
+
+/// The `w I` that scales by `w`.
+fn scaled(w: f64) -> DMat3 {
+    DMat3::from_diagonal(DVec3::splat(w))
 }
 
-impl<B: Sums + ?Sized> pulp::WithSimd for Lane<'_, B> {
+/// The linear terms of an edit `(D, model, w)` on face `f`: `+ w (J_e − J_r)`.
+fn linear_edit(
+    edit: Option<(&FaceTransforms, usize, f64)>,
+    f: usize,
+    sink: &mut dyn FnMut(usize, DMat3, usize),
+) {
+    if let Some((_, e, w)) = edit {
+        sink(f, scaled(w), e);
+        sink(f, scaled(-w), 0);
+    }
+}
+
+/// [`Fields::assemble_group`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
+/// for the CPU's SIMD level, into which it, the field terms and [`FaceTransforms::at`] are
+/// inlined.
+struct Group<'a, B: Sums + ?Sized> {
+    fields: &'a Fields,
+    specs: &'a [FrameSpec],
+    group: &'a [usize],
+    weighted: bool,
+    b: &'a mut B,
+    normals: Option<&'a mut [Vec<DVec3>]>,
+}
+
+impl<B: Sums + ?Sized> pulp::WithSimd for Group<'_, B> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
         let Self {
             fields,
-            spec,
-            l,
+            specs,
+            group,
+            weighted,
             b,
             normals,
         } = self;
-        fields.assemble_lane(spec, l, b, normals);
+        fields.assemble_group(specs, group, weighted, b, normals);
     }
 }

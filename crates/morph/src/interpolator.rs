@@ -281,6 +281,28 @@ impl Interpolator {
         for k in 0..count {
             self.fields.corner_terms(k);
         }
+        Ok(self.extract(pairs, true))
+    }
+
+    /// Computes the transforms from the reference model 0 to each of `targets`, and the
+    /// reference's divergence terms, now rather than on first use: all that blend and rig frames
+    /// ([`Mix::Blend`](crate::Mix::Blend), [`Mix::Rig`](crate::Mix::Rig)) read, without the
+    /// records of two-model frames that [`Interpolator::prepare`] adds, so that a rig of many
+    /// targets holds per target only its per-face rotations and stretches. Returns the same
+    /// warnings as [`Interpolator::prepare`].
+    pub fn prepare_targets(&self, targets: &[usize]) -> Result<Vec<String>, MorphError> {
+        let count = self.fields.models.len();
+        for &k in targets {
+            MorphError::check_model("target", k, count)?;
+        }
+        self.fields.corner_terms(0);
+        let pairs: Vec<(usize, usize)> = targets.iter().map(|&k| (0, k)).collect();
+        Ok(self.extract(&pairs, false))
+    }
+
+    /// The transforms of `pairs` in order (and their panel records when `records`, for the
+    /// Poisson method), with the warnings about their singular faces.
+    fn extract(&self, pairs: &[(usize, usize)], records: bool) -> Vec<String> {
         let mut warnings = Vec::new();
         let mut previous: Option<(usize, &FaceTransforms)> = None;
         for &(s, t) in pairs {
@@ -289,7 +311,7 @@ impl Interpolator {
                 .map(|(_, p)| p.rotations());
             let tr = self.fields.pair(s, t, before);
             previous = Some((t, tr));
-            if self.solver.is_some() {
+            if records && self.solver.is_some() {
                 self.fields.pair_faces(s, t);
             }
             if !tr.singular_faces().is_empty() {
@@ -303,7 +325,7 @@ impl Interpolator {
                 ));
             }
         }
-        Ok(warnings)
+        warnings
     }
 
     /// The per-face transforms from model `s` to model `t` (computed on first use), with the

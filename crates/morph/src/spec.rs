@@ -50,6 +50,46 @@ pub enum Mix {
         /// One weight per model, in model order.
         weights: Vec<f64>,
     },
+    /// A rig frame: model 0 is the base, every other model a target, and the listed targets
+    /// are mixed with their weights, the rest at 0 (sparse: a frame lists its active targets
+    /// only). It is the blend with the base's weight `1 − Σ w_k`, so the field is
+    /// `exp(Σ w_k ω_k) (I + Σ w_k (S_k − I)) J_T(V_0)` with `R_k S_k` the transform from the
+    /// base to target `k`, and the translation follows the linear rig
+    /// `V_0 + Σ w_k (V_k − V_0)`. Weights are not normalised: a one-hot weight 1 gives that
+    /// target, all zeros the base, weights beyond 1 extrapolate (rotations turn further, in
+    /// log space, stretches grow linearly) and negative weights turn and stretch the other way.
+    Rig {
+        /// `(target, weight)`: model indices from 1, each at most once.
+        weights: Vec<(usize, f64)>,
+    },
+}
+
+impl Mix {
+    /// The weight of every model a blend or a rig frame mixes, non-zero ones only, in model
+    /// order: a blend's own weights, and for a rig frame the base's `1 − Σ w_k` followed by the
+    /// targets' (in the order listed). `None` for a two-model pair.
+    pub fn model_weights(&self) -> Option<Vec<(usize, f64)>> {
+        match self {
+            Mix::Pair { .. } => None,
+            Mix::Blend { weights } => Some(
+                weights
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(_, w)| *w != 0.0)
+                    .collect(),
+            ),
+            Mix::Rig { weights } => {
+                let base = 1.0 - weights.iter().map(|(_, w)| w).sum::<f64>();
+                Some(
+                    std::iter::once((0, base))
+                        .chain(weights.iter().copied())
+                        .filter(|(_, w)| *w != 0.0)
+                        .collect(),
+                )
+            }
+        }
+    }
 }
 
 /// A user's edit composed into a frame (paper §4.3): model `model` is an edited copy of the
@@ -100,11 +140,9 @@ impl FrameSpec {
         };
         match &self.mix {
             Mix::Pair { source, target, .. } => add((*source, *target)),
-            Mix::Blend { weights } => {
-                for (k, w) in weights.iter().enumerate() {
-                    if *w != 0.0 {
-                        add((0, k));
-                    }
+            mix => {
+                for (k, _) in mix.model_weights().unwrap_or_default() {
+                    add((0, k));
                 }
             }
         }
@@ -123,8 +161,8 @@ impl FrameSpec {
     pub fn models(&self) -> Vec<usize> {
         let mut models = match &self.mix {
             Mix::Pair { source, target, .. } => vec![*source, *target],
-            Mix::Blend { weights } => std::iter::once(0)
-                .chain((0..weights.len()).filter(|&k| weights[k] != 0.0))
+            mix => std::iter::once(0)
+                .chain(mix.model_weights().unwrap_or_default().iter().map(|m| m.0))
                 .collect(),
         };
         if let Some(edit) = &self.edit {
@@ -181,6 +219,20 @@ impl FrameSpec {
                     return Err(MorphError::NonFiniteInput {
                         what: "blend weight",
                     });
+                }
+            }
+            Mix::Rig { weights } => {
+                for (i, &(k, w)) in weights.iter().enumerate() {
+                    if k == 0 {
+                        return Err(MorphError::RigBase);
+                    }
+                    model("rig target", k)?;
+                    if weights[..i].iter().any(|m| m.0 == k) {
+                        return Err(MorphError::RepeatedTarget { index: k });
+                    }
+                    if !w.is_finite() {
+                        return Err(MorphError::NonFiniteInput { what: "rig weight" });
+                    }
                 }
             }
         }

@@ -53,6 +53,9 @@ pub enum PipelineError {
         /// What happened ("exited with status 3", "could not start: …").
         status: String,
     },
+    /// A rig's take could not be read (it changed after it was checked).
+    #[error(transparent)]
+    Curves(#[from] psi_curves::CurveError),
     /// The frame selection (`--frames`, `--shard`) does not fit the sequence.
     #[error("{0}")]
     Selection(String),

@@ -446,11 +446,17 @@ impl Exporter for MetricsExporter {
 }
 
 /// The models a frame lies between, whose distortions its faces may have: a pair's source and
-/// target, the models a blend weighs (an edit on top is allowed its own, `Sample::edit`).
+/// target, the models a blend or a rig frame weighs (an edit on top is allowed its own,
+/// `Sample::edit`).
 fn keys(spec: &FrameSpec) -> Vec<usize> {
     match &spec.mix {
         Mix::Pair { source, target, .. } => vec![*source, *target],
-        Mix::Blend { weights } => (0..weights.len()).filter(|&k| weights[k] != 0.0).collect(),
+        mix => mix
+            .model_weights()
+            .unwrap_or_default()
+            .iter()
+            .map(|m| m.0)
+            .collect(),
     }
 }
 

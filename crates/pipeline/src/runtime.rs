@@ -26,7 +26,7 @@ use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs};
 use crate::manifest::{FileEntry, Manifest};
 use crate::regions::{self, memberships};
-use crate::schedule::{Blender, Composer, blender, composer, frame_spec, frame_time};
+use crate::schedule::{Blender, Composer, Specs, blender, composer, frame_time};
 use crate::{PipelineError, Reporter};
 
 /// Frames computed together on one worker (assembled and solved side by side in one call).
@@ -82,6 +82,8 @@ pub struct Prepared {
     interpolator: Interpolator,
     blender: Box<dyn Blender>,
     composer: Option<Box<dyn Composer>>,
+    /// A rig take's row hashes ([`Blender::row_hashes`]), which watch mode compares.
+    row_hashes: Option<Vec<u64>>,
     exporters: Vec<Box<dyn Exporter>>,
     /// The union of the input bounds (what the preview camera frames).
     bounds: (DVec3, DVec3),
@@ -152,22 +154,35 @@ fn prepare_reusing(
         e => e.into(),
     })?;
     warnings.extend(interpolator.warnings().iter().cloned());
+    if let psi_config::Mode::Rig(psi_config::RigWeights::Curves(c)) = &plan.sequence.mode {
+        warnings.extend(c.take.mapping().warnings());
+    }
     let blender = blender(plan, member);
     let edited = files.iter().position(|f| f.role == InputRole::Edited);
     let composer = composer(plan, edited);
-    // The key sequence's pairs in order (consistent branches follow it in time), then every
-    // other pair a frame reads.
-    let mut pairs = blender.pairs();
     let frames = plan.sequence.frames;
-    for i in 0..frames {
-        let spec = frame_spec(blender.as_ref(), composer.as_deref(), frame_time(i, frames));
-        for pair in spec.pairs() {
-            if !pairs.contains(&pair) {
-                pairs.push(pair);
+    match blender.targets() {
+        // A rig: every target's transforms from the base (and the edit's), nothing else.
+        Some(mut targets) => {
+            targets.extend(edited);
+            warnings.extend(interpolator.prepare_targets(&targets)?);
+        }
+        None => {
+            // The key sequence's pairs in order (consistent branches follow it in time), then
+            // every other pair a frame reads.
+            let mut pairs = blender.pairs();
+            let mut specs = Specs::new(blender.as_ref(), composer.as_deref(), frames)?;
+            for i in 0..frames {
+                for pair in specs.spec(i)?.pairs() {
+                    if !pairs.contains(&pair) {
+                        pairs.push(pair);
+                    }
+                }
             }
+            warnings.extend(interpolator.prepare(&pairs)?);
         }
     }
-    warnings.extend(interpolator.prepare(&pairs)?);
+    let row_hashes = blender.row_hashes()?;
     let bounds = inputs
         .iter()
         .filter_map(|i| i.loaded.mesh.bounds())
@@ -191,6 +206,7 @@ fn prepare_reusing(
         interpolator,
         blender,
         composer,
+        row_hashes,
         exporters,
         bounds,
         written: Mutex::new(BTreeMap::new()),
@@ -238,10 +254,13 @@ struct Done {
 }
 
 impl Prepared {
-    /// The spec of frame `i`.
-    pub(crate) fn spec(&self, i: usize) -> FrameSpec {
-        let t = frame_time(i, self.plan.sequence.frames);
-        frame_spec(self.blender.as_ref(), self.composer.as_deref(), t)
+    /// The specs of the frames, read in frame order.
+    pub(crate) fn specs(&self) -> Result<Specs<'_>, PipelineError> {
+        Specs::new(
+            self.blender.as_ref(),
+            self.composer.as_deref(),
+            self.plan.sequence.frames,
+        )
     }
 
     /// Re-reads the inputs of `plan` and works out what changed against this session: a new
@@ -273,11 +292,23 @@ impl Prepared {
         let changed: Vec<usize> = (0..fresh.inputs.len())
             .filter(|&i| fresh.inputs[i].hash != self.inputs[i].hash)
             .collect();
-        let files = changed
+        let mut files: Vec<PathBuf> = changed
             .iter()
             .map(|&i| fresh.inputs[i].path.clone())
             .collect();
-        if changed.is_empty() {
+        // A take's rows: the frames whose weights changed (the plan holds its row count).
+        let rows: Vec<usize> = match (&fresh.row_hashes, &self.row_hashes) {
+            (Some(new), Some(old)) => (0..new.len())
+                .filter(|&f| old.get(f) != Some(&new[f]))
+                .collect(),
+            _ => Vec::new(),
+        };
+        if let (false, psi_config::Mode::Rig(psi_config::RigWeights::Curves(c))) =
+            (rows.is_empty(), &plan.sequence.mode)
+        {
+            files.push(c.take.path().to_path_buf());
+        }
+        if changed.is_empty() && rows.is_empty() {
             return Ok(Update {
                 session: self,
                 frames: Vec::new(),
@@ -291,6 +322,10 @@ impl Prepared {
         let frames = if everything {
             all
         } else {
+            let frames = match fresh.frames_reading(&changed, &rows) {
+                Ok(frames) => frames,
+                Err(e) => return Err(Box::new((self, e))),
+            };
             fresh.exporters = self.exporters;
             let positions: Vec<&[DVec3]> = fresh
                 .inputs
@@ -301,12 +336,7 @@ impl Prepared {
                 exporter.inputs_changed(&positions);
             }
             fresh.written = self.written;
-            all.into_iter()
-                .filter(|&f| {
-                    let reads = fresh.spec(f).models();
-                    changed.iter().any(|k| reads.contains(k))
-                })
-                .collect()
+            frames
         };
         Ok(Update {
             session: fresh,
@@ -314,6 +344,24 @@ impl Prepared {
             plan_changed: false,
             changed: files,
         })
+    }
+
+    /// The frames that read one of the `changed` models, or whose take row is among `rows`
+    /// (sorted).
+    fn frames_reading(
+        &self,
+        changed: &[usize],
+        rows: &[usize],
+    ) -> Result<Vec<usize>, PipelineError> {
+        let mut specs = self.specs()?;
+        let mut frames = Vec::new();
+        for f in 0..self.plan.sequence.frames {
+            let reads = specs.spec(f)?.models();
+            if rows.binary_search(&f).is_ok() || changed.iter().any(|k| reads.contains(k)) {
+                frames.push(f);
+            }
+        }
+        Ok(frames)
     }
 
     /// Computes and writes the selected frames with `threads` workers; `config_text` is
@@ -359,13 +407,23 @@ impl Prepared {
         let groups = groups(frames);
         let cancel = AtomicBool::new(false);
         let threads = threads.max(1);
-        let (job_tx, job_rx) = bounded::<Vec<usize>>(threads);
+        // The producer reads each group's specs as it schedules the group (a rig's take row by
+        // row), so at most the groups in this channel and on the workers are held at a time.
+        let mut specs = self.specs()?;
+        let (job_tx, job_rx) = bounded::<Result<Vec<(usize, FrameSpec)>, PipelineError>>(threads);
         let (done_tx, done_rx) = bounded::<Result<Done, PipelineError>>(2 * threads * GROUP);
         reporter.begin(frames.len());
         let result = std::thread::scope(|s| {
-            s.spawn(|| {
+            let cancel_ref = &cancel;
+            s.spawn(move || {
                 for g in groups {
-                    if cancel.load(Ordering::Relaxed) || job_tx.send(g).is_err() {
+                    if cancel_ref.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let job: Result<Vec<_>, _> =
+                        g.iter().map(|&i| Ok((i, specs.spec(i)?))).collect();
+                    let failed = job.is_err();
+                    if job_tx.send(job).is_err() || failed {
                         break;
                     }
                 }
@@ -375,11 +433,15 @@ impl Prepared {
                 let (job_rx, done_tx) = (job_rx.clone(), done_tx.clone());
                 let cancel = &cancel;
                 s.spawn(move || {
-                    for group in job_rx.iter() {
+                    for job in job_rx.iter() {
                         if cancel.load(Ordering::Relaxed) {
                             break;
                         }
-                        for done in self.compute(&group) {
+                        let done = match job {
+                            Ok(job) => self.compute(job),
+                            Err(e) => vec![Err(e)],
+                        };
+                        for done in done {
                             let failed = done.is_err();
                             if done_tx.send(done).is_err() || failed {
                                 cancel.store(true, Ordering::Relaxed);
@@ -446,9 +508,9 @@ impl Prepared {
     }
 
     /// Blends, composes, solves and exports one group of frames.
-    fn compute(&self, group: &[usize]) -> Vec<Result<Done, PipelineError>> {
+    fn compute(&self, job: Vec<(usize, FrameSpec)>) -> Vec<Result<Done, PipelineError>> {
         let total = self.plan.sequence.frames;
-        let specs: Vec<FrameSpec> = group.iter().map(|&i| self.spec(i)).collect();
+        let (group, specs): (Vec<usize>, Vec<FrameSpec>) = job.into_iter().unzip();
         let computed = if self.exporters.iter().any(|e| e.needs_normals()) {
             self.interpolator.frames_with_normals(&specs)
         } else {

@@ -1,11 +1,15 @@
 //! The multi-model blending and deformation-composition stages: what each frame mixes.
 //!
-//! A [`Blender`] says which models a frame at time `t` mixes and how (a [`Mix`]); a
-//! [`Composer`] says which edit it carries. Both are chosen by name from the plan in
-//! [`blender`] and [`composer`]: a new built-in is a new type and one line there.
+//! A [`Blender`] says which models each frame mixes and how (a [`Mix`]), read in frame order
+//! through a [`MixReader`]: a function of the frame's time `t`, or a rig's take read row by
+//! row; a [`Composer`] says which edit a frame carries. Both are chosen by name from the plan
+//! in [`blender`] and [`composer`]: a new built-in is a new type and one line there.
 
-use psi_config::{Easing, Keyframe, Mode, Plan, Rest, WeightPolicy};
+use psi_config::{Curves, Easing, Keyframe, Mode, Plan, Rest, RigWeights, WeightPolicy};
+use psi_curves::{Rows, Take};
 use psi_morph::{Edit, FrameSpec, Mix, Transition};
+
+use crate::PipelineError;
 
 /// The value of sorted `keyframes` at `t`: linear between the two keyframes around `t`, the
 /// first's before it and the last's after it (the only one's throughout; the default for none,
@@ -46,13 +50,50 @@ pub(crate) fn frame_time(i: usize, frames: usize) -> f64 {
     }
 }
 
-/// Multi-model blending: the mix of models at time `t`.
+/// Multi-model blending: what the frames of a sequence mix.
 pub(crate) trait Blender: Send + Sync {
-    /// The models mixed at `t ∈ [0, 1]`.
-    fn mix(&self, t: f64) -> Mix;
+    /// A reader of the mixes of the frames of a sequence of `total` frames.
+    fn reader(&self, total: usize) -> Result<Box<dyn MixReader + Send + '_>, PipelineError>;
     /// The `(source, target)` model pairs whose per-face transforms the frames use (computed
     /// once, before any frame).
     fn pairs(&self) -> Vec<(usize, usize)>;
+    /// For a rig, its targets: every frame reads only their transforms from the base, so that
+    /// only those are extracted ([`psi_morph::Interpolator::prepare_targets`]).
+    fn targets(&self) -> Option<Vec<usize>> {
+        None
+    }
+    /// For a take, a hash of every row's weights in row order (what watch mode compares to
+    /// find the frames whose rows changed); `None` when the mixes are a function of time.
+    fn row_hashes(&self) -> Result<Option<Vec<u64>>, PipelineError> {
+        Ok(None)
+    }
+}
+
+/// The mixes of a sequence's frames, asked for in increasing frame order (a frame before the
+/// last one asked is read again from the start of a take).
+pub(crate) trait MixReader {
+    /// The mix of frame `frame`.
+    fn mix(&mut self, frame: usize) -> Result<Mix, PipelineError>;
+}
+
+/// The mixes of a blender that is a function of the frame's time.
+struct Timed<F> {
+    mix: F,
+    total: usize,
+}
+
+impl<F: Fn(f64) -> Mix> MixReader for Timed<F> {
+    fn mix(&mut self, frame: usize) -> Result<Mix, PipelineError> {
+        Ok((self.mix)(frame_time(frame, self.total)))
+    }
+}
+
+/// A reader of `mix`'s values at each frame's time.
+fn timed<'a>(
+    mix: impl Fn(f64) -> Mix + Send + 'a,
+    total: usize,
+) -> Result<Box<dyn MixReader + Send + 'a>, PipelineError> {
+    Ok(Box::new(Timed { mix, total }))
 }
 
 /// Deformation composition: the edit a frame at time `t` carries.
@@ -83,6 +124,12 @@ pub(crate) fn blender(plan: &Plan, memberships: Vec<Vec<f64>>) -> Box<dyn Blende
             keyframes: keyframes.clone(),
             policy: *policy,
         }),
+        Mode::Rig(RigWeights::Keyframes(keyframes)) => Box::new(KeyframedRig {
+            keyframes: keyframes.clone(),
+        }),
+        Mode::Rig(RigWeights::Curves(Curves { take, .. })) => {
+            Box::new(TakeRig { take: take.clone() })
+        }
     }
 }
 
@@ -95,15 +142,36 @@ pub(crate) fn composer(plan: &Plan, edited: Option<usize>) -> Option<Box<dyn Com
     }))
 }
 
-/// The spec of the frame at `t`: the blender's mix and the composer's edit.
-pub(crate) fn frame_spec(
-    blender: &dyn Blender,
-    composer: Option<&dyn Composer>,
-    t: f64,
-) -> FrameSpec {
-    FrameSpec {
-        mix: blender.mix(t),
-        edit: composer.and_then(|c| c.edit(t)),
+/// The specs of a sequence's frames, read in increasing frame order as frames are scheduled:
+/// the blender's mix and the composer's edit. It holds one frame's weights at a time, whatever
+/// the length of the sequence.
+pub(crate) struct Specs<'a> {
+    mixes: Box<dyn MixReader + Send + 'a>,
+    composer: Option<&'a dyn Composer>,
+    total: usize,
+}
+
+impl<'a> Specs<'a> {
+    /// The specs of the `total` frames of `blender` and `composer`.
+    pub(crate) fn new(
+        blender: &'a dyn Blender,
+        composer: Option<&'a dyn Composer>,
+        total: usize,
+    ) -> Result<Self, PipelineError> {
+        Ok(Self {
+            mixes: blender.reader(total)?,
+            composer,
+            total,
+        })
+    }
+
+    /// The spec of frame `i`.
+    pub(crate) fn spec(&mut self, i: usize) -> Result<FrameSpec, PipelineError> {
+        let t = frame_time(i, self.total);
+        Ok(FrameSpec {
+            mix: self.mixes.mix(i)?,
+            edit: self.composer.and_then(|c| c.edit(t)),
+        })
     }
 }
 
@@ -160,6 +228,17 @@ impl Local {
 }
 
 impl Blender for KeySequence {
+    fn reader(&self, total: usize) -> Result<Box<dyn MixReader + Send + '_>, PipelineError> {
+        timed(|t| self.mix(t), total)
+    }
+
+    fn pairs(&self) -> Vec<(usize, usize)> {
+        self.keys.windows(2).map(|w| (w[0], w[1])).collect()
+    }
+}
+
+impl KeySequence {
+    /// The mix at `t ∈ [0, 1]`.
     fn mix(&self, t: f64) -> Mix {
         let last = self.keys.len() - 1;
         let segment = self.times[1..last]
@@ -177,10 +256,6 @@ impl Blender for KeySequence {
             h,
         }
     }
-
-    fn pairs(&self) -> Vec<(usize, usize)> {
-        self.keys.windows(2).map(|w| (w[0], w[1])).collect()
-    }
 }
 
 /// A weighted blend of all models, weights interpolated linearly between keyframes.
@@ -190,6 +265,18 @@ struct WeightedBlend {
 }
 
 impl Blender for WeightedBlend {
+    fn reader(&self, total: usize) -> Result<Box<dyn MixReader + Send + '_>, PipelineError> {
+        timed(|t| self.mix(t), total)
+    }
+
+    fn pairs(&self) -> Vec<(usize, usize)> {
+        let n = self.keyframes.first().map_or(0, |k| k.value.len());
+        (1..n).map(|k| (0, k)).collect()
+    }
+}
+
+impl WeightedBlend {
+    /// The mix at `t ∈ [0, 1]`.
     fn mix(&self, t: f64) -> Mix {
         let mut weights = keyframed(&self.keyframes, t);
         if self.policy == WeightPolicy::Normalize {
@@ -198,10 +285,100 @@ impl Blender for WeightedBlend {
         }
         Mix::Blend { weights }
     }
+}
+
+/// A rig frame from per-model weights (the base's, index 0, is not used): its non-zero targets.
+fn rig_mix(weights: &[f64]) -> Mix {
+    Mix::Rig {
+        weights: (1..weights.len())
+            .filter(|&k| weights[k] != 0.0)
+            .map(|k| (k, weights[k]))
+            .collect(),
+    }
+}
+
+/// A rig whose target weights follow `[[sequence.weights]]` keyframes.
+struct KeyframedRig {
+    keyframes: Vec<Keyframe<Vec<f64>>>,
+}
+
+impl Blender for KeyframedRig {
+    fn reader(&self, total: usize) -> Result<Box<dyn MixReader + Send + '_>, PipelineError> {
+        timed(|t| rig_mix(&keyframed(&self.keyframes, t)), total)
+    }
 
     fn pairs(&self) -> Vec<(usize, usize)> {
         let n = self.keyframes.first().map_or(0, |k| k.value.len());
         (1..n).map(|k| (0, k)).collect()
+    }
+
+    fn targets(&self) -> Option<Vec<usize>> {
+        Some(self.pairs().into_iter().map(|p| p.1).collect())
+    }
+}
+
+/// A rig whose target weights are a take's rows, one frame per row.
+struct TakeRig {
+    take: Take,
+}
+
+impl Blender for TakeRig {
+    fn reader(&self, _total: usize) -> Result<Box<dyn MixReader + Send + '_>, PipelineError> {
+        Ok(Box::new(TakeReader {
+            take: &self.take,
+            rows: self.take.rows()?,
+            weights: vec![0.0; self.take.mapping().targets().len() + 1],
+        }))
+    }
+
+    fn pairs(&self) -> Vec<(usize, usize)> {
+        (1..=self.take.mapping().targets().len())
+            .map(|k| (0, k))
+            .collect()
+    }
+
+    fn targets(&self) -> Option<Vec<usize>> {
+        Some(self.pairs().into_iter().map(|p| p.1).collect())
+    }
+
+    fn row_hashes(&self) -> Result<Option<Vec<u64>>, PipelineError> {
+        let mut rows = self.take.rows()?;
+        let mut weights = vec![0.0; self.take.mapping().targets().len()];
+        let mut hashes = Vec::with_capacity(self.take.len());
+        while rows.next_into(&mut weights)?.is_some() {
+            let mut hasher = blake3::Hasher::new();
+            for w in &weights {
+                hasher.update(&w.to_le_bytes());
+            }
+            let bytes = hasher.finalize();
+            let first: [u8; 8] = bytes.as_bytes()[..8].try_into().expect("8 bytes");
+            hashes.push(u64::from_le_bytes(first));
+        }
+        Ok(Some(hashes))
+    }
+}
+
+/// A take's rows read as frames ask for them: one row's weights held at a time.
+struct TakeReader<'a> {
+    take: &'a Take,
+    rows: Rows<'a>,
+    /// Per model the weight of the row read last (index 0, the base, stays 0).
+    weights: Vec<f64>,
+}
+
+impl MixReader for TakeReader<'_> {
+    fn mix(&mut self, frame: usize) -> Result<Mix, PipelineError> {
+        if self.rows.position() > frame {
+            self.rows = self.take.rows()?;
+        }
+        self.rows.skip_to(frame)?;
+        if self.rows.next_into(&mut self.weights[1..])?.is_none() {
+            return Err(PipelineError::Internal(format!(
+                "frame {frame} is past the take's {} rows",
+                self.take.len()
+            )));
+        }
+        Ok(rig_mix(&self.weights))
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use notify::EventKind;
 use notify::event::{MetadataKind, ModifyKind};
-use psi_config::{Plan, Selection};
+use psi_config::{Mode, Plan, RigWeights, Selection};
 
 /// The files a plan reads, and the folder it writes to: decides which paths of file-system
 /// events are worth a regeneration.
@@ -21,6 +21,8 @@ pub struct Filter {
     config: PathBuf,
     inputs: BTreeSet<PathBuf>,
     extras: BTreeSet<PathBuf>,
+    /// A rig's take: read with the config (it sets the frame count), compared row by row.
+    take: Option<PathBuf>,
     output: PathBuf,
 }
 
@@ -37,12 +39,24 @@ impl Filter {
                 _ => None,
             })
             .collect();
+        let take = match &plan.sequence.mode {
+            Mode::Rig(RigWeights::Curves(c)) => Some(c.take.path().to_path_buf()),
+            _ => None,
+        };
         Self {
             config: plan.config_path.clone(),
             inputs,
             extras,
+            take,
             output: plan.output.dir.clone(),
         }
+    }
+
+    /// True for a file whose change means reading the config again: the config, and a rig's
+    /// take (the plan holds its row count and column mapping; the session then regenerates
+    /// the frames whose rows changed).
+    pub fn reloads(&self, path: &Path) -> bool {
+        path == self.config || self.take.as_deref() == Some(path)
     }
 
     /// True when an event about `path` should lead to a regeneration.
@@ -53,7 +67,9 @@ impl Filter {
         if is_temporary(path) || path.starts_with(&self.output) {
             return false;
         }
-        self.inputs.contains(path) || self.extras.contains(path)
+        self.inputs.contains(path)
+            || self.extras.contains(path)
+            || self.take.as_deref() == Some(path)
     }
 
     /// True for a file the plan reads besides its meshes and config (a region's vertex list),
@@ -67,6 +83,7 @@ impl Filter {
         std::iter::once(self.config.as_path())
             .chain(self.inputs.iter().map(PathBuf::as_path))
             .chain(self.extras.iter().map(PathBuf::as_path))
+            .chain(self.take.as_deref())
             .filter(|p| self.matters(p))
     }
 
@@ -127,6 +144,7 @@ mod tests {
                 .map(PathBuf::from)
                 .collect(),
             extras: [PathBuf::from("/q/arm.txt")].into_iter().collect(),
+            take: None,
             output: PathBuf::from("/p/out"),
         }
     }

@@ -69,7 +69,7 @@ impl<'a> State<'a> {
         let start = Instant::now();
         let files: Vec<PathBuf> = changed.iter().cloned().collect();
         let config_path = session.plan.config_path.clone();
-        let reload = self.config_pending || changed.contains(&config_path);
+        let reload = self.config_pending || changed.iter().any(|p| self.filter.reloads(p));
         let (plan, text) = if reload {
             match load_config(&config_path) {
                 Ok(loaded) => loaded,
