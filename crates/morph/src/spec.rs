@@ -66,8 +66,8 @@ pub enum Mix {
 
 impl Mix {
     /// The weight of every model a blend or a rig frame mixes, non-zero ones only, in model
-    /// order: a blend's own weights, and for a rig frame the base's `1 − Σ w_k` followed by the
-    /// targets' (in the order listed). `None` for a two-model pair.
+    /// order: a blend's own weights, and for a rig frame the base's `1 − Σ w_k` (summed in the
+    /// order listed) and the targets'. `None` for a two-model pair.
     pub fn model_weights(&self) -> Option<Vec<(usize, f64)>> {
         match self {
             Mix::Pair { .. } => None,
@@ -81,12 +81,12 @@ impl Mix {
             ),
             Mix::Rig { weights } => {
                 let base = 1.0 - weights.iter().map(|(_, w)| w).sum::<f64>();
-                Some(
-                    std::iter::once((0, base))
-                        .chain(weights.iter().copied())
-                        .filter(|(_, w)| *w != 0.0)
-                        .collect(),
-                )
+                let mut all: Vec<(usize, f64)> = std::iter::once((0, base))
+                    .chain(weights.iter().copied())
+                    .filter(|(_, w)| *w != 0.0)
+                    .collect();
+                all.sort_by_key(|&(k, _)| k);
+                Some(all)
             }
         }
     }
