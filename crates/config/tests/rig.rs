@@ -127,7 +127,9 @@ fn config_mistakes_name_the_file_line_and_key() {
         "<dir>/rig.toml:8: sequence.frames: frames = 4, but the take has 3 rows (one frame per row); leave `frames` out",
     );
     insta_like(
-        &f.errors("curves = \"takes/take.csv\"\nfps = 0\n[[sequence.weights]]\nat = 0.0\njawOpen = 1.0\n"),
+        &f.errors(
+            "curves = \"takes/take.csv\"\nfps = 0\n[[sequence.weights]]\nat = 0.0\njawOpen = 1.0\n",
+        ),
         "<dir>/rig.toml:8: sequence.fps: `fps` must be a positive number\n  <dir>/rig.toml:7: sequence.weights: give the weights either as `curves` (a take) or as [[sequence.weights]] keyframes, not both",
     );
     insta_like(
@@ -154,7 +156,10 @@ fn config_mistakes_name_the_file_line_and_key() {
     )
     .unwrap_err()
     .to_string();
-    assert!(other.contains("sequence.curves: only used with mode = \"rig\""), "{other}");
+    assert!(
+        other.contains("sequence.curves: only used with mode = \"rig\""),
+        "{other}"
+    );
 }
 
 #[test]
@@ -183,13 +188,22 @@ fn a_bad_cell_names_the_take_its_line_row_and_column() {
         ),
     ] {
         let lines: Vec<&str> = TAKE.lines().collect();
-        f.take(&format!("{}\n{}\n{row}\n{}\n", lines[0], lines[1], lines[3]));
+        f.take(&format!(
+            "{}\n{}\n{row}\n{}\n",
+            lines[0], lines[1], lines[3]
+        ));
         insta_like(&f.errors("curves = \"takes/take.csv\"\n"), expected);
     }
     f.take("");
-    assert!(f.errors("curves = \"takes/take.csv\"\n").contains("the file is empty"));
+    assert!(
+        f.errors("curves = \"takes/take.csv\"\n")
+            .contains("the file is empty")
+    );
     f.take("Timecode,EyeBlinkLeft\n");
-    assert!(f.errors("curves = \"takes/take.csv\"\n").contains("no rows"));
+    assert!(
+        f.errors("curves = \"takes/take.csv\"\n")
+            .contains("no rows")
+    );
 }
 
 /// Compares a config error report with the expected problems (after its count line).

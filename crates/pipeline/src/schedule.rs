@@ -460,6 +460,40 @@ mod tests {
     }
 
     #[test]
+    fn a_take_is_read_one_row_at_a_time_as_frames_are_asked_for() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("take.csv");
+        let mut text = String::from("frame,a,b\n");
+        for f in 0..1000 {
+            text.push_str(&format!("{f},{},0\n", f as f64 / 1000.0));
+        }
+        std::fs::write(&path, text).unwrap();
+        let targets = vec!["a".to_string(), "b".to_string()];
+        let rig = TakeRig {
+            take: Take::open(&path, &targets, &[]).unwrap(),
+        };
+        let mut reader = TakeReader {
+            take: &rig.take,
+            rows: rig.take.rows().unwrap(),
+            weights: vec![0.0; 3],
+        };
+        // One row's weights are held; the cursor stops after the row asked for.
+        assert_eq!(
+            reader.mix(5).unwrap(),
+            Mix::Rig {
+                weights: vec![(1, 0.005)]
+            }
+        );
+        assert_eq!(reader.rows.position(), 6);
+        assert_eq!(reader.mix(0).unwrap(), Mix::Rig { weights: vec![] });
+        assert_eq!(reader.rows.position(), 1);
+        reader.mix(999).unwrap();
+        assert_eq!(reader.rows.position(), 1000);
+        assert_eq!(rig.row_hashes().unwrap().unwrap().len(), 1000);
+        assert_eq!(rig.targets(), Some(vec![1, 2]));
+    }
+
+    #[test]
     fn blends_interpolate_and_normalise() {
         let b = WeightedBlend {
             keyframes: vec![key(0.0, vec![1.0, 0.0]), key(1.0, vec![1.0, 1.0])],

@@ -150,6 +150,19 @@ mod tests {
     }
 
     #[test]
+    fn a_rig_take_matters_and_reloads_the_config() {
+        let f = Filter {
+            take: Some(PathBuf::from("/p/takes/take.csv")),
+            ..filter()
+        };
+        let take = Path::new("/p/takes/take.csv");
+        assert!(f.matters(take) && f.reloads(take));
+        assert!(f.reloads(Path::new("/p/run.toml")));
+        assert!(!f.reloads(Path::new("/p/a.ply")));
+        assert!(f.folders().contains(Path::new("/p/takes")));
+    }
+
+    #[test]
     fn paths_that_matter() {
         let f = filter();
         let table = [
