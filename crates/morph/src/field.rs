@@ -217,7 +217,7 @@ impl Fields {
         group: &[usize],
         weighted: bool,
         b: &mut B,
-        mut normals: Option<&mut [Vec<DVec3>]>,
+        normals: Option<&mut [Vec<DVec3>]>,
     ) {
         let faces = self.faces();
         let mut fields: Vec<Vec<DMat3>> = match normals {
@@ -243,7 +243,7 @@ impl Fields {
         } else {
             self.field_terms(&specs[group[0]], |f, m, k| sink(0, f, m, k));
         }
-        if let Some(normals) = normals.as_deref_mut() {
+        if let Some(normals) = normals {
             for (&l, field) in group.iter().zip(&fields) {
                 let normals = normals[l].iter_mut();
                 for ((normal, g), &n) in normals.zip(field).zip(self.geometry.normals()) {

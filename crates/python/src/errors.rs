@@ -50,7 +50,9 @@ pub fn morph(e: MorphError) -> PyErr {
         | MorphError::Mismatch { .. }
         | MorphError::NoSuchModel { .. }
         | MorphError::WrongLength { .. }
-        | MorphError::NonFiniteInput { .. } => input(e.to_string()),
+        | MorphError::NonFiniteInput { .. }
+        | MorphError::RigBase
+        | MorphError::RepeatedTarget { .. } => input(e.to_string()),
     }
 }
 
