@@ -11,7 +11,9 @@
 //!
 //! - [`Interpolator`]: built once from the models and [`MorphOptions`], then computes frames
 //!   from a [`FrameSpec`]: a two-model pair with global or per-vertex transition values
-//!   ([`Transition`]), a weighted blend of many models, and an optional [`Edit`] composed on top.
+//!   ([`Transition`]), a weighted blend of many models, a rig frame (a base and any number of
+//!   targets with unnormalised, sparse weights, [`Mix::Rig`]), and an optional [`Edit`] composed
+//!   on top.
 //!   All modes end in one target gradient per face; translation follows the barycenter rule or
 //!   anchors ([`Translation`]); [`Method::Linear`] is the baseline.
 //! - [`FaceTransforms`]: per-face `(ω, S)` between two models; [`branches`]: which way round
@@ -33,7 +35,8 @@
 //!   what a rebuild reuses, frames grouped into panels;
 //! - `field.rs`: the target field of a spec and its right-hand side, from the per-model
 //!   divergence terms and the per-pair state of `pairs.rs` (one slot per ordered pair of
-//!   models, and what a rebuild carries over);
+//!   models, and what a rebuild carries over); the blends and rig frames of a panel together,
+//!   block of faces by block, each model's transforms read once for all of them;
 //! - `assembly.rs`: the right-hand sides of the two-model frames of a panel, one SIMD lane per
 //!   frame, on the lane-wise arithmetic of `simd8.rs`;
 //! - `panel.rs`: a panel solved side by side (or a frame alone) and translated by the rule of
