@@ -11,6 +11,7 @@ const CONFIGS: &[&str] = &[
     "bar-edit.toml",
     "heads.toml",
     "heads-blend.toml",
+    "face-rig.toml",
 ];
 
 #[test]

@@ -69,7 +69,8 @@ pub fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 }
 
 /// A config from one of `configs/`, copied into `dir` with its output folder set to
-/// `dir/out`, and the number of frames replaced by `frames`.
+/// `dir/out`, and the number of frames replaced by `frames` (a rig's take cut to its first
+/// `frames` rows).
 pub fn config_copy(name: &str, dir: &Path, frames: usize) -> PathBuf {
     let src = root().join("configs").join(name);
     let text = std::fs::read_to_string(&src).expect("bundled config");
@@ -80,6 +81,13 @@ pub fn config_copy(name: &str, dir: &Path, frames: usize) -> PathBuf {
             format!("frames = {frames}")
         } else if line.starts_with("dir = ") {
             "dir = \"out\"".to_string()
+        } else if let Some(take) = line.strip_prefix("curves = \"") {
+            // A rig's take: its header and first `frames` rows, beside the copy.
+            let take = root().join("configs").join(take.trim_end_matches('"'));
+            let text = std::fs::read_to_string(&take).expect("bundled take");
+            let rows: Vec<&str> = text.lines().take(frames + 1).collect();
+            std::fs::write(dir.join("take.csv"), rows.join("\n") + "\n").expect("writable");
+            "curves = \"take.csv\"".to_string()
         } else {
             line.replace("\"meshes/", &format!("\"{}/", meshes.display()))
         };
