@@ -12,6 +12,7 @@ const CONFIGS: &[&str] = &[
     "bar-edit.toml",
     "heads.toml",
     "heads-blend.toml",
+    "face-rig.toml",
 ];
 
 #[test]

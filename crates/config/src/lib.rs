@@ -29,6 +29,7 @@ mod build;
 mod paths;
 mod plan;
 mod reader;
+mod rig;
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use notify::EventKind;
 use notify::event::{MetadataKind, ModifyKind};
-use psi_config::{Plan, Selection};
+use psi_config::{Mode, Plan, RigWeights, Selection};
 
 /// The files a plan reads, and the folder it writes to: decides which paths of file-system
 /// events are worth a regeneration.
@@ -21,6 +21,8 @@ pub struct Filter {
     config: PathBuf,
     inputs: BTreeSet<PathBuf>,
     extras: BTreeSet<PathBuf>,
+    /// A rig's take: read with the config (it sets the frame count), compared row by row.
+    take: Option<PathBuf>,
     output: PathBuf,
 }
 
@@ -43,12 +45,24 @@ impl Filter {
                     .filter_map(|m| m.fit.as_ref().map(|f| f.landmarks.clone())),
             )
             .collect();
+        let take = match &plan.sequence.mode {
+            Mode::Rig(RigWeights::Curves(c)) => Some(c.take.path().to_path_buf()),
+            _ => None,
+        };
         Self {
             config: plan.config_path.clone(),
             inputs,
             extras,
+            take,
             output: plan.output.dir.clone(),
         }
+    }
+
+    /// True for a file whose change means reading the config again: the config, and a rig's
+    /// take (the plan holds its row count and column mapping; the session then regenerates
+    /// the frames whose rows changed).
+    pub fn reloads(&self, path: &Path) -> bool {
+        path == self.config || self.take.as_deref() == Some(path)
     }
 
     /// True when an event about `path` should lead to a regeneration.
@@ -59,7 +73,9 @@ impl Filter {
         if is_temporary(path) || path.starts_with(&self.output) {
             return false;
         }
-        self.inputs.contains(path) || self.extras.contains(path)
+        self.inputs.contains(path)
+            || self.extras.contains(path)
+            || self.take.as_deref() == Some(path)
     }
 
     /// True for a file the plan reads besides its meshes and config (a region's vertex list, a
@@ -74,6 +90,7 @@ impl Filter {
         std::iter::once(self.config.as_path())
             .chain(self.inputs.iter().map(PathBuf::as_path))
             .chain(self.extras.iter().map(PathBuf::as_path))
+            .chain(self.take.as_deref())
             .filter(|p| self.matters(p))
     }
 
@@ -134,8 +151,22 @@ mod tests {
                 .map(PathBuf::from)
                 .collect(),
             extras: [PathBuf::from("/q/arm.txt")].into_iter().collect(),
+            take: None,
             output: PathBuf::from("/p/out"),
         }
+    }
+
+    #[test]
+    fn a_rig_take_matters_and_reloads_the_config() {
+        let f = Filter {
+            take: Some(PathBuf::from("/p/takes/take.csv")),
+            ..filter()
+        };
+        let take = Path::new("/p/takes/take.csv");
+        assert!(f.matters(take) && f.reloads(take));
+        assert!(f.reloads(Path::new("/p/run.toml")));
+        assert!(!f.reloads(Path::new("/p/a.ply")));
+        assert!(f.folders().contains(Path::new("/p/takes")));
     }
 
     #[test]
