@@ -13,18 +13,7 @@ use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 use common::spread_vertices;
 
 fn data() -> Option<PathBuf> {
-    let dir = std::env::var_os("PSI_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipped: no shared data at {} (set PSI_DATA)",
-            dir.display()
-        );
-        None
-    }
+    psi_testdata::dir()
 }
 
 fn load(rel: &str) -> Option<TriMesh> {

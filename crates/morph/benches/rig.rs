@@ -36,9 +36,7 @@ const ACTIVE: [&str; 10] = [
 ];
 
 fn rig_folder() -> Option<PathBuf> {
-    let beside = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    let root = std::env::var_os("PSI_DATA").map_or(beside, PathBuf::from);
-    let folder = root.join("ict-facekit-rig");
+    let folder = psi_testdata::location().join("ict-facekit-rig");
     folder
         .join("generic_neutral_mesh.obj")
         .is_file()

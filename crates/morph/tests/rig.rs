@@ -232,9 +232,7 @@ fn rig_frames_name_what_does_not_fit() {
 }
 
 fn rig_data() -> Option<PathBuf> {
-    let beside = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    let root = std::env::var_os("PSI_DATA").map_or(beside, PathBuf::from);
-    let folder = root.join("ict-facekit-rig");
+    let folder = psi_testdata::location().join("ict-facekit-rig");
     folder.join("jawOpen.obj").is_file().then_some(folder)
 }
 
