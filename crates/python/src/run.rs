@@ -212,12 +212,12 @@ fn check_inputs(paths: &[PathBuf]) -> PyResult<(Option<PathBuf>, Vec<InputFile>)
 /// correspond to the first, naming the first differing face or both vertex counts),
 /// ``correspond`` (whether every input corresponds to the first), ``models`` (when there are
 /// several and all correspond: ``volume``, the smallest and largest volume relative to the
-/// first's, ``distortion_max`` and ``most_distorted``; else ``None``) and ``turns`` (per model
+/// first's, ``distortion_max`` and ``most_distorted``; else ``None``), ``turns`` (per model
 /// with faces turning beyond 170° from the first: ``model``, ``faces``,
 /// ``max_angle_degrees``, ``summary``) and ``fits`` (per model a config fits on load:
-/// ``model``, ``target``, ``landmarks``, ``cached`` and ``quality``, ``psi fit``'s measures;
-/// a fit beyond its bounds raises ``InputError``). A file that cannot be read, or an invalid config,
-/// raises ``InputError`` (``OSError`` when the system refused).
+/// ``model``, ``target``, ``landmarks``, ``cached``, ``quality``). A file that cannot be
+/// read, an invalid config, or a fit beyond its bounds raises ``InputError`` (``OSError``
+/// when the system refused).
 #[pyfunction]
 pub fn check<'py>(py: Python<'py>, paths: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let paths: Vec<PathBuf> =
