@@ -6,6 +6,7 @@
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
 use std::path::Path;
+use std::process::Output;
 
 use psi_mesh::{DVec3, shapes};
 
@@ -84,18 +85,7 @@ fn inputs(dir: &Path) {
 fn fit_onto_a_quad_obj_keeps_the_source_connectivity_and_attributes() {
     let dir = tempfile::tempdir().unwrap();
     inputs(dir.path());
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "marks.txt",
-            "--out",
-            "fitted.ply",
-        ],
-    );
+    let out = psi_fit(dir.path(), &[]);
     assert!(out.status.success(), "{}", stderr(&out, dir.path()));
     let report = String::from_utf8_lossy(&out.stdout);
     assert!(report.contains("distance to the target: max"), "{report}");
@@ -127,6 +117,21 @@ fn fit_onto_a_quad_obj_keeps_the_source_connectivity_and_attributes() {
     let v = 12 * 16 + 8;
     let expected = place(TAU * 12.0 / 48.0, TAU * 8.0 / 16.0);
     assert!(fitted.mesh.positions()[v].distance(expected) < 1e-3 * diag);
+}
+
+/// `psi fit source.ply target.obj --landmarks marks.txt --out fitted.ply`, then `extra`, in `dir`.
+fn psi_fit(dir: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "fit",
+        "source.ply",
+        "target.obj",
+        "--landmarks",
+        "marks.txt",
+        "--out",
+        "fitted.ply",
+    ];
+    args.extend_from_slice(extra);
+    psi(dir, &args)
 }
 
 /// `psi fit SOURCE TARGET --landmarks MARKS --out OUT -q` in `dir`, after writing `marks`
@@ -206,21 +211,7 @@ fn bad_landmarks_fail_with_every_line_and_write_nothing() {
 fn a_fit_beyond_its_bounds_says_where_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     inputs(dir.path());
-    let out = psi(
-        dir.path(),
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "marks.txt",
-            "--out",
-            "fitted.ply",
-            "--max-distance",
-            "1e-6",
-            "-q",
-        ],
-    );
+    let out = psi_fit(dir.path(), &["--max-distance", "1e-6", "-q"]);
     assert_eq!(out.status.code(), Some(1));
     let text = stderr(&out, dir.path());
     assert!(
@@ -327,19 +318,7 @@ fn a_config_model_is_fitted_on_load_once_and_checked() {
     assert!(out.status.success(), "{}", stderr(&out, dir));
     assert_eq!(cache_files(dir).len(), 1);
     // The last frame is the target model: the same positions as `psi fit` writes.
-    let fit = psi(
-        dir,
-        &[
-            "fit",
-            "source.ply",
-            "target.obj",
-            "--landmarks",
-            "marks.txt",
-            "--out",
-            "fitted.ply",
-            "-q",
-        ],
-    );
+    let fit = psi_fit(dir, &["-q"]);
     assert!(fit.status.success(), "{}", stderr(&fit, dir));
     let fitted = psi_io::read_mesh(dir.join("fitted.ply")).unwrap().mesh;
     let last = psi_io::read_mesh(dir.join("out/frames/0002.ply")).unwrap();

@@ -61,18 +61,8 @@ const ARKIT: &[&str] = &[
     "TongueOut",
 ];
 
-/// Live Link Face's columns after the 52 shapes.
-const ROTATIONS: &[&str] = &[
-    "HeadYaw",
-    "HeadPitch",
-    "HeadRoll",
-    "LeftEyeYaw",
-    "LeftEyePitch",
-    "LeftEyeRoll",
-    "RightEyeYaw",
-    "RightEyePitch",
-    "RightEyeRoll",
-];
+/// Live Link Face's columns after the 52 shapes: the rotations psi reads and ignores.
+const ROTATIONS: &[&str] = psi_curves::IGNORED.split_at(1).1;
 
 /// The ICT-FaceKit rig's 57 targets (the files of ict-facekit-rig but the neutral).
 const ICT: &[&str] = &[

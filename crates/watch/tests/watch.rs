@@ -4,6 +4,7 @@
 //! loop's events, at most [`PATIENCE`] each, and never sleeps longer than an edit needs.
 
 use std::collections::BTreeMap;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, channel};
 use std::thread::JoinHandle;
@@ -301,12 +302,7 @@ fn an_in_place_write_regenerates() {
     let watching = Watching::start(&config, false);
     // Truncate, then write in two parts: the loop waits until the size stops changing.
     let bytes = moved(0.5);
-    let mut file = std::fs::OpenOptions::new()
-        .write(true)
-        .truncate(true)
-        .open(dir.path().join("bent.ply"))
-        .unwrap();
-    use std::io::Write;
+    let mut file = truncated(&dir.path().join("bent.ply"));
     file.write_all(&bytes[..bytes.len() / 2]).unwrap();
     file.flush().unwrap();
     std::thread::sleep(Duration::from_millis(20));
@@ -352,12 +348,7 @@ fn a_slow_writer_gets_no_error_for_its_pieces() {
     // wait, so the loop loads half files; their failures are not reported while pieces keep
     // coming, and the end regenerates.
     let bytes = moved(0.5);
-    let mut file = std::fs::OpenOptions::new()
-        .write(true)
-        .truncate(true)
-        .open(dir.path().join("bent.ply"))
-        .unwrap();
-    use std::io::Write;
+    let mut file = truncated(&dir.path().join("bent.ply"));
     for piece in bytes.chunks(bytes.len().div_ceil(6)) {
         file.write_all(piece).unwrap();
         file.flush().unwrap();
@@ -526,4 +517,14 @@ fn polling_sees_a_save() {
     assert_eq!(frames, vec![4, 5, 6, 7, 8]);
     assert_same(&outputs(dir.path()), &fresh(dir.path()));
     watching.finish();
+}
+
+/// The file at `path`, emptied and open for writing in place (as an editor that does not
+/// write a new file and rename it).
+fn truncated(path: &Path) -> std::fs::File {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .truncate(true)
+        .open(path)
+        .unwrap()
 }
