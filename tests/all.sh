@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 log=$(mktemp)
 (bash .ci/install-clients.sh && bash tests/farm/slurm.sh install) >"$log" 2>&1 &
 installs=$!
-trap 'kill "$installs" 2>/dev/null; rm -f "$log"' EXIT
+trap 'kill "$installs" 2>/dev/null || true; rm -f "$log"' EXIT
 cargo test --workspace --no-run
 if ! wait "$installs"; then
     cat "$log" >&2
