@@ -287,10 +287,7 @@ impl<S: Simd8> Face<S> {
         } else {
             panel.live
         };
-        let mask = simd.eq(
-            simd.load(each(live, |live| if live { 1.0 } else { 0.0 })),
-            simd.splat(1.0),
-        );
+        let mask = simd.mask(live);
         let h = panel.h.unwrap_or_else(|| {
             simd.load(std::array::from_fn(|l| match lanes[l] {
                 Some(lane) if live[l] => lane.h.face(tri),
@@ -347,15 +344,17 @@ impl<S: Simd8> Face<S> {
 }
 
 /// The rotation of every lane as a unit quaternion `(q, w)`.
-struct Rotation<S: Simd8> {
-    q: [S::V; 3],
-    w: S::V,
+pub(crate) struct Rotation<S: Simd8> {
+    /// The vector part.
+    pub(crate) q: [S::V; 3],
+    /// The scalar part.
+    pub(crate) w: S::V,
 }
 
 impl<S: Simd8> Rotation<S> {
     /// `R v = v + w t + q × t` with `t = 2 q × v`.
     #[inline(always)]
-    fn apply(&self, simd: S, v: [S::V; 3]) -> [S::V; 3] {
+    pub(crate) fn apply(&self, simd: S, v: [S::V; 3]) -> [S::V; 3] {
         let t = each(cross(simd, self.q, v), |t| simd.add(t, t));
         let qt = cross(simd, self.q, t);
         std::array::from_fn(|k| simd.add(simd.fma(self.w, t[k], v[k]), qt[k]))
@@ -505,12 +504,13 @@ fn blend<S: Simd8>(simd: S, h: S::V, c: [S::V; 3], d: [S::V; 3]) -> [S::V; 3] {
 
 /// `[f(a[0]), f(a[1]), …]`, as `<[T; K]>::map`, which the compiler left out of line here.
 #[inline(always)]
-fn each<T: Copy, U, const K: usize>(a: [T; K], f: impl Fn(T) -> U) -> [U; K] {
+pub(crate) fn each<T: Copy, U, const K: usize>(a: [T; K], f: impl Fn(T) -> U) -> [U; K] {
     std::array::from_fn(|i| f(a[i]))
 }
 
+/// `a × b` in every lane.
 #[inline(always)]
-fn cross<S: Simd8>(simd: S, a: [S::V; 3], b: [S::V; 3]) -> [S::V; 3] {
+pub(crate) fn cross<S: Simd8>(simd: S, a: [S::V; 3], b: [S::V; 3]) -> [S::V; 3] {
     let d = |i: usize, j: usize| simd.sub(simd.mul(a[i], b[j]), simd.mul(a[j], b[i]));
     [d(1, 2), d(2, 0), d(0, 1)]
 }

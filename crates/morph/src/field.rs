@@ -11,7 +11,12 @@ use psi_ops::{FRAMES_PER_PANEL, FaceGeometry};
 use crate::assembly::{PairFace, PairLane, PairPanel, Sums, cofactor_times, normal_terms};
 use crate::branches::{RotationBranch, add_turns};
 use crate::pairs::PairTable;
+use crate::weighted::WeightedPanel;
 use crate::{FaceTransforms, FrameSpec, Mix, Model};
+
+/// An edit as a field reads it: the transforms from model 0 to the edited model, that model,
+/// and the edit's weight.
+pub(crate) type EditTerms<'a> = (&'a FaceTransforms, usize, f64);
 
 /// The models and the domain's geometry, and what frames read of them, computed once on first
 /// use (whichever thread asks first): per model its divergence terms, per ordered pair of models
@@ -28,6 +33,8 @@ pub(crate) struct Fields {
     turns: Vec<(Vec<u32>, i32)>,
     /// Per model, the terms of [`Fields::corner_terms`].
     pub(crate) corners: Vec<OnceLock<Vec<[DVec3; 3]>>>,
+    /// The terms of [`Fields::base_normal_terms`].
+    base_normals: OnceLock<Vec<DVec3>>,
     /// Per ordered pair of models, its transforms and assembly records.
     pub(crate) pairs: PairTable,
     /// The models' face graph, for consistent rotation branches.
@@ -50,6 +57,7 @@ impl Fields {
             rotation,
             turns,
             corners,
+            base_normals: OnceLock::new(),
             pairs,
             face_graph: OnceLock::new(),
         }
@@ -94,17 +102,40 @@ impl Fields {
     /// `b_i = Σ_{T ∋ i} M_T · (A_T J_T(V_k) ∇φ_i)`, without forming `G`.
     pub(crate) fn corner_terms(&self, k: usize) -> &[[DVec3; 3]] {
         self.corners[k].get_or_init(|| {
-            let m = &self.models[k].mesh;
-            let g = &self.geometry;
-            m.faces()
-                .iter()
-                .enumerate()
-                .map(|(f, &tri)| {
-                    let j = g.jacobian(f, tri, m.positions()) * g.areas()[f];
-                    g.gradients()[f].map(|grad| j * grad)
-                })
+            (0..self.faces().len())
+                .map(|f| self.face_corner_terms(k, f))
                 .collect()
         })
+    }
+
+    /// The divergence terms of model `k` on face `f` alone (the entry `f` of
+    /// [`Fields::corner_terms`], computed now).
+    pub(crate) fn face_corner_terms(&self, k: usize, f: usize) -> [DVec3; 3] {
+        let g = &self.geometry;
+        let tri = self.faces()[f];
+        let j = g.jacobian(f, tri, self.models[k].mesh.positions()) * g.areas()[f];
+        g.gradients()[f].map(|grad| j * grad)
+    }
+
+    /// Per face, `cof(J_T(V_0)) n_T`: what the expected normal of a field `G_T = M_T J_T(V_0)`,
+    /// `cof(M_T) cof(J_T(V_0)) n_T`, needs of model 0 (zero on inactive domain faces).
+    pub(crate) fn base_normal_terms(&self) -> &[DVec3] {
+        self.base_normals.get_or_init(|| {
+            let g = &self.geometry;
+            let positions = self.models[0].mesh.positions();
+            self.faces()
+                .iter()
+                .enumerate()
+                .map(|(f, &tri)| cofactor_times(g.jacobian(f, tri, positions), g.normals()[f]))
+                .collect()
+        })
+    }
+
+    /// The edit of `spec` as its field reads it, when it has one of a non-zero weight.
+    pub(crate) fn edit(&self, spec: &FrameSpec) -> Option<EditTerms<'_>> {
+        spec.edit
+            .filter(|e| e.weight != 0.0)
+            .map(|e| (self.pair(0, e.model, None), e.model, e.weight))
     }
 
     /// The [`PairFace`] records of pair `s → t`.
@@ -161,8 +192,8 @@ impl Fields {
     /// Adds the right-hand sides of a panel of specs (the divergences of their target fields)
     /// to `b`, spec `l` in lane `l`, and, when `normals` is given (one vector of one value per
     /// face for each spec), writes their expected normals. Two-model morphs go through
-    /// [`PairPanel`] together, one lane each; blends and rig frames are assembled together
-    /// face by face ([`Fields::weighted_terms`]); any other spec is assembled on its own.
+    /// [`PairPanel`] together, one lane each; blends and rig frames through [`WeightedPanel`]
+    /// together, one lane each; any other spec is assembled on its own.
     pub(crate) fn assemble<B: Sums + ?Sized>(
         &self,
         specs: &[FrameSpec],
@@ -185,70 +216,53 @@ impl Fields {
             }
             .dispatch();
         }
-        let rest = |weighted: bool| -> Vec<usize> {
-            (0..specs.len())
-                .filter(|&l| lanes[l].is_none())
-                .filter(|&l| specs[l].mix.model_weights().is_some() == weighted)
-                .collect()
-        };
-        let mut groups: Vec<(Vec<usize>, bool)> = vec![(rest(true), true)];
-        groups.extend(rest(false).into_iter().map(|l| (vec![l], false)));
-        for (group, weighted) in groups.into_iter().filter(|g| !g.0.is_empty()) {
-            pulp::Arch::new().dispatch(Group {
+        let weighted = WeightedPanel::new(self, specs, &mut *b, normals.as_deref_mut());
+        if !weighted.is_empty() {
+            weighted.dispatch();
+        }
+        let alone = (0..specs.len())
+            .filter(|&l| lanes[l].is_none() && specs[l].mix.model_weights().is_none());
+        for lane in alone {
+            pulp::Arch::new().dispatch(Alone {
                 fields: self,
-                specs,
-                group: &group,
-                weighted,
+                spec: &specs[lane],
+                lane,
                 b: &mut *b,
                 normals: normals.as_deref_mut(),
             });
         }
     }
 
-    /// Adds the right-hand sides of the specs of lanes `group` to `b`, term by term, and writes
-    /// their expected normals when asked: all of them together through
-    /// [`Fields::weighted_terms`] when `weighted`, else the one spec through
-    /// [`Fields::field_terms`]. Run through [`Group`], so that the transforms' sines and cosines
-    /// are compiled for the CPU.
+    /// Adds the right-hand side of `spec` to `b` in lane `lane`, term by term
+    /// ([`Fields::field_terms`]), and writes its expected normals when asked. Run through
+    /// [`Alone`], so that the transforms' sines and cosines are compiled for the CPU.
     #[inline(always)]
-    fn assemble_group<B: Sums + ?Sized>(
+    fn assemble_alone<B: Sums + ?Sized>(
         &self,
-        specs: &[FrameSpec],
-        group: &[usize],
-        weighted: bool,
+        spec: &FrameSpec,
+        lane: usize,
         b: &mut B,
         normals: Option<&mut [Vec<DVec3>]>,
     ) {
         let faces = self.faces();
-        let mut fields: Vec<Vec<DMat3>> = match normals {
-            Some(_) => group
-                .iter()
-                .map(|_| vec![DMat3::ZERO; faces.len()])
-                .collect(),
+        let mut field: Vec<DMat3> = match normals {
+            Some(_) => vec![DMat3::ZERO; faces.len()],
             None => Vec::new(),
         };
-        let mut sink = |i: usize, f: usize, m: DMat3, k: usize| {
+        self.field_terms(spec, |f, m, k| {
             let tri = faces[f];
             for (c, term) in self.corner_terms(k)[f].iter().enumerate() {
-                b.add_lane(tri[c] as usize, group[i], m * *term);
+                b.add_lane(tri[c] as usize, lane, m * *term);
             }
-            if let Some(field) = fields.get_mut(i) {
+            if let Some(field) = field.get_mut(f) {
                 let model = self.models[k].mesh.positions();
-                field[f] += m * self.geometry.jacobian(f, tri, model);
+                *field += m * self.geometry.jacobian(f, tri, model);
             }
-        };
-        if weighted {
-            let lanes: Vec<&FrameSpec> = group.iter().map(|&l| &specs[l]).collect();
-            self.weighted_terms(&lanes, &mut sink);
-        } else {
-            self.field_terms(&specs[group[0]], |f, m, k| sink(0, f, m, k));
-        }
+        });
         if let Some(normals) = normals {
-            for (&l, field) in group.iter().zip(&fields) {
-                let normals = normals[l].iter_mut();
-                for ((normal, g), &n) in normals.zip(field).zip(self.geometry.normals()) {
-                    *normal = cofactor_times(*g, n);
-                }
+            let normals = normals[lane].iter_mut();
+            for ((normal, g), &n) in normals.zip(&field).zip(self.geometry.normals()) {
+                *normal = cofactor_times(*g, n);
             }
         }
     }
@@ -263,10 +277,7 @@ impl Fields {
             return;
         };
         let faces = self.faces();
-        let edit = spec
-            .edit
-            .filter(|e| e.weight != 0.0)
-            .map(|e| (self.pair(0, e.model, None), e.model, e.weight));
+        let edit = self.edit(spec);
         let (s, t) = (*source, *target);
         let tr = self.pair(s, t, None);
         // With an edit the morph's transform acts after the edit, in the reference's frame:
@@ -288,120 +299,6 @@ impl Fields {
                     sink(f, tr.at(f, hf) * p.full(f) * d.at(f, w), 0);
                 }
                 _ => sink(f, tr.at(f, hf), s),
-            }
-        }
-    }
-
-    /// The target fields of blend and rig specs, read together face by face as terms:
-    /// `sink(i, f, M, k)` adds `M · J_f(V_k)` to face `f`'s target gradient in spec `i`. A
-    /// spec's field is `exp(Σ w_k ω_k) (Σ w_k S_k) J_f(V_0)` over its non-zero model weights
-    /// ([`Mix::model_weights`]; the base's `S_0 = I`, `ω_0 = 0`), with its edit after it; on a
-    /// face where one of its transforms is singular, the linear blend. Per face every model's
-    /// transform is read once for all the specs, and each spec only adds its own weights, in
-    /// model order: a spec's field has the same bits whatever specs it is read with.
-    #[inline(always)]
-    fn weighted_terms(
-        &self,
-        specs: &[&FrameSpec],
-        sink: &mut impl FnMut(usize, usize, DMat3, usize),
-    ) {
-        let n = specs.len();
-        let mut lanes: Vec<Vec<(usize, f64)>> = specs
-            .iter()
-            .map(|s| s.mix.model_weights().unwrap_or_default())
-            .collect();
-        for lane in &mut lanes {
-            lane.sort_by_key(|&(k, _)| k);
-        }
-        let mut used: Vec<usize> = lanes.iter().flatten().map(|&(k, _)| k).collect();
-        used.sort_unstable();
-        used.dedup();
-        let base: Vec<f64> = lanes
-            .iter()
-            .map(|lane| lane.iter().find(|m| m.0 == 0).map_or(0.0, |m| m.1))
-            .collect();
-        used.retain(|&k| k != 0);
-        let transforms: Vec<&FaceTransforms> =
-            used.iter().map(|&k| self.pair(0, k, None)).collect();
-        // weights[j][i]: the weight of model used[j] in spec i (0 when it has none).
-        let weights: Vec<[f64; FRAMES_PER_PANEL]> = used
-            .iter()
-            .map(|&k| {
-                std::array::from_fn(|i| {
-                    lanes
-                        .get(i)
-                        .and_then(|lane| lane.iter().find(|m| m.0 == k))
-                        .map_or(0.0, |m| m.1)
-                })
-            })
-            .collect();
-        let edits: Vec<_> = specs
-            .iter()
-            .map(|s| {
-                s.edit
-                    .filter(|e| e.weight != 0.0)
-                    .map(|e| (self.pair(0, e.model, None), e.model, e.weight))
-            })
-            .collect();
-        let may_be_singular = transforms.iter().any(|t| !t.singular_faces().is_empty())
-            || edits
-                .iter()
-                .flatten()
-                .any(|e| !e.0.singular_faces().is_empty());
-        // Faces go in blocks, and within a block model by model, so that each model's
-        // transforms are read in one sequential pass rather than all models' side by side.
-        let mut sums = vec![[[0.0; FRAMES_PER_PANEL]; 12]; WEIGHTED_BLOCK];
-        let face_count = self.faces().len();
-        for start in (0..face_count).step_by(WEIGHTED_BLOCK) {
-            let block = start..(start + WEIGHTED_BLOCK).min(face_count);
-            // Per face, per component of ω and S (columns in order), per spec: Σ w_k ω_k and
-            // Σ w_k S_k. A spec adds 0 · x for the models only other specs weigh, which leaves
-            // its sums' bits as they are (they start at +0 or the base's weight and never
-            // become −0).
-            for face in &mut sums[..block.len()] {
-                *face = [[0.0; FRAMES_PER_PANEL]; 12];
-                for c in [3, 7, 11] {
-                    face[c] = std::array::from_fn(|i| base.get(i).copied().unwrap_or(0.0));
-                }
-            }
-            for (t, w) in transforms.iter().zip(&weights) {
-                let rotations = &t.rotations()[block.clone()];
-                let stretches = &t.stretches()[block.clone()];
-                for ((face, r), s) in sums.iter_mut().zip(rotations).zip(stretches) {
-                    let s = s.to_cols_array();
-                    let values: [f64; 12] =
-                        std::array::from_fn(|c| if c < 3 { r[c] } else { s[c - 3] });
-                    for (row, value) in face.iter_mut().zip(values) {
-                        for i in 0..FRAMES_PER_PANEL {
-                            row[i] += w[i] * value;
-                        }
-                    }
-                }
-            }
-            for (f, face) in block.zip(&sums) {
-                for i in 0..n {
-                    let edit = edits[i];
-                    let singular = may_be_singular
-                        && (transforms
-                            .iter()
-                            .zip(&weights)
-                            .any(|(t, w)| w[i] != 0.0 && t.is_singular(f))
-                            || edit.is_some_and(|(d, _, _)| d.is_singular(f)));
-                    if singular {
-                        for &(k, w) in &lanes[i] {
-                            sink(i, f, scaled(w), k);
-                        }
-                        linear_edit(edit, f, &mut |f, m, k| sink(i, f, m, k));
-                        continue;
-                    }
-                    let omega = DVec3::new(face[0][i], face[1][i], face[2][i]);
-                    let stretch = DMat3::from_cols_array(&std::array::from_fn(|c| face[3 + c][i]));
-                    let blended = crate::rotation::exp_rotation(omega) * stretch;
-                    match edit {
-                        Some((d, _, w)) => sink(i, f, blended * d.at(f, w), 0),
-                        None => sink(i, f, blended, 0),
-                    }
-                }
             }
         }
     }
@@ -436,9 +333,6 @@ impl Fields {
     }
 }
 
-/// Faces per block of [`Fields::weighted_terms`] (its sums: 48 KiB, within the L2 cache).
-const WEIGHTED_BLOCK: usize = 64;
-
 /// The `w I` that scales by `w`.
 fn scaled(w: f64) -> DMat3 {
     DMat3::from_diagonal(DVec3::splat(w))
@@ -446,7 +340,7 @@ fn scaled(w: f64) -> DMat3 {
 
 /// The linear terms of an edit `(D, model, w)` on face `f`: `+ w (J_e − J_r)`.
 fn linear_edit(
-    edit: Option<(&FaceTransforms, usize, f64)>,
+    edit: Option<EditTerms<'_>>,
     f: usize,
     sink: &mut dyn FnMut(usize, DMat3, usize),
 ) {
@@ -456,31 +350,29 @@ fn linear_edit(
     }
 }
 
-/// [`Fields::assemble_group`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
+/// [`Fields::assemble_alone`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
 /// for the CPU's SIMD level, into which it, the field terms and [`FaceTransforms::at`] are
 /// inlined.
-struct Group<'a, B: Sums + ?Sized> {
+struct Alone<'a, B: Sums + ?Sized> {
     fields: &'a Fields,
-    specs: &'a [FrameSpec],
-    group: &'a [usize],
-    weighted: bool,
+    spec: &'a FrameSpec,
+    lane: usize,
     b: &'a mut B,
     normals: Option<&'a mut [Vec<DVec3>]>,
 }
 
-impl<B: Sums + ?Sized> pulp::WithSimd for Group<'_, B> {
+impl<B: Sums + ?Sized> pulp::WithSimd for Alone<'_, B> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
         let Self {
             fields,
-            specs,
-            group,
-            weighted,
+            spec,
+            lane,
             b,
             normals,
         } = self;
-        fields.assemble_group(specs, group, weighted, b, normals);
+        fields.assemble_alone(spec, lane, b, normals);
     }
 }

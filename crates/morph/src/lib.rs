@@ -22,8 +22,9 @@
 //! Frames are cheap and can be computed from many threads at once. Several frames in one call
 //! go together, [`FRAMES_PER_PANEL`] at a time: two-model frames are assembled side by side in
 //! the lanes of SIMD registers (the divergence of `R(hω)((1 − h) I + h S) J` as rotated vectors,
-//! with a lane-wise sine and cosine, the one [`FaceTransforms::at`] uses too), and the panel
-//! goes to the solver side by side. A frame gets the same bits alone and in any panel, with
+//! with a lane-wise sine and cosine, the one [`FaceTransforms::at`] uses too), blends and rig
+//! frames likewise (`exp(Σ w_k ω_k) (Σ w_k S_k) J`, each model's transforms read once for all
+//! of them), and the panel goes to the solver side by side. A frame gets the same bits alone and in any panel, with
 //! Cholesky and with conjugate gradient (which starts each frame from its own linear blend).
 //! [`Interpolator::recycle`] hands a finished frame's buffers back for the next ones.
 //!
@@ -35,10 +36,11 @@
 //!   what a rebuild reuses, frames grouped into panels;
 //! - `field.rs`: the target field of a spec and its right-hand side, from the per-model
 //!   divergence terms and the per-pair state of `pairs.rs` (one slot per ordered pair of
-//!   models, and what a rebuild carries over); the blends and rig frames of a panel together,
-//!   block of faces by block, each model's transforms read once for all of them;
+//!   models, and what a rebuild carries over);
 //! - `assembly.rs`: the right-hand sides of the two-model frames of a panel, one SIMD lane per
-//!   frame, on the lane-wise arithmetic of `simd8.rs`;
+//!   frame, on the lane-wise arithmetic of `simd8.rs`; `weighted.rs`: those of the blends and
+//!   rig frames of a panel, likewise, block of faces by block, each model's transforms read once
+//!   for all of them;
 //! - `panel.rs`: a panel solved side by side (or a frame alone) and translated by the rule of
 //!   `translation.rs` (barycenters, anchors).
 
@@ -56,6 +58,7 @@ mod simd8;
 mod spec;
 mod transforms;
 mod translation;
+mod weighted;
 
 pub use error::MorphError;
 pub use interpolator::{Frame, Interpolator, Method, Model, MorphOptions};

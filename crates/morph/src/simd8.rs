@@ -7,8 +7,8 @@
 //! operation), pairs of AVX2 + FMA registers through [`pulp::x86::V3`], plain arrays
 //! ([`Portable`]) for other CPUs, and [`FirstLane`], which computes only lane 0 (for a frame
 //! alone). Every operation is IEEE-exact per lane (additions, products, fused multiply-adds,
-//! rounding to the nearest integer, comparisons, selection), so a lane's value never depends on
-//! the implementation or on the other lanes.
+//! quotients, square roots, rounding to the nearest integer, comparisons, selection), so a
+//! lane's value never depends on the implementation or on the other lanes.
 
 use psi_ops::FRAMES_PER_PANEL;
 
@@ -37,6 +37,10 @@ pub(crate) trait Simd8: Copy {
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a b + c`, rounded once.
     fn fma(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+    /// `a / b`.
+    fn div(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `√a`, correctly rounded.
+    fn sqrt(self, a: Self::V) -> Self::V;
     /// The nearest integer, ties to even.
     fn round(self, a: Self::V) -> Self::V;
     /// `a == b`.
@@ -49,6 +53,12 @@ pub(crate) trait Simd8: Copy {
     #[inline(always)]
     fn neg(self, a: Self::V) -> Self::V {
         self.mul(self.splat(-1.0), a)
+    }
+    /// The mask that holds the lanes `lanes` marks true.
+    #[inline(always)]
+    fn mask(self, lanes: [bool; LANES]) -> Self::M {
+        let ones: [f64; LANES] = std::array::from_fn(|l| if lanes[l] { 1.0 } else { 0.0 });
+        self.eq(self.load(ones), self.splat(1.0))
     }
 }
 
@@ -87,6 +97,14 @@ impl Simd8 for Portable {
     #[inline(always)]
     fn fma(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
         std::array::from_fn(|l| a[l].mul_add(b[l], c[l]))
+    }
+    #[inline(always)]
+    fn div(self, a: Self::V, b: Self::V) -> Self::V {
+        std::array::from_fn(|l| a[l] / b[l])
+    }
+    #[inline(always)]
+    fn sqrt(self, a: Self::V) -> Self::V {
+        a.map(f64::sqrt)
     }
     #[inline(always)]
     fn round(self, a: Self::V) -> Self::V {
@@ -145,6 +163,14 @@ impl Simd8 for FirstLane {
         a.mul_add(b, c)
     }
     #[inline(always)]
+    fn div(self, a: Self::V, b: Self::V) -> Self::V {
+        a / b
+    }
+    #[inline(always)]
+    fn sqrt(self, a: Self::V) -> Self::V {
+        a.sqrt()
+    }
+    #[inline(always)]
     fn round(self, a: Self::V) -> Self::V {
         a.round_ties_even()
     }
@@ -200,6 +226,17 @@ impl Simd8 for pulp::x86::V3 {
         ]
     }
     #[inline(always)]
+    fn div(self, a: Self::V, b: Self::V) -> Self::V {
+        [
+            pulp::Simd::div_f64s(self, a[0], b[0]),
+            pulp::Simd::div_f64s(self, a[1], b[1]),
+        ]
+    }
+    #[inline(always)]
+    fn sqrt(self, a: Self::V) -> Self::V {
+        [self.sqrt_f64x4(a[0]), self.sqrt_f64x4(a[1])]
+    }
+    #[inline(always)]
     fn round(self, a: Self::V) -> Self::V {
         [self.round_f64x4(a[0]), self.round_f64x4(a[1])]
     }
@@ -253,6 +290,14 @@ impl Simd8 for pulp::x86::V4 {
     #[inline(always)]
     fn fma(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
         self.mul_add_f64x8(a, b, c)
+    }
+    #[inline(always)]
+    fn div(self, a: Self::V, b: Self::V) -> Self::V {
+        pulp::Simd::div_f64s(self, a, b)
+    }
+    #[inline(always)]
+    fn sqrt(self, a: Self::V) -> Self::V {
+        self.sqrt_f64x8(a)
     }
     #[inline(always)]
     fn round(self, a: Self::V) -> Self::V {

@@ -1,0 +1,338 @@
+//! The right-hand sides of the blends and rig frames of a panel, one SIMD lane per frame.
+//!
+//! A blend's target field on face `T` is `G_T = R(ω) S D J_T(V_0)`, with `ω = Σ w_k ω_k` and
+//! `S = Σ w_k S_k` over its non-zero model weights ([`Mix::model_weights`](crate::Mix)),
+//! `(ω_k, S_k)` the transform from model 0 to model `k` (`ω_0 = 0`, `S_0 = I`), and `D` its
+//! edit's `D_w` (the identity without one). Each corner of the face adds `R(ω) S D c` for model
+//! 0's corner term `c`, the third corner minus the sum of the other two (a face's corner terms
+//! sum to zero), with `R(ω)` the unit quaternion `(sin(θ/2) ω/θ, cos(θ/2))`, `θ = |ω|`. Its
+//! expected normal is `R(ω) cof(S) cof(D) cof(J_T(V_0)) n_T`, from one precomputed vector per
+//! face.
+//!
+//! [`WeightedPanel`] computes that for up to [`FRAMES_PER_PANEL`] frames at once on the
+//! lane-wise arithmetic of `simd8.rs`. Faces go in blocks, and within a block model by model:
+//! each model's rotation vectors and stretches are read in one sequential pass and added, times
+//! every lane's weight of it, to the block's sums. A lane adds `0 · x` for the models only other
+//! lanes weigh, which leaves its sums' bits as they are (they start at `+0` or the base's weight
+//! and, added as a product then a sum, never become `−0`); every other step is lane-wise, so a
+//! frame's field has the same bits in any lane, next to any other frames, at every SIMD level.
+//! On a face where one of a frame's transforms (or its edit's) is singular, the frame's lane is
+//! blended linearly instead: `Σ w_k J_T(V_k)`, plus `w (J_T(V_e) − J_T(V_0))` for an edit.
+
+use glam::{DMat3, DVec3};
+use psi_ops::FRAMES_PER_PANEL;
+
+use crate::assembly::{Rotation, Sums, cofactor_times, cross, each};
+use crate::field::{EditTerms, Fields};
+use crate::simd8::{Simd8, WithSimd8, sin_cos};
+use crate::{FaceTransforms, FrameSpec};
+
+/// Lanes per vector: one per frame of a panel.
+const N: usize = FRAMES_PER_PANEL;
+
+/// Faces per block (the block's sums, twelve vectors a face: 24 KiB, within the L1 cache).
+const BLOCK: usize = 32;
+
+/// What [`WeightedPanel`] needs of one frame that is a blend or a rig frame.
+struct Lane<'a> {
+    /// The frame's non-zero model weights, in model order.
+    weights: Vec<(usize, f64)>,
+    /// The transforms from model 0 to its weighted models other than model 0.
+    transforms: Vec<&'a FaceTransforms>,
+    /// Its edit, when the edit's weight is not zero.
+    edit: Option<EditTerms<'a>>,
+}
+
+impl Lane<'_> {
+    /// True when the frame is blended linearly on face `f`: one of its transforms is singular.
+    fn is_singular(&self, f: usize) -> bool {
+        self.transforms.iter().any(|t| t.is_singular(f))
+            || self.edit.is_some_and(|(d, _, _)| d.is_singular(f))
+    }
+}
+
+/// Adds the right-hand sides of the blends and rig frames of a panel to `b` (lane `l` for spec
+/// `l`; the other lanes are left untouched) and, when asked, writes their expected normals. Run
+/// it with [`WeightedPanel::dispatch`].
+pub(crate) struct WeightedPanel<'a, B: Sums + ?Sized> {
+    fields: &'a Fields,
+    lanes: [Option<Lane<'a>>; N],
+    b: &'a mut B,
+    normals: Option<&'a mut [Vec<DVec3>]>,
+}
+
+impl<'a, B: Sums + ?Sized> WeightedPanel<'a, B> {
+    /// The panel of the blends and rig frames among `specs` (at most [`FRAMES_PER_PANEL`]),
+    /// adding to `b` and writing `normals` (one vector per spec) when given.
+    pub(crate) fn new(
+        fields: &'a Fields,
+        specs: &[FrameSpec],
+        b: &'a mut B,
+        normals: Option<&'a mut [Vec<DVec3>]>,
+    ) -> Self {
+        let lanes = std::array::from_fn(|l| {
+            let spec = specs.get(l)?;
+            let weights = spec.mix.model_weights()?;
+            Some(Lane {
+                transforms: weights
+                    .iter()
+                    .filter(|m| m.0 != 0)
+                    .map(|m| fields.pair(0, m.0, None))
+                    .collect(),
+                edit: fields.edit(spec),
+                weights,
+            })
+        });
+        Self {
+            fields,
+            lanes,
+            b,
+            normals,
+        }
+    }
+
+    /// True when no spec is a blend or a rig frame.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.lanes.iter().all(Option::is_none)
+    }
+
+    /// Runs the panel with the best [`Simd8`] of this CPU, lane 0 only when `B` keeps no other.
+    pub(crate) fn dispatch(self) {
+        crate::simd8::dispatch(self, B::FIRST_LANE_ONLY);
+    }
+}
+
+impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
+    #[inline(always)]
+    fn run<S: Simd8>(self, simd: S) {
+        let Self {
+            fields,
+            lanes,
+            b,
+            mut normals,
+        } = self;
+        let faces = fields.faces();
+        let base_terms = fields.corner_terms(0);
+        let base_normals = normals.as_ref().map(|_| fields.base_normal_terms());
+        let live: [bool; N] = std::array::from_fn(|l| lanes[l].is_some());
+        let weight = |l: usize, k: usize| {
+            lanes[l]
+                .as_ref()
+                .and_then(|lane| lane.weights.iter().find(|m| m.0 == k))
+                .map_or(0.0, |m| m.1)
+        };
+        // The models other than model 0 that some lane weighs, in model order, with the weight
+        // of every lane.
+        let mut used: Vec<usize> = lanes
+            .iter()
+            .flatten()
+            .flat_map(|lane| lane.weights.iter().map(|m| m.0))
+            .filter(|&k| k != 0)
+            .collect();
+        used.sort_unstable();
+        used.dedup();
+        let models: Vec<(&FaceTransforms, S::V)> = used
+            .iter()
+            .map(|&k| {
+                let weights = simd.load(std::array::from_fn(|l| weight(l, k)));
+                (fields.pair(0, k, None), weights)
+            })
+            .collect();
+        let base = simd.load(std::array::from_fn(|l| weight(l, 0)));
+        let edited = lanes.iter().flatten().any(|lane| lane.edit.is_some());
+        let may_be_singular = lanes.iter().flatten().any(|lane| {
+            let edit = lane.edit.map(|e| e.0);
+            lane.transforms
+                .iter()
+                .copied()
+                .chain(edit)
+                .any(|t| !t.singular_faces().is_empty())
+        });
+        let zero = simd.splat(0.0);
+        let mut sums = [[zero; 12]; BLOCK];
+        for start in (0..faces.len()).step_by(BLOCK) {
+            let block = start..(start + BLOCK).min(faces.len());
+            let sums = &mut sums[..block.len()];
+            for face in sums.iter_mut() {
+                *face = [zero; 12];
+                for c in [3, 7, 11] {
+                    face[c] = base;
+                }
+            }
+            for (t, w) in &models {
+                let rotations = &t.rotations()[block.clone()];
+                let stretches = &t.stretches()[block.clone()];
+                add_weighted(simd, sums, *w, rotations, stretches);
+            }
+            for (f, s) in block.zip(sums.iter()) {
+                let tri = faces[f];
+                let face_live = if may_be_singular {
+                    std::array::from_fn(|l| lanes[l].as_ref().is_some_and(|l| !l.is_singular(f)))
+                } else {
+                    live
+                };
+                let normal = base_normals.map(|n| n[f]);
+                let (terms, normal) = if edited {
+                    edited_terms(simd, &lanes, face_live, f, &base_terms[f], normal)
+                } else {
+                    let splat = |v: DVec3| each(v.to_array(), |x| simd.splat(x));
+                    let terms = [splat(base_terms[f][0]), splat(base_terms[f][1])];
+                    (terms, splat(normal.unwrap_or(DVec3::ZERO)))
+                };
+                let stretch = [[s[3], s[4], s[5]], [s[6], s[7], s[8]], [s[9], s[10], s[11]]];
+                let rotation = exp(simd, [s[0], s[1], s[2]]);
+                let first = rotation.apply(simd, times(simd, &stretch, terms[0]));
+                let second = rotation.apply(simd, times(simd, &stretch, terms[1]));
+                let third = [
+                    simd.neg(simd.add(first[0], second[0])),
+                    simd.neg(simd.add(first[1], second[1])),
+                    simd.neg(simd.add(first[2], second[2])),
+                ];
+                let mask = simd.mask(face_live);
+                for (&v, value) in tri.iter().zip([first, second, third]) {
+                    b.add(simd, v as usize, mask, value);
+                }
+                if let Some(normals) = normals.as_deref_mut() {
+                    let n = cofactor_times_lanes(simd, &stretch, normal);
+                    let n = each(rotation.apply(simd, n), |v| simd.store(v));
+                    for (l, normals) in normals.iter_mut().enumerate().take(N) {
+                        if face_live[l] {
+                            normals[f] = DVec3::new(n[0][l], n[1][l], n[2][l]);
+                        }
+                    }
+                }
+                if face_live != live {
+                    for (l, lane) in lanes.iter().enumerate() {
+                        if let Some(lane) = lane.as_ref().filter(|_| !face_live[l]) {
+                            let normal = normals.as_deref_mut().map(|n| &mut n[l][f]);
+                            linear_lane(fields, lane, (l, f, tri), b, normal);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Adds `w ω_k` and `w S_k` of a block of faces to their sums (per face `ω`, then the columns
+/// of `S`), each as a product then a sum.
+#[inline(always)]
+fn add_weighted<S: Simd8>(
+    simd: S,
+    sums: &mut [[S::V; 12]],
+    w: S::V,
+    rotations: &[DVec3],
+    stretches: &[DMat3],
+) {
+    for ((face, r), s) in sums.iter_mut().zip(rotations).zip(stretches) {
+        let values = [
+            r.x, r.y, r.z, s.x_axis.x, s.x_axis.y, s.x_axis.z, s.y_axis.x, s.y_axis.y, s.y_axis.z,
+            s.z_axis.x, s.z_axis.y, s.z_axis.z,
+        ];
+        for (sum, v) in face.iter_mut().zip(values) {
+            *sum = simd.add(*sum, simd.mul(w, simd.splat(v)));
+        }
+    }
+}
+
+/// Model 0's first two corner terms of face `f` and its normal term, in the lanes `live`
+/// holds, each through the lane's edit `D_w` where it has one (`D c` and `cof(D) n`); the
+/// other lanes hold zeros.
+#[inline(always)]
+fn edited_terms<S: Simd8>(
+    simd: S,
+    lanes: &[Option<Lane<'_>>; N],
+    live: [bool; N],
+    f: usize,
+    terms: &[DVec3; 3],
+    normal: Option<DVec3>,
+) -> ([[S::V; 3]; 2], [S::V; 3]) {
+    let mut values = [[[0.0; N]; 3]; 3];
+    for (l, lane) in lanes.iter().enumerate() {
+        let Some(lane) = lane.as_ref().filter(|_| live[l]) else {
+            continue;
+        };
+        let n = normal.unwrap_or(DVec3::ZERO);
+        let vectors = match lane.edit {
+            Some((d, _, w)) => {
+                let d = d.at(f, w);
+                let n = normal.map_or(DVec3::ZERO, |n| cofactor_times(d, n));
+                [d * terms[0], d * terms[1], n]
+            }
+            None => [terms[0], terms[1], n],
+        };
+        for (to, v) in values.iter_mut().zip(vectors) {
+            for k in 0..3 {
+                to[k][l] = v[k];
+            }
+        }
+    }
+    let [first, second, normal] = each(values, |v| each(v, |x| simd.load(x)));
+    ([first, second], normal)
+}
+
+/// `R(ω)` in every lane: the unit quaternion `(sin(θ/2) ω/θ, cos(θ/2))`, `θ = |ω|`, and the
+/// identity for `ω = 0`.
+#[inline(always)]
+fn exp<S: Simd8>(simd: S, omega: [S::V; 3]) -> Rotation<S> {
+    let zero = simd.splat(0.0);
+    let squared = simd.fma(
+        omega[2],
+        omega[2],
+        simd.fma(omega[1], omega[1], simd.mul(omega[0], omega[0])),
+    );
+    let angle = simd.sqrt(squared);
+    let (sin, cos) = sin_cos(simd, simd.mul(simd.splat(0.5), angle));
+    let scale = simd.select(simd.eq(angle, zero), zero, simd.div(sin, angle));
+    Rotation {
+        q: [
+            simd.mul(omega[0], scale),
+            simd.mul(omega[1], scale),
+            simd.mul(omega[2], scale),
+        ],
+        w: cos,
+    }
+}
+
+/// `S t` in every lane, for `S` given by its columns.
+#[inline(always)]
+fn times<S: Simd8>(simd: S, s: &[[S::V; 3]; 3], t: [S::V; 3]) -> [S::V; 3] {
+    let row = |k: usize| simd.fma(s[2][k], t[2], simd.fma(s[1][k], t[1], simd.mul(s[0][k], t[0])));
+    [row(0), row(1), row(2)]
+}
+
+/// `cof(S) n` in every lane ([`cofactor_times`]), for `S` given by its columns.
+#[inline(always)]
+fn cofactor_times_lanes<S: Simd8>(simd: S, s: &[[S::V; 3]; 3], n: [S::V; 3]) -> [S::V; 3] {
+    let (yz, zx, xy) = (
+        cross(simd, s[1], s[2]),
+        cross(simd, s[2], s[0]),
+        cross(simd, s[0], s[1]),
+    );
+    let row = |k: usize| simd.fma(n[2], xy[k], simd.fma(n[1], zx[k], simd.mul(n[0], yz[k])));
+    [row(0), row(1), row(2)]
+}
+
+/// The linear blend of lane `l`'s frame on face `f` (corners `tri`): its terms added to `b` in
+/// lane `l`, and its expected normal written to `normal` when asked.
+fn linear_lane<B: Sums + ?Sized>(
+    fields: &Fields,
+    lane: &Lane<'_>,
+    (l, f, tri): (usize, usize, [u32; 3]),
+    b: &mut B,
+    normal: Option<&mut DVec3>,
+) {
+    let edit = lane.edit.into_iter().flat_map(|(_, e, w)| [(e, w), (0, -w)]);
+    let mut field = DMat3::ZERO;
+    for (k, w) in lane.weights.iter().copied().chain(edit) {
+        for (&v, term) in tri.iter().zip(fields.face_corner_terms(k, f)) {
+            b.add_lane(v as usize, l, w * term);
+        }
+        if normal.is_some() {
+            field += fields.geometry.jacobian(f, tri, fields.models[k].mesh.positions()) * w;
+        }
+    }
+    if let Some(normal) = normal {
+        *normal = cofactor_times(field, fields.geometry.normals()[f]);
+    }
+}
