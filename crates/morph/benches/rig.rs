@@ -11,8 +11,8 @@
 //! then per frame, in batches of 16 frames solved side by side as the pipeline does: a
 //! two-model frame (neutral → jawOpen), and rig frames with 2, 10 and all 55 targets active,
 //! each with its ratio to the two-model frame. Timings are CPU time of the bench's thread (so
-//! that other load on a shared machine does not count), the median of several runs with the
-//! best in parentheses; ratios are of the best runs.
+//! that other load on a shared machine does not count), the median of several runs of four
+//! batches each with the best in parentheses; ratios are of the best runs.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -20,6 +20,10 @@ use std::time::Instant;
 use psi_morph::{FrameSpec, Interpolator, Mix, Model, MorphOptions};
 
 const BATCH: usize = 16;
+
+/// Batches per timed run: enough CPU time that the thread's clock, which some kernels advance
+/// only at scheduler ticks (4 ms), resolves a run to about 1 %.
+const BATCHES_PER_RUN: usize = 4;
 
 /// The targets active in the 10-target frames (the first two are the 2-target frames').
 const ACTIVE: [&str; 10] = [
@@ -160,11 +164,14 @@ fn main() {
     let mut reference = None;
     for (name, specs) in &cases {
         let (median, best) = time_ms(runs, || {
-            for frame in interp.frames(specs).expect("frames") {
-                interp.recycle(frame);
+            for _ in 0..BATCHES_PER_RUN {
+                for frame in interp.frames(specs).expect("frames") {
+                    interp.recycle(frame);
+                }
             }
         });
-        let (median, best) = (median / BATCH as f64, best / BATCH as f64);
+        let frames = (BATCH * BATCHES_PER_RUN) as f64;
+        let (median, best) = (median / frames, best / frames);
         let base = *reference.get_or_insert(best);
         println!("| {name} | {median:.2} ({best:.2}) | {:.2}× |", best / base);
     }

@@ -317,10 +317,15 @@ impl Fields {
                     .map(|(v, (a, b))| a.lerp(*b, h.vertex(v))),
             ),
             mix => {
+                // In blocks of vertices that stay in the cache while every model adds its terms.
+                let weights = mix.model_weights().unwrap_or_default();
                 out.resize(pos(0).len(), DVec3::ZERO);
-                for (k, w) in mix.model_weights().unwrap_or_default() {
-                    for (a, p) in out.iter_mut().zip(pos(k)) {
-                        *a += w * *p;
+                for (start, block) in out.chunks_mut(LINEAR_BLOCK).enumerate() {
+                    let start = start * LINEAR_BLOCK;
+                    for &(k, w) in &weights {
+                        for (a, p) in block.iter_mut().zip(&pos(k)[start..]) {
+                            *a += w * *p;
+                        }
                     }
                 }
             }
@@ -333,17 +338,16 @@ impl Fields {
     }
 }
 
+/// Vertices per block of a blend's linear positions ([`Fields::linear_into`]: 6 KiB).
+const LINEAR_BLOCK: usize = 256;
+
 /// The `w I` that scales by `w`.
 fn scaled(w: f64) -> DMat3 {
     DMat3::from_diagonal(DVec3::splat(w))
 }
 
 /// The linear terms of an edit `(D, model, w)` on face `f`: `+ w (J_e − J_r)`.
-fn linear_edit(
-    edit: Option<EditTerms<'_>>,
-    f: usize,
-    sink: &mut dyn FnMut(usize, DMat3, usize),
-) {
+fn linear_edit(edit: Option<EditTerms<'_>>, f: usize, sink: &mut dyn FnMut(usize, DMat3, usize)) {
     if let Some((_, e, w)) = edit {
         sink(f, scaled(w), e);
         sink(f, scaled(-w), 0);

@@ -10,12 +10,13 @@
 //! face.
 //!
 //! [`WeightedPanel`] computes that for up to [`FRAMES_PER_PANEL`] frames at once on the
-//! lane-wise arithmetic of `simd8.rs`. Faces go in blocks, and within a block model by model:
-//! each model's rotation vectors and stretches are read in one sequential pass and added, times
-//! every lane's weight of it, to the block's sums. A lane adds `0 · x` for the models only other
-//! lanes weigh, which leaves its sums' bits as they are (they start at `+0` or the base's weight
-//! and, added as a product then a sum, never become `−0`); every other step is lane-wise, so a
-//! frame's field has the same bits in any lane, next to any other frames, at every SIMD level.
+//! lane-wise arithmetic of `simd8.rs`. Faces go in blocks; a block's sums of the models' rotation
+//! vectors and stretches, times every lane's weight, are added up a few models at a time, face by
+//! face in registers (so each model's arrays are read in order, side by side with a few others),
+//! then come the exponential, the stretch and the corners face by face. A lane adds `0 · x` for the models only other lanes weigh, which leaves its sums'
+//! bits as they are (they start at `+0` or the base's weight and, added as a product then a
+//! sum, never become `−0`); every other step is lane-wise, so a frame's field has the same bits
+//! in any lane, next to any other frames, at every SIMD level.
 //! On a face where one of a frame's transforms (or its edit's) is singular, the frame's lane is
 //! blended linearly instead: `Σ w_k J_T(V_k)`, plus `w (J_T(V_e) − J_T(V_0))` for an edit.
 
@@ -32,6 +33,9 @@ const N: usize = FRAMES_PER_PANEL;
 
 /// Faces per block (the block's sums, twelve vectors a face: 24 KiB, within the L1 cache).
 const BLOCK: usize = 32;
+
+/// Models per pass over a block's sums.
+const MODELS_PER_PASS: usize = 8;
 
 /// What [`WeightedPanel`] needs of one frame that is a blend or a rig frame.
 struct Lane<'a> {
@@ -131,11 +135,15 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
             .collect();
         used.sort_unstable();
         used.dedup();
-        let models: Vec<(&FaceTransforms, S::V)> = used
+        let models: Vec<Weighted<'_, S>> = used
             .iter()
             .map(|&k| {
-                let weights = simd.load(std::array::from_fn(|l| weight(l, k)));
-                (fields.pair(0, k, None), weights)
+                let transforms = fields.pair(0, k, None);
+                Weighted {
+                    rotations: transforms.rotations(),
+                    stretches: transforms.stretches(),
+                    weights: simd.load(std::array::from_fn(|l| weight(l, k))),
+                }
             })
             .collect();
         let base = simd.load(std::array::from_fn(|l| weight(l, 0)));
@@ -149,23 +157,24 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
                 .any(|t| !t.singular_faces().is_empty())
         });
         let zero = simd.splat(0.0);
-        let mut sums = [[zero; 12]; BLOCK];
+        let start_sums = [
+            [zero, zero, zero, base, zero, zero],
+            [zero, base, zero, zero, zero, base],
+        ];
+        let mut sums = [start_sums; BLOCK];
         for start in (0..faces.len()).step_by(BLOCK) {
             let block = start..(start + BLOCK).min(faces.len());
             let sums = &mut sums[..block.len()];
-            for face in sums.iter_mut() {
-                *face = [zero; 12];
-                for c in [3, 7, 11] {
-                    face[c] = base;
+            sums.fill(start_sums);
+            for pass in models.chunks(MODELS_PER_PASS) {
+                for (face, f) in sums.iter_mut().zip(block.clone()) {
+                    add_weighted(simd, face, pass, f);
                 }
             }
-            for (t, w) in &models {
-                let rotations = &t.rotations()[block.clone()];
-                let stretches = &t.stretches()[block.clone()];
-                add_weighted(simd, sums, *w, rotations, stretches);
-            }
-            for (f, s) in block.zip(sums.iter()) {
+            for (f, face) in block.zip(sums.iter()) {
                 let tri = faces[f];
+                let [[s0, s1, s2, s3, s4, s5], [s6, s7, s8, s9, s10, s11]] = *face;
+                let s = [s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11];
                 let face_live = if may_be_singular {
                     std::array::from_fn(|l| lanes[l].as_ref().is_some_and(|l| !l.is_singular(f)))
                 } else {
@@ -214,24 +223,43 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
     }
 }
 
-/// Adds `w ω_k` and `w S_k` of a block of faces to their sums (per face `ω`, then the columns
-/// of `S`), each as a product then a sum.
+/// What [`add_weighted`] reads of one model: its transforms from model 0 and its weight in
+/// every lane.
+struct Weighted<'a, S: Simd8> {
+    rotations: &'a [DVec3],
+    stretches: &'a [DMat3],
+    weights: S::V,
+}
+
+/// Adds `w_k ω_k` and `w_k S_k` of face `f` for the given models to the face's sums (`ω` and
+/// the first column of `S`, then its other two columns) in every lane, each as a product then a
+/// sum, in model order. Six sums at a time, which stay in registers while the models are read.
 #[inline(always)]
 fn add_weighted<S: Simd8>(
     simd: S,
-    sums: &mut [[S::V; 12]],
-    w: S::V,
-    rotations: &[DVec3],
-    stretches: &[DMat3],
+    sums: &mut [[S::V; 6]; 2],
+    models: &[Weighted<'_, S>],
+    f: usize,
 ) {
-    for ((face, r), s) in sums.iter_mut().zip(rotations).zip(stretches) {
-        let values = [
-            r.x, r.y, r.z, s.x_axis.x, s.x_axis.y, s.x_axis.z, s.y_axis.x, s.y_axis.y, s.y_axis.z,
-            s.z_axis.x, s.z_axis.y, s.z_axis.z,
-        ];
-        for (sum, v) in face.iter_mut().zip(values) {
-            *sum = simd.add(*sum, simd.mul(w, simd.splat(v)));
-        }
+    let mut first = sums[0];
+    for m in models {
+        let (r, s) = (m.rotations[f], m.stretches[f].x_axis);
+        add_terms(simd, &mut first, m.weights, [r.x, r.y, r.z, s.x, s.y, s.z]);
+    }
+    sums[0] = first;
+    let mut second = sums[1];
+    for m in models {
+        let (y, z) = (m.stretches[f].y_axis, m.stretches[f].z_axis);
+        add_terms(simd, &mut second, m.weights, [y.x, y.y, y.z, z.x, z.y, z.z]);
+    }
+    sums[1] = second;
+}
+
+/// `sums + w values`, lane by lane, as a product then a sum.
+#[inline(always)]
+fn add_terms<S: Simd8>(simd: S, sums: &mut [S::V; 6], w: S::V, values: [f64; 6]) {
+    for (sum, v) in sums.iter_mut().zip(values) {
+        *sum = simd.add(*sum, simd.mul(w, simd.splat(v)));
     }
 }
 
@@ -297,7 +325,13 @@ fn exp<S: Simd8>(simd: S, omega: [S::V; 3]) -> Rotation<S> {
 /// `S t` in every lane, for `S` given by its columns.
 #[inline(always)]
 fn times<S: Simd8>(simd: S, s: &[[S::V; 3]; 3], t: [S::V; 3]) -> [S::V; 3] {
-    let row = |k: usize| simd.fma(s[2][k], t[2], simd.fma(s[1][k], t[1], simd.mul(s[0][k], t[0])));
+    let row = |k: usize| {
+        simd.fma(
+            s[2][k],
+            t[2],
+            simd.fma(s[1][k], t[1], simd.mul(s[0][k], t[0])),
+        )
+    };
     [row(0), row(1), row(2)]
 }
 
@@ -322,14 +356,20 @@ fn linear_lane<B: Sums + ?Sized>(
     b: &mut B,
     normal: Option<&mut DVec3>,
 ) {
-    let edit = lane.edit.into_iter().flat_map(|(_, e, w)| [(e, w), (0, -w)]);
+    let edit = lane
+        .edit
+        .into_iter()
+        .flat_map(|(_, e, w)| [(e, w), (0, -w)]);
     let mut field = DMat3::ZERO;
     for (k, w) in lane.weights.iter().copied().chain(edit) {
         for (&v, term) in tri.iter().zip(fields.face_corner_terms(k, f)) {
             b.add_lane(v as usize, l, w * term);
         }
         if normal.is_some() {
-            field += fields.geometry.jacobian(f, tri, fields.models[k].mesh.positions()) * w;
+            field += fields
+                .geometry
+                .jacobian(f, tri, fields.models[k].mesh.positions())
+                * w;
         }
     }
     if let Some(normal) = normal {
