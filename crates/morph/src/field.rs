@@ -1,6 +1,6 @@
 //! The target gradient field of a frame and its right-hand side: what the field is made of (per
-//! model the divergence terms, per pair the transforms and assembly records), the field of any
-//! spec as terms, and the vertex-wise linear blend the translation rule follows.
+//! model the divergence terms, per pair the transforms and assembly records), and the field of
+//! any spec as terms.
 
 use std::sync::{Arc, OnceLock};
 
@@ -302,44 +302,7 @@ impl Fields {
             }
         }
     }
-
-    /// The vertex-wise linear blend of a spec into `out` (replacing what it holds): the linear
-    /// method's result, and the positions the translation rule and the anchors refer to.
-    pub(crate) fn linear_into(&self, spec: &FrameSpec, out: &mut Vec<DVec3>) {
-        let pos = |k: usize| self.models[k].mesh.positions();
-        out.clear();
-        match &spec.mix {
-            Mix::Pair { source, target, h } => out.extend(
-                pos(*source)
-                    .iter()
-                    .zip(pos(*target))
-                    .enumerate()
-                    .map(|(v, (a, b))| a.lerp(*b, h.vertex(v))),
-            ),
-            mix => {
-                // In blocks of vertices that stay in the cache while every model adds its terms.
-                let weights = mix.model_weights().unwrap_or_default();
-                out.resize(pos(0).len(), DVec3::ZERO);
-                for (start, block) in out.chunks_mut(LINEAR_BLOCK).enumerate() {
-                    let start = start * LINEAR_BLOCK;
-                    for &(k, w) in &weights {
-                        for (a, p) in block.iter_mut().zip(&pos(k)[start..]) {
-                            *a += w * *p;
-                        }
-                    }
-                }
-            }
-        }
-        if let Some(edit) = &spec.edit {
-            for ((o, e), r) in out.iter_mut().zip(pos(edit.model)).zip(pos(0)) {
-                *o += edit.weight * (*e - *r);
-            }
-        }
-    }
 }
-
-/// Vertices per block of a blend's linear positions ([`Fields::linear_into`]: 6 KiB).
-const LINEAR_BLOCK: usize = 256;
 
 /// The `w I` that scales by `w`.
 fn scaled(w: f64) -> DMat3 {

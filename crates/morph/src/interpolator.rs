@@ -370,8 +370,10 @@ impl Interpolator {
             return Ok(specs
                 .iter()
                 .map(|spec| {
-                    let mut linear = self.scratch.take();
-                    self.fields.linear_into(spec, &mut linear);
+                    let mut linear = [self.scratch.take()];
+                    self.fields
+                        .linear_into(std::slice::from_ref(spec), &mut linear);
+                    let [linear] = linear;
                     let mut positions = self.scratch.take();
                     positions.extend_from_slice(&linear);
                     Frame {
@@ -391,14 +393,8 @@ impl Interpolator {
         };
         let mut frames: Vec<Frame> = Vec::with_capacity(specs.len());
         for chunk in specs.chunks(FRAMES_PER_PANEL) {
-            let linear: Vec<Vec<DVec3>> = chunk
-                .iter()
-                .map(|spec| {
-                    let mut linear = self.scratch.take();
-                    self.fields.linear_into(spec, &mut linear);
-                    linear
-                })
-                .collect();
+            let mut linear: Vec<Vec<DVec3>> = chunk.iter().map(|_| self.scratch.take()).collect();
+            self.fields.linear_into(chunk, &mut linear);
             let (positions, normals, stats) = panel.solve(chunk, &linear, keep_normals)?;
             let mut normals = normals.into_iter();
             for ((positions, linear), stats) in positions.into_iter().zip(linear).zip(stats) {
@@ -416,8 +412,10 @@ impl Interpolator {
     /// The vertex-wise linear blend of a spec: the linear method's result, and the positions the
     /// translation rule and the anchors refer to.
     pub fn linear_positions(&self, spec: &FrameSpec) -> Vec<DVec3> {
-        let mut out = Vec::new();
-        self.fields.linear_into(spec, &mut out);
+        let mut out = [Vec::new()];
+        self.fields
+            .linear_into(std::slice::from_ref(spec), &mut out);
+        let [out] = out;
         out
     }
 

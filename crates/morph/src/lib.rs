@@ -41,6 +41,8 @@
 //!   frame, on the lane-wise arithmetic of `simd8.rs`; `weighted.rs`: those of the blends and
 //!   rig frames of a panel, likewise, block of faces by block, each model's transforms read once
 //!   for all of them;
+//! - `linear.rs`: the vertex-wise linear blends of a panel, which the translation rule and the
+//!   anchors follow (the blends and rig frames side by side in SIMD lanes);
 //! - `panel.rs`: a panel solved side by side (or a frame alone) and translated by the rule of
 //!   `translation.rs` (barycenters, anchors).
 
@@ -51,6 +53,7 @@ pub mod branches;
 mod error;
 mod field;
 mod interpolator;
+mod linear;
 mod pairs;
 mod panel;
 pub mod rotation;
