@@ -31,7 +31,7 @@ use crate::{FaceTransforms, FrameSpec};
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
 
-/// Faces per block (the block's sums, twelve vectors a face: 24 KiB, within the L1 cache).
+/// Faces per block (the block's sums, nine vectors a face: 18 KiB, within the L1 cache).
 const BLOCK: usize = 32;
 
 /// Models per pass over a block's sums.
@@ -157,10 +157,7 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
                 .any(|t| !t.singular_faces().is_empty())
         });
         let zero = simd.splat(0.0);
-        let start_sums = [
-            [zero, zero, zero, base, zero, zero],
-            [zero, base, zero, zero, zero, base],
-        ];
+        let start_sums = ([zero, zero, zero, base, zero, zero], [base, zero, base]);
         let mut sums = [start_sums; BLOCK];
         for start in (0..faces.len()).step_by(BLOCK) {
             let block = start..(start + BLOCK).min(faces.len());
@@ -173,8 +170,7 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
             }
             for (f, face) in block.zip(sums.iter()) {
                 let tri = faces[f];
-                let [[s0, s1, s2, s3, s4, s5], [s6, s7, s8, s9, s10, s11]] = *face;
-                let s = [s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11];
+                let ([w0, w1, w2, s00, s10, s20], [s11, s21, s22]) = *face;
                 let face_live = if may_be_singular {
                     std::array::from_fn(|l| lanes[l].as_ref().is_some_and(|l| !l.is_singular(f)))
                 } else {
@@ -188,8 +184,8 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
                     let terms = [splat(base_terms[f][0]), splat(base_terms[f][1])];
                     (terms, splat(normal.unwrap_or(DVec3::ZERO)))
                 };
-                let stretch = [[s[3], s[4], s[5]], [s[6], s[7], s[8]], [s[9], s[10], s[11]]];
-                let rotation = exp(simd, [s[0], s[1], s[2]]);
+                let stretch = [[s00, s10, s20], [s10, s11, s21], [s20, s21, s22]];
+                let rotation = exp(simd, [w0, w1, w2]);
                 let first = rotation.apply(simd, times(simd, &stretch, terms[0]));
                 let second = rotation.apply(simd, times(simd, &stretch, terms[1]));
                 let third = [
@@ -231,33 +227,37 @@ struct Weighted<'a, S: Simd8> {
     weights: S::V,
 }
 
-/// Adds `w_k ω_k` and `w_k S_k` of face `f` for the given models to the face's sums (`ω` and
-/// the first column of `S`, then its other two columns) in every lane, each as a product then a
-/// sum, in model order. Six sums at a time, which stay in registers while the models are read.
+/// A face's sums in every lane: `ω` and the first column of `S`, then `S_11, S_21, S_22`.
+type FaceSums<S> = ([<S as Simd8>::V; 6], [<S as Simd8>::V; 3]);
+
+/// Adds `w_k ω_k` and `w_k S_k` of face `f` for the given models to the face's sums in every
+/// lane, each as a product then a sum, in model order, six sums and then three, which stay in
+/// registers while the models are read. `S_k` is read as the symmetric matrix of its lower
+/// triangle (a polar factor is symmetric to rounding).
 #[inline(always)]
-fn add_weighted<S: Simd8>(
-    simd: S,
-    sums: &mut [[S::V; 6]; 2],
-    models: &[Weighted<'_, S>],
-    f: usize,
-) {
-    let mut first = sums[0];
+fn add_weighted<S: Simd8>(simd: S, sums: &mut FaceSums<S>, models: &[Weighted<'_, S>], f: usize) {
+    let mut first = sums.0;
     for m in models {
         let (r, s) = (m.rotations[f], m.stretches[f].x_axis);
         add_terms(simd, &mut first, m.weights, [r.x, r.y, r.z, s.x, s.y, s.z]);
     }
-    sums[0] = first;
-    let mut second = sums[1];
+    sums.0 = first;
+    let mut second = sums.1;
     for m in models {
-        let (y, z) = (m.stretches[f].y_axis, m.stretches[f].z_axis);
-        add_terms(simd, &mut second, m.weights, [y.x, y.y, y.z, z.x, z.y, z.z]);
+        let s = &m.stretches[f];
+        add_terms(
+            simd,
+            &mut second,
+            m.weights,
+            [s.y_axis.y, s.y_axis.z, s.z_axis.z],
+        );
     }
-    sums[1] = second;
+    sums.1 = second;
 }
 
 /// `sums + w values`, lane by lane, as a product then a sum.
 #[inline(always)]
-fn add_terms<S: Simd8>(simd: S, sums: &mut [S::V; 6], w: S::V, values: [f64; 6]) {
+fn add_terms<S: Simd8, const K: usize>(simd: S, sums: &mut [S::V; K], w: S::V, values: [f64; K]) {
     for (sum, v) in sums.iter_mut().zip(values) {
         *sum = simd.add(*sum, simd.mul(w, simd.splat(v)));
     }
