@@ -376,3 +376,227 @@ fn linear_lane<B: Sums + ?Sized>(
         *normal = cofactor_times(field, fields.geometry.normals()[f]);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rotation::exp_rotation;
+    use crate::simd8::{Level, run_at};
+    use crate::{Edit, Interpolator, Mix, Model, MorphOptions};
+    use psi_mesh::shapes;
+    use psi_ops::Lanes;
+
+    /// A bar, bent, twisted and stretched, on the bent bar's domain; face 0 of the first bar is
+    /// collapsed, so every transform from it has a singular face.
+    fn rig() -> Interpolator {
+        let bar = shapes::bar(8, 10, 0.3, 3.0, true);
+        let bent = shapes::bend_bar(&bar, 3.0, 1.4);
+        let twisted = shapes::twist_bar(&bar, 3.0, 0.8);
+        let stretched = bar
+            .with_positions(bar.positions().iter().map(|p| p * 1.3).collect())
+            .unwrap();
+        let mut positions = bar.positions().to_vec();
+        let [a, b, c] = bar.faces()[0].map(|v| v as usize);
+        positions[c] = 0.5 * (positions[a] + positions[b]);
+        let base = bar.with_positions(positions).unwrap();
+        let models = [base, bent, twisted, stretched]
+            .into_iter()
+            .enumerate()
+            .map(|(k, mesh)| Model {
+                name: format!("m{k}"),
+                mesh,
+            })
+            .collect();
+        let options = MorphOptions {
+            domain: 1,
+            ..MorphOptions::default()
+        };
+        Interpolator::new(models, &options).unwrap()
+    }
+
+    /// Blends and rig frames (weights beyond 1, negative, none, an edit) and a two-model frame,
+    /// which the weighted panel leaves alone.
+    fn specs() -> Vec<FrameSpec> {
+        let rig = |weights: Vec<(usize, f64)>| FrameSpec {
+            mix: Mix::Rig { weights },
+            edit: None,
+        };
+        vec![
+            FrameSpec {
+                mix: Mix::Blend {
+                    weights: vec![0.2, 0.5, 0.3, 0.0],
+                },
+                edit: None,
+            },
+            rig(vec![(1, 0.4), (2, 0.7)]),
+            FrameSpec::pair(0, 1, 0.3),
+            rig(vec![(3, 1.3), (1, -0.25)]),
+            FrameSpec {
+                mix: Mix::Blend {
+                    weights: vec![0.5, 0.0, 0.5, 0.0],
+                },
+                edit: Some(Edit {
+                    model: 3,
+                    weight: 0.6,
+                }),
+            },
+            rig(Vec::new()),
+        ]
+    }
+
+    /// The right-hand sides and expected normals of `specs` in every lane, through the weighted
+    /// panel at `level` (`None` when the CPU does not have it).
+    fn panel(
+        fields: &Fields,
+        specs: &[FrameSpec],
+        level: Level,
+    ) -> Option<(Vec<Lanes>, Vec<Vec<DVec3>>)> {
+        let n = fields.models[0].mesh.vertex_count();
+        let mut b = vec![[[0.0; N]; 3]; n];
+        let mut normals = vec![vec![DVec3::ZERO; fields.faces().len()]; specs.len()];
+        let panel = WeightedPanel::new(fields, specs, &mut b[..], Some(&mut normals));
+        run_at(panel, level).then_some((b, normals))
+    }
+
+    #[test]
+    fn a_frame_has_the_same_bits_in_any_lane_alone_and_at_every_simd_level() {
+        let interp = rig();
+        let fields = &interp.fields;
+        let specs = specs();
+        let bits = |v: f64| v.to_bits();
+        let (b, normals) = panel(fields, &specs, Level::Portable).unwrap();
+        for level in [Level::Avx2, Level::Avx512] {
+            if let Some((other, other_normals)) = panel(fields, &specs, level) {
+                let same = |a: &[Lanes], c: &[Lanes]| {
+                    a.iter()
+                        .zip(c)
+                        .all(|(a, c)| a.map(|x| x.map(bits)) == c.map(|x| x.map(bits)))
+                };
+                assert!(same(&b, &other), "{level:?}");
+                assert!(normals == other_normals, "{level:?}");
+            }
+        }
+        // The two-model frame's lane is left alone.
+        assert!(b.iter().all(|v| v.iter().all(|c| c[2] == 0.0)));
+        let mut linear: Vec<Vec<DVec3>> = vec![Vec::new(); specs.len()];
+        fields.linear_into(&specs, &mut linear);
+        // Each frame alone (lane 0 only) and in the last lane of a panel.
+        for (l, spec) in specs.iter().enumerate().filter(|(l, _)| *l != 2) {
+            let n = b.len();
+            let mut alone = vec![DVec3::ZERO; n];
+            let mut alone_normals = vec![vec![DVec3::ZERO; fields.faces().len()]];
+            WeightedPanel::new(
+                fields,
+                std::slice::from_ref(spec),
+                &mut alone[..],
+                Some(&mut alone_normals),
+            )
+            .dispatch();
+            for (v, lanes) in b.iter().enumerate() {
+                let lane = DVec3::new(lanes[0][l], lanes[1][l], lanes[2][l]);
+                assert_eq!(
+                    alone[v].to_array().map(bits),
+                    lane.to_array().map(bits),
+                    "{l}, {v}"
+                );
+            }
+            assert!(alone_normals[0] == normals[l], "{l}");
+            let mut last: Vec<FrameSpec> = specs.iter().rev().cloned().collect();
+            last.resize(N - 1, FrameSpec::pair(0, 2, 0.5));
+            last.push(spec.clone());
+            let (moved, moved_normals) = panel(fields, &last, Level::Portable).unwrap();
+            assert!(
+                b.iter()
+                    .zip(&moved)
+                    .all(|(a, c)| (0..3).all(|k| a[k][l].to_bits() == c[k][N - 1].to_bits()))
+            );
+            assert!(moved_normals[N - 1] == normals[l], "{l}");
+            let mut own = [Vec::new()];
+            fields.linear_into(std::slice::from_ref(spec), &mut own);
+            assert!(own[0] == linear[l], "{l}");
+        }
+    }
+
+    /// `exp(Σ w_k ω_k) (Σ w_k S_k) D_w` of a weighted spec on face `f` (the stretches' lower
+    /// triangles), `None` on a face it blends linearly.
+    fn reference_field(fields: &Fields, spec: &FrameSpec, f: usize) -> Option<DMat3> {
+        let (mut omega, mut s) = (DVec3::ZERO, DMat3::ZERO);
+        for (k, w) in spec.mix.model_weights().unwrap() {
+            if k == 0 {
+                s += DMat3::IDENTITY * w;
+                continue;
+            }
+            let t = fields.pair(0, k, None);
+            if t.is_singular(f) {
+                return None;
+            }
+            let m = t.stretches()[f];
+            let lower = DMat3::from_cols(
+                m.x_axis,
+                DVec3::new(m.x_axis.y, m.y_axis.y, m.y_axis.z),
+                DVec3::new(m.x_axis.z, m.y_axis.z, m.z_axis.z),
+            );
+            omega += w * t.rotations()[f];
+            s += lower * w;
+        }
+        let field = exp_rotation(omega) * s;
+        match fields.edit(spec) {
+            Some((d, _, _)) if d.is_singular(f) => None,
+            Some((d, _, w)) => Some(field * d.at(f, w)),
+            None => Some(field),
+        }
+    }
+
+    #[test]
+    fn the_panel_adds_the_divergence_of_each_frames_field() {
+        let interp = rig();
+        let fields = &interp.fields;
+        let specs = specs();
+        let (b, normals) = panel(fields, &specs, Level::Portable).unwrap();
+        let g = &fields.geometry;
+        let base = fields.models[0].mesh.positions();
+        let mut singular = 0;
+        for (l, spec) in specs.iter().enumerate().filter(|(l, _)| *l != 2) {
+            let mut expected = vec![DVec3::ZERO; b.len()];
+            let mut worst_normal: f64 = 0.0;
+            for (f, &tri) in fields.faces().iter().enumerate() {
+                let (terms, field) = match reference_field(fields, spec, f) {
+                    Some(m) => {
+                        let terms = fields.corner_terms(0)[f].map(|c| m * c);
+                        (terms, m * g.jacobian(f, tri, base))
+                    }
+                    None => {
+                        singular += 1;
+                        let edit = fields
+                            .edit(spec)
+                            .into_iter()
+                            .flat_map(|(_, e, w)| [(e, w), (0, -w)]);
+                        let (mut terms, mut field) = ([DVec3::ZERO; 3], DMat3::ZERO);
+                        for (k, w) in spec.mix.model_weights().unwrap().into_iter().chain(edit) {
+                            let positions = fields.models[k].mesh.positions();
+                            field += g.jacobian(f, tri, positions) * w;
+                            for (t, c) in terms.iter_mut().zip(fields.corner_terms(k)[f]) {
+                                *t += w * c;
+                            }
+                        }
+                        (terms, field)
+                    }
+                };
+                for (&v, t) in tri.iter().zip(terms) {
+                    expected[v as usize] += t;
+                }
+                let normal = cofactor_times(field, g.normals()[f]);
+                worst_normal = worst_normal
+                    .max((normal - normals[l][f]).length() / normal.length().max(1e-300));
+            }
+            let scale = expected.iter().map(|v| v.length()).fold(0.0, f64::max);
+            for (v, lanes) in b.iter().enumerate() {
+                let lane = DVec3::new(lanes[0][l], lanes[1][l], lanes[2][l]);
+                assert!((lane - expected[v]).length() <= 1e-12 * scale, "{l}, {v}");
+            }
+            assert!(worst_normal <= 1e-12, "{l}: {worst_normal:e}");
+        }
+        // Every frame met the collapsed face (the zero row only as the base, never singular).
+        assert_eq!(singular, 4);
+    }
+}
