@@ -2,23 +2,25 @@
 //!
 //! A blend's target field on face `T` is `G_T = R(ω) S D J_T(V_0)`, with `ω = Σ w_k ω_k` and
 //! `S = Σ w_k S_k` over its non-zero model weights ([`Mix::model_weights`](crate::Mix)),
-//! `(ω_k, S_k)` the transform from model 0 to model `k` (`ω_0 = 0`, `S_0 = I`), and `D` its
-//! edit's `D_w` (the identity without one). Each corner of the face adds `R(ω) S D c` for model
-//! 0's corner term `c`, the third corner minus the sum of the other two (a face's corner terms
-//! sum to zero), with `R(ω)` the unit quaternion `(sin(θ/2) ω/θ, cos(θ/2))`, `θ = |ω|`. Its
-//! expected normal is `R(ω) cof(S) cof(D) cof(J_T(V_0)) n_T`, from one precomputed vector per
-//! face.
+//! `(ω_k, S_k)` the transform from model 0 to model `k` (`ω_0 = 0`, `S_0 = I`; each `S_k` read
+//! as the symmetric matrix of its lower triangle, which a polar factor is to rounding), and `D`
+//! its edit's `D_w` (the identity without one). Each corner of the face adds `R(ω) S D c` for
+//! model 0's corner term `c`, the third corner minus the sum of the other two (a face's corner
+//! terms sum to zero), with `R(ω)` the unit quaternion `(sin(θ/2) ω/θ, cos(θ/2))`, `θ = |ω|`.
+//! Its expected normal is `R(ω) cof(S) cof(D) cof(J_T(V_0)) n_T`, from one precomputed vector
+//! per face.
 //!
 //! [`WeightedPanel`] computes that for up to [`FRAMES_PER_PANEL`] frames at once on the
-//! lane-wise arithmetic of `simd8.rs`. Faces go in blocks; a block's sums of the models' rotation
-//! vectors and stretches, times every lane's weight, are added up a few models at a time, face by
-//! face in registers (so each model's arrays are read in order, side by side with a few others),
-//! then come the exponential, the stretch and the corners face by face. A lane adds `0 · x` for the models only other lanes weigh, which leaves its sums'
-//! bits as they are (they start at `+0` or the base's weight and, added as a product then a
-//! sum, never become `−0`); every other step is lane-wise, so a frame's field has the same bits
-//! in any lane, next to any other frames, at every SIMD level.
-//! On a face where one of a frame's transforms (or its edit's) is singular, the frame's lane is
-//! blended linearly instead: `Σ w_k J_T(V_k)`, plus `w (J_T(V_e) − J_T(V_0))` for an edit.
+//! lane-wise arithmetic of `simd8.rs`. Faces go in blocks; a block's sums of the models'
+//! rotation vectors and stretches, times every lane's weight, are added up a few models at a
+//! time, face by face in registers (so each model's arrays are read in order, side by side with
+//! a few others); then come the exponential, the stretch and the corners, face by face. A lane
+//! adds `0 · x` for the models only other lanes weigh, which leaves its sums' bits as they are
+//! (they start at `+0` or the base's weight and, added as a product then a sum, never become
+//! `−0`); every other step is lane-wise, so a frame's field has the same bits in any lane, next
+//! to any other frames, at every SIMD level. On a face where one of a frame's transforms (or its
+//! edit's) is singular, the frame's lane is blended linearly instead: `Σ w_k J_T(V_k)`, plus
+//! `w (J_T(V_e) − J_T(V_0))` for an edit.
 
 use glam::{DMat3, DVec3};
 use psi_ops::FRAMES_PER_PANEL;
