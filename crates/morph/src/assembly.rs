@@ -358,7 +358,8 @@ impl<S: Simd8> Rotation<S> {
     fn apply(&self, simd: S, v: [S::V; 3]) -> [S::V; 3] {
         let t = each(cross(simd, self.q, v), |t| simd.add(t, t));
         let qt = cross(simd, self.q, t);
-        std::array::from_fn(|k| simd.add(simd.fma(self.w, t[k], v[k]), qt[k]))
+        let r = |k: usize| simd.add(simd.fma(self.w, t[k], v[k]), qt[k]);
+        [r(0), r(1), r(2)]
     }
 }
 
@@ -416,10 +417,8 @@ fn expected_normals<S: Simd8>(
     };
     let k = simd.sub(simd.splat(1.0), h);
     let (kk, kh, hh) = (simd.mul(k, k), simd.mul(k, h), simd.mul(h, h));
-    let m = std::array::from_fn(|i| {
-        let quadratic = simd.mul(hh, c[i]);
-        simd.fma(kk, a[i], simd.fma(kh, between[i], quadratic))
-    });
+    let m = |i: usize| simd.fma(kk, a[i], simd.fma(kh, between[i], simd.mul(hh, c[i])));
+    let m = [m(0), m(1), m(2)];
     let rotated = each(rotation.apply(simd, m), |v| simd.store(v));
     for (l, lane) in lanes.iter().enumerate() {
         let Some(lane) = lane else { continue };
