@@ -5,19 +5,23 @@
 //! runs on one thread. The pair is the one of psi-morph's `interpolate` bench: a torus and the
 //! same torus twisted about the x axis.
 //!
-//! Columns: vertices; faces; [`Metrics::frame`] as the pipeline calls it (volume and area of the
+//! Columns: vertices; faces; [`Metrics::frame`] for one frame alone (volume and area of the
 //! frame and of the linear blend, distortion, the distortion added beyond the two keys', flips
-//! against the normals of the frame's target gradient field, [`Expected::Normals`]); [`Metrics::new`], once per run; the linear blend the
-//! metrics need (`Interpolator::linear_positions`); one Poisson frame alone; per frame in a
-//! batch of 16, without and with the expected normals (`Interpolator::frames_with_normals`);
-//! and the metrics with those normals' cost as a share of the batched frame.
+//! against the normals of the frame's target gradient field, [`Expected::Normals`]: what the
+//! pipeline does for a frame of the linear method, against the domain's normals);
+//! [`Metrics::panel`] per frame, as the pipeline measures solved frames (a panel of
+//! `FRAMES_PER_PANEL` frames side by side); [`Metrics::new`], once per run; one Poisson frame
+//! alone; per frame in a batch of 16 (`Interpolator::frames`); the same batch with every panel
+//! shown to [`Metrics::panel`] (`Interpolator::frames_inspected`: the expected normals, the
+//! panel's linear blends kept, and the metrics); and what that adds, as a share of the batched
+//! frame.
 //!
 //! The README gives the latest figures, with the command and the machine.
 
 use std::time::Instant;
 
 use psi_mesh::shapes;
-use psi_metrics::{Expected, Metrics, Sample, face_distortions};
+use psi_metrics::{Expected, FrameInfo, Metrics, Panel, Sample, face_distortions};
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 
 const BATCH: usize = 16;
@@ -42,7 +46,7 @@ fn main() {
         .collect();
     let sizes = if args.is_empty() { vec![25, 100] } else { args };
     println!(
-        "| vertices | faces | metrics ms | setup ms | linear blend ms | 1 frame ms | per frame in batch of {BATCH} ms | the same with expected normals ms | metrics / batched frame |"
+        "| vertices | faces | metrics alone ms | metrics in a panel ms | setup ms | 1 frame ms | per frame in batch of {BATCH} ms | the same, measured ms | added |"
     );
     println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for k in sizes {
@@ -76,20 +80,19 @@ fn main() {
         let source = face_distortions(geometry, a.faces(), interp.models()[0].mesh.positions());
         let target = face_distortions(geometry, a.faces(), interp.models()[1].mesh.positions());
         let sample = Sample {
-            frame: 0,
-            t: 0.37,
+            info: FrameInfo {
+                frame: 0,
+                t: 0.37,
+                keys: &[&source, &target],
+                edit: None,
+                residual: frame.stats.residual,
+            },
             positions: &frame.positions,
             linear: &frame.linear,
             expected: Expected::Normals(frame.normals.as_deref().expect("normals were asked for")),
-            keys: &[&source, &target],
-            edit: None,
-            residual: frame.stats.residual,
         };
-        let measure = median_ms(runs, || {
+        let alone = median_ms(runs, || {
             std::hint::black_box(metrics.frame(&sample));
-        });
-        let blend = median_ms(runs, || {
-            std::hint::black_box(interp.linear_positions(&spec));
         });
         let one = median_ms(5, || {
             interp.recycle(interp.frame(&spec).expect("frame"));
@@ -102,22 +105,49 @@ fn main() {
                 interp.recycle(frame);
             }
         }) / BATCH as f64;
-        let with_normals = median_ms(3, || {
-            for frame in interp.frames_with_normals(&specs).expect("frames") {
+        // The panels measured as the pipeline measures them, and the time in Metrics::panel.
+        let mut in_panels = Vec::new();
+        let measured = median_ms(3, || {
+            let mut time = 0.0;
+            let frames = interp
+                .frames_inspected(&specs, &mut |view| {
+                    let infos: Vec<FrameInfo<'_>> = view
+                        .stats
+                        .iter()
+                        .map(|stats| FrameInfo {
+                            residual: stats.residual,
+                            ..sample.info
+                        })
+                        .collect();
+                    let panel = Panel {
+                        positions: view.positions,
+                        linear: view.linear,
+                        normals: view.normals,
+                        frames: &infos,
+                    };
+                    let t = Instant::now();
+                    std::hint::black_box(metrics.panel(&panel));
+                    time += t.elapsed().as_secs_f64() * 1e3;
+                })
+                .expect("frames");
+            for frame in frames {
                 interp.recycle(frame);
             }
+            in_panels.push(time / BATCH as f64);
         }) / BATCH as f64;
+        in_panels.sort_by(f64::total_cmp);
+        let panel = in_panels[in_panels.len() / 2];
         println!(
             "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.1} % |",
             a.vertex_count(),
             a.face_count(),
-            measure,
+            alone,
+            panel,
             setup,
-            blend,
             one,
             batch,
-            with_normals,
-            100.0 * (measure + with_normals - batch) / batch,
+            measured,
+            100.0 * (measured - batch) / batch,
         );
     }
 }

@@ -1,10 +1,12 @@
-//! The metrics of one frame, in one pass over the faces.
+//! The metrics of frames, in one pass over the faces: of one frame, or of a panel of frames
+//! side by side as the solver has them.
 
 use glam::DVec3;
-use psi_ops::FaceGeometry;
+use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
 
 use crate::measure::{
-    DistortionSum, Flips, Shape, TangentMap, Triangle, domain_area, vertex_centroid,
+    DistortionSum, Flips, Shape, TangentMap, Triangle, domain_area, gram_distortion,
+    vertex_centroid,
 };
 
 /// What [`Metrics::frame`] measures of one frame: one row of `metrics.csv`.
@@ -28,7 +30,7 @@ pub struct FrameMetrics {
     /// Largest per-face distortion.
     pub distortion_max: f64,
     /// The distortion the interpolation adds: the largest amount by which a face's distortion
-    /// exceeds the largest distortion that face has in the frame's keys ([`Sample::keys`]),
+    /// exceeds the largest distortion that face has in the frame's keys ([`FrameInfo::keys`]),
     /// 0 when no face exceeds it.
     pub distortion_added: f64,
     /// Faces whose normal points against the expected one ([`crate::flipped_faces`]).
@@ -51,20 +53,13 @@ pub enum Expected<'a> {
     Normals(&'a [DVec3]),
 }
 
-/// One frame as the pipeline has it: the inputs of [`Metrics::frame`].
+/// What a frame's row says besides what is measured of its embedding.
 #[derive(Debug, Clone, Copy)]
-pub struct Sample<'a> {
+pub struct FrameInfo<'a> {
     /// Frame number.
     pub frame: usize,
     /// Time value.
     pub t: f64,
-    /// The frame's vertex positions, in the domain's vertex order.
-    pub positions: &'a [DVec3],
-    /// The vertex-wise linear blend at the same `t`
-    /// (`psi_morph::Interpolator::linear_positions`).
-    pub linear: &'a [DVec3],
-    /// The normals the faces should have.
-    pub expected: Expected<'a>,
     /// The models the frame lies between, as their distortions face by face
     /// ([`crate::face_distortions`]): [`FrameMetrics::distortion_added`] is measured beyond the
     /// largest of them, face by face (beyond 0 when there are none).
@@ -76,47 +71,70 @@ pub struct Sample<'a> {
     pub residual: f64,
 }
 
-/// Faces that [`Metrics::frame`] takes at a time: a multiple of every vector width (the fastest
-/// of 8 to 128 on the benchmark torus).
-const CHUNK: usize = 16;
+/// One frame, one position per vertex: the input of [`Metrics::frame`].
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// Frame number, time, keys, edit and residual.
+    pub info: FrameInfo<'a>,
+    /// The frame's vertex positions, in the domain's vertex order.
+    pub positions: &'a [DVec3],
+    /// The vertex-wise linear blend at the same `t`
+    /// (`psi_morph::Interpolator::linear_positions`).
+    pub linear: &'a [DVec3],
+    /// The normals the faces should have.
+    pub expected: Expected<'a>,
+}
 
-/// What [`Metrics`] keeps of [`CHUNK`] consecutive domain faces, by entry (`[i]` is face `i` of
+/// Frames side by side, as `psi_morph` solves them ([`psi_ops::Lanes`]: lane `l` of every entry
+/// is frame `l`): the input of [`Metrics::panel`].
+#[derive(Debug, Clone, Copy)]
+pub struct Panel<'a> {
+    /// The frames' vertex positions, one entry per vertex.
+    pub positions: &'a [Lanes],
+    /// Their vertex-wise linear blends, one entry per vertex.
+    pub linear: &'a [Lanes],
+    /// The normals their target fields ask for ([`Expected::Normals`]), one entry per face.
+    pub normals: &'a [Lanes],
+    /// What each frame's row says besides, lane by lane: at most [`FRAMES_PER_PANEL`]; the
+    /// lanes past the last are ignored.
+    pub frames: &'a [FrameInfo<'a>],
+}
+
+/// Lanes of the per-face pass: the faces of a chunk of one frame ([`Metrics::frame`]) or one
+/// face of the frames of a panel ([`Metrics::panel`]).
+const W: usize = FRAMES_PER_PANEL;
+
+/// One value per lane.
+type L = [f64; W];
+
+/// What [`Metrics`] keeps of [`W`] consecutive domain faces, by entry (`[i]` is face `i` of
 /// the chunk), so that a loop over the faces of a chunk runs on vector registers.
 #[derive(Debug, Clone)]
 struct DomainChunk {
-    /// Faces in the chunk: [`CHUNK`], fewer in the last one (the other entries are zero).
+    /// Faces in the chunk: [`W`], fewer in the last one (the other entries are zero).
     len: usize,
     /// The faces' vertex indices.
-    corners: [[u32; 3]; CHUNK],
+    corners: [[u32; 3]; W],
     /// Domain areas; 0 for an inactive face.
-    area: [f64; CHUNK],
+    area: L,
     /// Domain unit normals, by coordinate (zero for an inactive face).
-    normal: [[f64; CHUNK]; 3],
+    normal: [L; 3],
     /// [`TangentMap::alpha`], by entry (zero for an inactive face).
-    alpha: [[f64; CHUNK]; 2],
+    alpha: [L; 2],
     /// [`TangentMap::beta`], by entry.
-    beta: [[f64; CHUNK]; 2],
+    beta: [L; 2],
 }
 
-/// The distortion the faces of chunk `k` (of `len` faces) may have, by entry: the largest in
-/// any of the sample's keys, plus the weighted edit's (0 past the chunk's end).
+/// The distortion face `f` may have in a frame: the largest in any of its keys, plus the
+/// weighted edit's.
 #[inline(always)]
-fn allowed(sample: &Sample<'_>, k: usize, len: usize) -> [f64; CHUNK] {
-    let mut out = [0.0; CHUNK];
-    let range = k * CHUNK..k * CHUNK + len;
-    for key in sample.keys {
-        if let Some(values) = key.get(range.clone()) {
-            for (o, &d) in out.iter_mut().zip(values) {
-                *o = f64::max(*o, d);
-            }
-        }
+fn allowed(info: &FrameInfo<'_>, f: usize) -> f64 {
+    let mut out = 0.0f64;
+    for key in info.keys {
+        out = out.max(key[f]);
     }
-    if let Some((values, weight)) = sample.edit
-        && let Some(values) = values.get(range)
-    {
-        for (o, &d) in out.iter_mut().zip(values) {
-            *o += weight.abs() * d;
-        }
+    if let Some((values, weight)) = info.edit {
+        out += weight.abs() * values[f];
     }
     out
 }
@@ -126,11 +144,11 @@ impl DomainChunk {
     fn new(geometry: &FaceGeometry, first: usize, faces: &[[u32; 3]]) -> Self {
         let mut chunk = Self {
             len: faces.len(),
-            corners: [[0; 3]; CHUNK],
-            area: [0.0; CHUNK],
-            normal: [[0.0; CHUNK]; 3],
-            alpha: [[0.0; CHUNK]; 2],
-            beta: [[0.0; CHUNK]; 2],
+            corners: [[0; 3]; W],
+            area: [0.0; W],
+            normal: [[0.0; W]; 3],
+            alpha: [[0.0; W]; 2],
+            beta: [[0.0; W]; 2],
         };
         for (i, &corners) in faces.iter().enumerate() {
             let f = first + i;
@@ -164,6 +182,147 @@ impl DomainChunk {
     }
 }
 
+/// Entries measured together: the faces of a chunk of one frame, or the frames of the [`W`]
+/// faces of one chunk. Each entry's terms go in two steps over the whole block, so that the
+/// square roots and divisions of different entries overlap instead of each waiting for the
+/// last.
+const BLOCK: usize = W * W;
+
+/// Chunks of one frame in a [`Block`] (the fastest of 1 to 8 on a 42k-vertex torus).
+const FRAME_CHUNKS: usize = W;
+
+/// The terms of a block's entries, by entry: what the sums of a row take of one face of a
+/// frame.
+struct Block {
+    twice_area: [f64; BLOCK],
+    linear_twice_area: [f64; BLOCK],
+    six_cone: [f64; BLOCK],
+    linear_six_cone: [f64; BLOCK],
+    facing: [f64; BLOCK],
+    /// [`TangentMap::gram`] of the frame's face.
+    gram: [[f64; BLOCK]; 3],
+    /// [`TangentMap::det`] of the domain face.
+    det: [f64; BLOCK],
+    /// The domain face's area.
+    area: [f64; BLOCK],
+    /// The distortion the face may have in the frame.
+    allowed: [f64; BLOCK],
+    /// [`crate::face_distortion`] of the frame's face, 0 on an inactive domain face.
+    distortion: [f64; BLOCK],
+    /// How far the distortion exceeds the allowed one.
+    added: [f64; BLOCK],
+}
+
+impl Default for Block {
+    fn default() -> Self {
+        let zero = [0.0; BLOCK];
+        Self {
+            twice_area: zero,
+            linear_twice_area: zero,
+            six_cone: zero,
+            linear_six_cone: zero,
+            facing: zero,
+            gram: [zero; 3],
+            det: zero,
+            area: zero,
+            allowed: zero,
+            distortion: zero,
+            added: zero,
+        }
+    }
+}
+
+impl Block {
+    /// The first step of entry `e`, the face `frame` of the frame and `linear` of its linear
+    /// blend, with the cones from `apexes` (the frame's and the blend's), the domain face's
+    /// tangent map and area, the distortion the face may have and the normal it should have:
+    /// everything before a square root. Without branches, so that a loop of it over entries
+    /// runs on vector registers.
+    #[inline(always)]
+    fn first(
+        &mut self,
+        e: usize,
+        (frame, linear): ([DVec3; 3], [DVec3; 3]),
+        apexes: [DVec3; 2],
+        (map, area, allowed): (TangentMap, f64, f64),
+        expected: DVec3,
+    ) {
+        // The same entry for every `e < BLOCK`; it tells the compiler that every store below
+        // is in range, so the callers' loops run without bounds checks, on vector registers.
+        let e = e % BLOCK;
+        let tri = Triangle::of(frame);
+        let blend = Triangle::of(linear);
+        self.twice_area[e] = tri.twice_area_squared();
+        self.linear_twice_area[e] = blend.twice_area_squared();
+        self.six_cone[e] = tri.six_cone(apexes[0]);
+        self.linear_six_cone[e] = blend.six_cone(apexes[1]);
+        self.facing[e] = tri.facing(expected);
+        let [a, b, c] = map.gram(&tri);
+        (self.gram[0][e], self.gram[1][e], self.gram[2][e]) = (a, b, c);
+        self.det[e] = map.det();
+        self.area[e] = area;
+        self.allowed[e] = allowed;
+    }
+
+    /// The second step of the first `entries` entries: the areas' square roots
+    /// ([`Triangle::twice_area`]) and the distortion ([`TangentMap::distortion`], 0 on an
+    /// inactive domain face, of area 0).
+    #[inline(always)]
+    fn second(&mut self, entries: usize) {
+        for e in 0..entries.min(BLOCK) {
+            let twice = self.twice_area[e].sqrt();
+            self.twice_area[e] = twice;
+            self.linear_twice_area[e] = self.linear_twice_area[e].sqrt();
+            let gram = [self.gram[0][e], self.gram[1][e], self.gram[2][e]];
+            let d = gram_distortion(gram, self.det[e] * twice);
+            self.distortion[e] = if self.area[e] > 0.0 { d } else { 0.0 };
+            self.added[e] = self.distortion[e] - self.allowed[e];
+        }
+    }
+}
+
+/// The running sums of one frame's row, added in face order.
+#[derive(Default)]
+struct RowSums {
+    shape: Shape,
+    linear: Shape,
+    distortion: DistortionSum,
+    added: f64,
+    flipped: Flips,
+}
+
+impl RowSums {
+    /// Adds face `f`, whose terms are entry `e` of `block` (an inactive face adds no
+    /// distortion: its terms are 0 with its area 0).
+    #[inline(always)]
+    fn add(&mut self, f: usize, block: &Block, e: usize) {
+        self.shape.add(block.twice_area[e], block.six_cone[e]);
+        self.linear
+            .add(block.linear_twice_area[e], block.linear_six_cone[e]);
+        self.distortion.add(block.distortion[e], block.area[e]);
+        self.added = self.added.max(block.added[e]);
+        self.flipped.record(f, block.facing[e]);
+    }
+
+    /// The row of frame `info`, on a domain of area `area`.
+    fn finish(self, info: &FrameInfo<'_>, area: f64) -> FrameMetrics {
+        let d = self.distortion.finish(area);
+        FrameMetrics {
+            frame: info.frame,
+            t: info.t,
+            volume: self.shape.volume(),
+            area: self.shape.area(),
+            linear_volume: self.linear.volume(),
+            linear_area: self.linear.area(),
+            distortion_mean: d.mean,
+            distortion_max: d.max,
+            distortion_added: self.added,
+            flipped: self.flipped,
+            residual: info.residual,
+        }
+    }
+}
+
 /// The metrics of a morph on one domain mesh: built once per domain from its geometry (what
 /// every frame needs of each face: corners, area, normal, and the Jacobian on the face's
 /// tangent plane as four constants on the frame's edges), it measures frames with
@@ -187,9 +346,9 @@ impl Metrics {
         assert_eq!(faces.len(), geometry.face_count(), "one face per face");
         Self {
             chunks: faces
-                .chunks(CHUNK)
+                .chunks(W)
                 .enumerate()
-                .map(|(k, faces)| DomainChunk::new(geometry, k * CHUNK, faces))
+                .map(|(k, faces)| DomainChunk::new(geometry, k * W, faces))
                 .collect(),
             faces: faces.len(),
             area: domain_area(geometry),
@@ -201,190 +360,236 @@ impl Metrics {
     ///
     /// The numbers are exactly those of [`crate::signed_volume`], [`crate::surface_area`],
     /// [`crate::distortion`] and [`crate::flipped_faces`] (with the normals [`Expected`]
-    /// names), added up in the same face order, but in one pass over the
-    /// faces. It runs with the widest SIMD the processor has (AVX-512 or AVX2 on x86-64,
-    /// through `pulp`); every operation is the same per lane and none is fused, so the
-    /// bits do not depend on the vector width.
+    /// names), added up in the same face order, but in one pass over the faces. It runs with
+    /// the widest SIMD the processor has (AVX-512 or AVX2 on x86-64, through `pulp`); every
+    /// operation is the same per lane and none is fused, so the bits do not depend on the
+    /// vector width.
     ///
     /// # Panics
     /// If the expected normals or a key's distortions are not one per face, or a face index is
     /// out of range for the positions.
     pub fn frame(&self, sample: &Sample<'_>) -> FrameMetrics {
-        for key in sample.keys.iter().chain(sample.edit.as_ref().map(|e| &e.0)) {
-            assert_eq!(key.len(), self.faces, "one key distortion per face");
+        self.check_keys(std::slice::from_ref(&sample.info));
+        if let Expected::Normals(normals) = sample.expected {
+            assert_eq!(normals.len(), self.faces, "one expected normal per face");
         }
-        let arch = pulp::Arch::new();
-        match sample.expected {
-            Expected::Domain => arch.dispatch(Measure {
-                metrics: self,
-                sample,
-                expected: DomainNormals,
-            }),
-            Expected::Normals(normals) => {
-                assert_eq!(normals.len(), self.faces, "one expected normal per face");
-                arch.dispatch(Measure {
-                    metrics: self,
-                    sample,
-                    expected: GivenNormals::new(normals),
-                })
+        pulp::Arch::new().dispatch(MeasureFrame {
+            metrics: self,
+            sample,
+        })
+    }
+
+    /// Measures the frames of a panel, side by side: one row per frame of
+    /// [`Panel::frames`], each the same bits as [`Metrics::frame`] gives that frame alone
+    /// with [`Expected::Normals`] (the same terms, added up in the same face order, lane by
+    /// lane). Reading a face's corners once for every frame of the panel, it costs about
+    /// what [`Metrics::frame`] costs for one frame.
+    ///
+    /// # Panics
+    /// If the panel has more than [`FRAMES_PER_PANEL`] frames, the normals or a key's
+    /// distortions are not one per face, or a face index is out of range for the positions.
+    pub fn panel(&self, panel: &Panel<'_>) -> Vec<FrameMetrics> {
+        assert!(panel.frames.len() <= W, "at most {W} frames in a panel");
+        assert_eq!(
+            panel.normals.len(),
+            self.faces,
+            "one expected normal per face"
+        );
+        self.check_keys(panel.frames);
+        pulp::Arch::new().dispatch(MeasurePanel {
+            metrics: self,
+            panel,
+        })
+    }
+
+    fn check_keys(&self, frames: &[FrameInfo<'_>]) {
+        for info in frames {
+            for key in info.keys.iter().chain(info.edit.as_ref().map(|e| &e.0)) {
+                assert_eq!(key.len(), self.faces, "one key distortion per face");
             }
         }
     }
 
-    /// [`Metrics::frame`] with the expected normals from `expected`.
-    ///
-    /// A chunk of faces goes in three loops: the corners are copied from the positions, by
-    /// coordinate; everything per face is computed, entry by entry, in a loop without branches
-    /// that runs on vector registers, square roots and divisions included (four faces at a time
-    /// with AVX2, eight with AVX-512, where a loop of whole faces would wait for each face's square roots); the
-    /// results are added up in face order, so the sums are those of the public functions.
+    /// [`Metrics::frame`]: the faces go [`FRAME_CHUNKS`] chunks at a time, one face per entry
+    /// of a [`Block`]. A chunk is gathered by coordinate (its corners from the positions, its
+    /// expected normals), its faces' steps are computed in loops that run on vector registers
+    /// (four faces at a time with AVX2, eight with AVX-512), and they are added up in face
+    /// order.
     #[inline(always)]
-    fn measure<E: ExpectedNormals>(&self, sample: &Sample<'_>, expected: E) -> FrameMetrics {
-        let (apex, linear_apex) = (
+    fn measure_frame(&self, sample: &Sample<'_>) -> FrameMetrics {
+        let apexes = [
             vertex_centroid(sample.positions),
             vertex_centroid(sample.linear),
-        );
-        let (mut shape, mut linear) = (Shape::default(), Shape::default());
-        let mut distortion = DistortionSum::default();
-        let mut added = 0.0f64;
-        let mut flipped = Flips::default();
-        let mut lanes = Lanes::default();
+        ];
         // Both embeddings cut to one length: one bounds check per corner for the two.
         let n = sample.positions.len().min(sample.linear.len());
         let (positions, blend) = (&sample.positions[..n], &sample.linear[..n]);
+        let mut sums = RowSums::default();
+        let (mut frame, mut linear) = (Corners::default(), Corners::default());
+        let mut expected = [[0.0; W]; 3];
+        let mut block = Block::default();
+        for (b, chunks) in self.chunks.chunks(FRAME_CHUNKS).enumerate() {
+            for (c, chunk) in chunks.iter().enumerate() {
+                let first = (b * FRAME_CHUNKS + c) * W;
+                for (i, &corners) in chunk.corners[..chunk.len].iter().enumerate() {
+                    frame.set(i, positions, corners);
+                    linear.set(i, blend, corners);
+                    let n = match sample.expected {
+                        Expected::Domain => chunk.normal(i),
+                        Expected::Normals(normals) => normals[first + i],
+                    };
+                    for (j, e) in expected.iter_mut().enumerate() {
+                        e[i] = n[j];
+                    }
+                }
+                let mut allowance = [0.0; W];
+                for (i, a) in allowance[..chunk.len].iter_mut().enumerate() {
+                    *a = allowed(&sample.info, first + i);
+                }
+                for i in 0..W {
+                    let normal = DVec3::new(expected[0][i], expected[1][i], expected[2][i]);
+                    let face = (chunk.map(i), chunk.area[i], allowance[i]);
+                    let corners = (frame.corners(i), linear.corners(i));
+                    block.first(c * W + i, corners, apexes, face, normal);
+                }
+            }
+            block.second(FRAME_CHUNKS * W);
+            for (c, chunk) in chunks.iter().enumerate() {
+                for i in 0..chunk.len {
+                    sums.add((b * FRAME_CHUNKS + c) * W + i, &block, c * W + i);
+                }
+            }
+        }
+        sums.finish(&sample.info, self.area)
+    }
+
+    /// [`Metrics::panel`]: the faces go a chunk at a time, a [`Block`] of one frame per entry.
+    /// A face's corners are read in place (each a [`Lanes`] of every frame), the first steps
+    /// computed in a loop over the lanes that runs on vector registers, then the block's second
+    /// steps, and each frame's sums take their lane, face by face.
+    #[inline(always)]
+    fn measure_panel(&self, panel: &Panel<'_>) -> Vec<FrameMetrics> {
+        let apexes = [
+            lane_centroids(panel.positions),
+            lane_centroids(panel.linear),
+        ];
+        let n = panel.positions.len().min(panel.linear.len());
+        let (positions, blend) = (&panel.positions[..n], &panel.linear[..n]);
+        let frames = panel.frames;
+        let mut sums: Vec<RowSums> = frames.iter().map(|_| RowSums::default()).collect();
+        // Frames reading the same keys and edit (a panel within one pair, most often) need the
+        // allowance once per face.
+        let shared = frames.windows(2).all(|w| same_allowance(&w[0], &w[1]));
+        let mut block = Block::default();
         for (k, chunk) in self.chunks.iter().enumerate() {
-            for (i, &corners) in chunk.corners[..chunk.len].iter().enumerate() {
-                lanes.frame.set(i, positions, corners);
-                lanes.linear.set(i, blend, corners);
+            for (i, &tri) in chunk.corners[..chunk.len].iter().enumerate() {
+                let f = k * W + i;
+                let (a, b, c) = (tri[0] as usize, tri[1] as usize, tri[2] as usize);
+                let corners = [&positions[a], &positions[b], &positions[c]];
+                let blends = [&blend[a], &blend[b], &blend[c]];
+                let normal = &panel.normals[f];
+                let mut allowance = [0.0; W];
+                match frames.first() {
+                    Some(info) if shared => allowance = [allowed(info, f); W],
+                    _ => {
+                        for (a, info) in allowance.iter_mut().zip(frames) {
+                            *a = allowed(info, f);
+                        }
+                    }
+                }
+                let map = chunk.map(i);
+                for l in 0..W {
+                    let at = |x: &Lanes| DVec3::new(x[0][l], x[1][l], x[2][l]);
+                    // Explicit arrays: `<[_; 3]>::map` may be left out of line, without the
+                    // SIMD level this is compiled for.
+                    let faces = (
+                        [at(corners[0]), at(corners[1]), at(corners[2])],
+                        [at(blends[0]), at(blends[1]), at(blends[2])],
+                    );
+                    let apexes = [at(&apexes[0]), at(&apexes[1])];
+                    let face = (map, chunk.area[i], allowance[l]);
+                    block.first(i * W + l, faces, apexes, face, at(normal));
+                }
             }
-            let field = expected.chunk(k);
-            let allowed = allowed(sample, k, chunk.len);
-            let out = &mut lanes.out;
-            for i in 0..CHUNK {
-                let tri = Triangle::of(lanes.frame.corners(i));
-                let blend = Triangle::of(lanes.linear.corners(i));
-                out.twice_area[i] = tri.twice_area();
-                out.linear_twice_area[i] = blend.twice_area();
-                out.six_cone[i] = tri.six_cone(apex);
-                out.linear_six_cone[i] = blend.six_cone(linear_apex);
-                // An inactive face has no distortion (and adds 0 with its area 0).
-                let d = chunk.map(i).distortion(&tri);
-                out.distortion[i] = if chunk.area[i] > 0.0 { d } else { 0.0 };
-                out.added[i] = out.distortion[i] - allowed[i];
-                out.facing[i] = E::facing(field, i, &tri, chunk.normal(i));
-            }
+            block.second(BLOCK);
             for i in 0..chunk.len {
-                shape.add(out.twice_area[i], out.six_cone[i]);
-                linear.add(out.linear_twice_area[i], out.linear_six_cone[i]);
-                distortion.add(out.distortion[i], chunk.area[i]);
-                added = added.max(out.added[i]);
-            }
-            for i in 0..chunk.len {
-                flipped.record(k * CHUNK + i, out.facing[i]);
+                for (l, row) in sums.iter_mut().enumerate() {
+                    row.add(k * W + i, &block, i * W + l);
+                }
             }
         }
-        let d = distortion.finish(self.area);
-        FrameMetrics {
-            frame: sample.frame,
-            t: sample.t,
-            volume: shape.volume(),
-            area: shape.area(),
-            linear_volume: linear.volume(),
-            linear_area: linear.area(),
-            distortion_mean: d.mean,
-            distortion_max: d.max,
-            distortion_added: added,
-            flipped,
-            residual: sample.residual,
-        }
+        sums.into_iter()
+            .zip(frames)
+            .map(|(row, info)| row.finish(info, self.area))
+            .collect()
     }
 }
 
-/// [`Metrics::measure`] as a [`pulp::WithSimd`] operation: pulp calls it from a function
-/// compiled for the processor's SIMD level, and since it and everything it calls per face are
-/// `#[inline(always)]`, they are compiled for that level too.
-struct Measure<'a, E> {
-    metrics: &'a Metrics,
-    sample: &'a Sample<'a>,
-    expected: E,
+/// Whether two frames may have the same distortion on every face: the same keys and edit.
+fn same_allowance(a: &FrameInfo<'_>, b: &FrameInfo<'_>) -> bool {
+    let same = |x: &[f64], y: &[f64]| std::ptr::eq(x, y);
+    a.keys.len() == b.keys.len()
+        && a.keys.iter().zip(b.keys).all(|(x, y)| same(x, y))
+        && match (a.edit, b.edit) {
+            (None, None) => true,
+            (Some((x, v)), Some((y, w))) => same(x, y) && v.abs() == w.abs(),
+            _ => false,
+        }
 }
 
-impl<E: ExpectedNormals> pulp::WithSimd for Measure<'_, E> {
+/// [`vertex_centroid`] of every lane of `positions`: the same sum in vertex order, lane by
+/// lane.
+fn lane_centroids(positions: &[Lanes]) -> Lanes {
+    let mut sum = [[0.0; W]; 3];
+    for p in positions {
+        for (s, x) in sum.iter_mut().zip(p) {
+            for l in 0..W {
+                s[l] += x[l];
+            }
+        }
+    }
+    if positions.is_empty() {
+        return sum;
+    }
+    let n = positions.len() as f64;
+    sum.map(|s| s.map(|s| s / n))
+}
+
+/// [`Metrics::measure_frame`] as a [`pulp::WithSimd`] operation: pulp calls it from a function
+/// compiled for the processor's SIMD level, and since it and everything it calls per face are
+/// `#[inline(always)]`, they are compiled for that level too.
+struct MeasureFrame<'a> {
+    metrics: &'a Metrics,
+    sample: &'a Sample<'a>,
+}
+
+impl pulp::WithSimd for MeasureFrame<'_> {
     type Output = FrameMetrics;
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> FrameMetrics {
-        self.metrics.measure(self.sample, self.expected)
+        self.metrics.measure_frame(self.sample)
     }
 }
 
-/// Where [`Metrics::measure`] gets the expected normals from, a chunk at a time.
-trait ExpectedNormals {
-    /// What a chunk needs.
-    type Chunk<'c>: Copy
-    where
-        Self: 'c;
-
-    /// What chunk `k` needs.
-    fn chunk(&self, k: usize) -> Self::Chunk<'_>;
-
-    /// [`Triangle::facing`] of entry `i` of a chunk, embedded as `face`, to its expected
-    /// normal; `n` is its domain normal.
-    fn facing(chunk: Self::Chunk<'_>, i: usize, face: &Triangle, n: DVec3) -> f64;
+/// [`Metrics::measure_panel`] as a [`pulp::WithSimd`] operation, as [`MeasureFrame`].
+struct MeasurePanel<'a> {
+    metrics: &'a Metrics,
+    panel: &'a Panel<'a>,
 }
 
-/// [`Expected::Domain`].
-struct DomainNormals;
-
-impl ExpectedNormals for DomainNormals {
-    type Chunk<'c> = ();
+impl pulp::WithSimd for MeasurePanel<'_> {
+    type Output = Vec<FrameMetrics>;
 
     #[inline(always)]
-    fn chunk(&self, _: usize) {}
-
-    #[inline(always)]
-    fn facing((): (), _: usize, face: &Triangle, n: DVec3) -> f64 {
-        face.facing(n)
-    }
-}
-
-/// [`Expected::Normals`], read where they are; the last chunk's, if it is not full, from a copy
-/// padded with zeros.
-struct GivenNormals<'a> {
-    normals: &'a [DVec3],
-    tail: [DVec3; CHUNK],
-}
-
-impl<'a> GivenNormals<'a> {
-    fn new(normals: &'a [DVec3]) -> Self {
-        let full = normals.len() / CHUNK * CHUNK;
-        let mut tail = [DVec3::ZERO; CHUNK];
-        tail[..normals.len() - full].copy_from_slice(&normals[full..]);
-        Self { normals, tail }
-    }
-}
-
-impl ExpectedNormals for GivenNormals<'_> {
-    type Chunk<'c>
-        = &'c [DVec3; CHUNK]
-    where
-        Self: 'c;
-
-    #[inline(always)]
-    fn chunk(&self, k: usize) -> &[DVec3; CHUNK] {
-        self.normals
-            .get(k * CHUNK..(k + 1) * CHUNK)
-            .map_or(&self.tail, |chunk| chunk.try_into().expect("CHUNK normals"))
-    }
-
-    #[inline(always)]
-    fn facing(normals: &[DVec3; CHUNK], i: usize, face: &Triangle, _: DVec3) -> f64 {
-        face.facing(normals[i])
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Vec<FrameMetrics> {
+        self.metrics.measure_panel(self.panel)
     }
 }
 
 /// The corners of a chunk of faces of one embedding, by corner and coordinate.
-struct Corners([[[f64; CHUNK]; 3]; 3]);
+#[derive(Default)]
+struct Corners([[L; 3]; 3]);
 
 impl Corners {
     /// Takes the corners of entry `i`, the face `corners` of `positions`.
@@ -401,45 +606,7 @@ impl Corners {
     /// The corners of entry `i`.
     #[inline(always)]
     fn corners(&self, i: usize) -> [DVec3; 3] {
-        let corner = |[x, y, z]: &[[f64; CHUNK]; 3]| DVec3::new(x[i], y[i], z[i]);
+        let corner = |[x, y, z]: &[L; 3]| DVec3::new(x[i], y[i], z[i]);
         [corner(&self.0[0]), corner(&self.0[1]), corner(&self.0[2])]
-    }
-}
-
-/// What [`Metrics::measure`] computes of the faces of a chunk, by entry.
-struct Out {
-    twice_area: [f64; CHUNK],
-    linear_twice_area: [f64; CHUNK],
-    six_cone: [f64; CHUNK],
-    linear_six_cone: [f64; CHUNK],
-    distortion: [f64; CHUNK],
-    added: [f64; CHUNK],
-    facing: [f64; CHUNK],
-}
-
-/// The working space of [`Metrics::measure`] for a chunk (entries past the last face of the last
-/// chunk hold the previous chunk's numbers, computed and ignored).
-struct Lanes {
-    frame: Corners,
-    linear: Corners,
-    out: Out,
-}
-
-impl Default for Lanes {
-    fn default() -> Self {
-        let zero = [0.0; CHUNK];
-        Self {
-            frame: Corners([[zero; 3]; 3]),
-            linear: Corners([[zero; 3]; 3]),
-            out: Out {
-                twice_area: zero,
-                linear_twice_area: zero,
-                six_cone: zero,
-                linear_six_cone: zero,
-                distortion: zero,
-                added: zero,
-                facing: zero,
-            },
-        }
     }
 }

@@ -19,10 +19,11 @@
 //! - What the interpolation adds: models are often far from the domain themselves (a face that
 //!   opens its jaw stretches the faces around the mouth), so a frame is judged against the
 //!   models it lies between, face by face: [`FrameMetrics::distortion_added`] is the most a
-//!   face's distortion exceeds that face's largest in the frame's keys ([`Sample::keys`]).
+//!   face's distortion exceeds that face's largest in the frame's keys ([`FrameInfo::keys`]).
 //! - [`flipped_faces`]: faces whose normal points against the one the morph asked for (that of
 //!   the target gradient field, [`Expected::Normals`], or the domain normal).
-//! - [`Metrics`] measures a whole frame ([`Sample`] in, [`FrameMetrics`] out), [`Thresholds`]
+//! - [`Metrics`] measures a whole frame ([`Sample`] in, [`FrameMetrics`] out) or a panel of
+//!   frames side by side as the solver has them ([`Panel`] in, one row per frame), [`Thresholds`]
 //!   turns a row into [`Flag`]s (added distortion, flips, residual), [`csv`] writes the rows as
 //!   exact, deterministic text, [`summary`] makes the one-line report and [`report_png_rgb`]
 //!   draws the Fig. 7-style plot into an RGB buffer.
@@ -37,8 +38,12 @@
 //! frame's edges); [`Metrics::frame`] is then one pass over the faces, a chunk of them at a
 //! time, that computes each face's edges once for the volume, the area, the distortion and the
 //! flip test against the expected normals (which the interpolator computes with the field), on
-//! vector registers (AVX-512 or AVX2 where the processor has them). `benches/metrics.rs`
-//! measures it; the README gives the figures.
+//! vector registers (AVX-512 or AVX2 where the processor has them). [`Metrics::panel`] makes
+//! the same pass over a panel of frames with one frame per vector lane: each face's corners
+//! are read once for every frame of the panel, where they lie side by side, which is what
+//! makes the metrics of a run cheap (the pipeline measures solved frames this way, through
+//! `psi_morph::Interpolator::frames_inspected`). `benches/metrics.rs` measures both; the
+//! README gives the figures.
 //!
 //! The plot is drawn by plotters without its system-font backend (font-kit, fontconfig,
 //! freetype): the labels are rasterised by `ab_glyph` from DejaVu Sans, which the `dejavu`
@@ -57,7 +62,7 @@ mod summary;
 
 pub use csv::{COLUMNS, Surface, csv, parse_csv};
 pub use flags::{Flag, Thresholds};
-pub use frame::{Expected, FrameMetrics, Metrics, Sample};
+pub use frame::{Expected, FrameInfo, FrameMetrics, Metrics, Panel, Sample};
 pub use measure::{
     Distortion, Flips, LISTED_FLIPS, distortion, face_distortion, face_distortions, flipped_faces,
     signed_volume, surface_area,

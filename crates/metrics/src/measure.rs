@@ -55,10 +55,17 @@ impl Triangle {
         }
     }
 
-    /// Twice the area: the length of `e1 × e2`.
+    /// Twice the area: the length of `e1 × e2`, the square root of
+    /// [`Triangle::twice_area_squared`].
     #[inline(always)]
     pub(crate) fn twice_area(&self) -> f64 {
-        self.cross.length()
+        self.twice_area_squared().sqrt()
+    }
+
+    /// The squared length of `e1 × e2`.
+    #[inline(always)]
+    pub(crate) fn twice_area_squared(&self) -> f64 {
+        self.cross.length_squared()
     }
 
     /// How the face turns to `expected` (a direction of any length): `(e1 × e2) · expected`,
@@ -190,7 +197,7 @@ fn gram(u: DVec3, v: DVec3) -> [f64; 3] {
 /// Without branches, so that a loop of it runs on vector registers: a face collapsed to a point
 /// (`a + c = 0`) computes `0 / 0` and takes 0 instead.
 #[inline(always)]
-fn gram_distortion([a, b, c]: [f64; 3], product: f64) -> f64 {
+pub(crate) fn gram_distortion([a, b, c]: [f64; 3], product: f64) -> f64 {
     let sum = a + c;
     let gap = (a - c) * (a - c) + 4.0 * b * b;
     let d = (gap / (2.0 * sum * (sum + 2.0 * product))).sqrt();
@@ -224,18 +231,30 @@ impl TangentMap {
         }
     }
 
-    /// [`face_distortion`] of the face `face` of an embedding.
-    ///
-    /// `J t1 × J t2 = (α1 β2 − α2 β1) (e1 × e2)`, so the product of the singular values is
-    /// `|α1 β2 − α2 β1|` times twice the face's area: no `√(ac − b²)`, which is one square root
-    /// less (and no cancellation for a thin face).
+    /// [`face_distortion`] of the face `face` of an embedding: [`gram_distortion`] of
+    /// [`TangentMap::gram`] and [`TangentMap::det`] times twice the face's area.
     #[inline(always)]
     pub(crate) fn distortion(&self, face: &Triangle) -> f64 {
+        gram_distortion(self.gram(face), self.det() * face.twice_area())
+    }
+
+    /// The Gram matrix of `J t1 = α1 e1 + α2 e2` and `J t2 = β1 e1 + β2 e2` for the edges of
+    /// `face`.
+    #[inline(always)]
+    pub(crate) fn gram(&self, face: &Triangle) -> [f64; 3] {
         let [a1, a2] = self.alpha;
         let [b1, b2] = self.beta;
-        let (u, v) = (face.e1 * a1 + face.e2 * a2, face.e1 * b1 + face.e2 * b2);
-        let det = (a1 * b2 - a2 * b1).abs();
-        gram_distortion(gram(u, v), det * face.twice_area())
+        gram(face.e1 * a1 + face.e2 * a2, face.e1 * b1 + face.e2 * b2)
+    }
+
+    /// `|α1 β2 − α2 β1|`: `J t1 × J t2 = (α1 β2 − α2 β1) (e1 × e2)`, so the product of the
+    /// singular values is this times twice the face's area (no `√(ac − b²)`, which is one
+    /// square root less and no cancellation for a thin face).
+    #[inline(always)]
+    pub(crate) fn det(&self) -> f64 {
+        let [a1, a2] = self.alpha;
+        let [b1, b2] = self.beta;
+        (a1 * b2 - a2 * b1).abs()
     }
 }
 
@@ -268,7 +287,7 @@ pub fn distortion(geometry: &FaceGeometry, faces: &[[u32; 3]], positions: &[DVec
 /// [`face_distortion`] of the embedding `positions` on each face of the domain (`geometry` and
 /// its `faces`), in face order; 0 on an inactive (degenerate) domain face, which has no
 /// Jacobian. What a model's faces already have against the domain: the frames between models
-/// are measured beyond it ([`crate::Sample::keys`]).
+/// are measured beyond it ([`crate::FrameInfo::keys`]).
 ///
 /// # Panics
 /// If `faces` and `geometry` differ in length or a face index is out of range for `positions`.

@@ -6,8 +6,8 @@ use std::f64::consts::PI;
 use glam::{DMat3, DVec3};
 use psi_mesh::{TriMesh, shapes};
 use psi_metrics::{
-    Expected, FrameMetrics, LISTED_FLIPS, Metrics, Sample, Surface, distortion, face_distortion,
-    face_distortions, flipped_faces, signed_volume, surface_area,
+    Expected, FrameInfo, FrameMetrics, LISTED_FLIPS, Metrics, Sample, Surface, distortion,
+    face_distortion, face_distortions, flipped_faces, signed_volume, surface_area,
 };
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 use psi_ops::FaceGeometry;
@@ -199,14 +199,16 @@ fn a_vertex_pushed_through_an_edge_flips_exactly_the_faces_it_crosses() {
 
     // The same through Metrics.
     let row = Metrics::new(&g, grid.faces()).frame(&Sample {
-        frame: 3,
-        t: 0.5,
+        info: FrameInfo {
+            frame: 3,
+            t: 0.5,
+            keys: &[],
+            edit: None,
+            residual: 0.0,
+        },
         positions: &p,
         linear: grid.positions(),
         expected: Expected::Domain,
-        keys: &[],
-        edit: None,
-        residual: 0.0,
     });
     assert_eq!(row.flipped.faces, vec![3, 6]);
 
@@ -250,14 +252,16 @@ fn frame_against_field(
 ) -> FrameMetrics {
     let normals = field_normals(geometry, field);
     Metrics::new(geometry, mesh.faces()).frame(&Sample {
-        frame: 0,
-        t: 0.0,
+        info: FrameInfo {
+            frame: 0,
+            t: 0.0,
+            keys: &[],
+            edit: None,
+            residual: 0.0,
+        },
         positions,
         linear: positions,
         expected: Expected::Normals(&normals),
-        keys: &[],
-        edit: None,
-        residual: 0.0,
     })
 }
 
@@ -348,14 +352,16 @@ fn one_pass_measures_what_the_separate_functions_measure() {
             (Expected::Normals(field_normals), field_normals),
         ] {
             let row = metrics.frame(&Sample {
-                frame: 1,
-                t,
+                info: FrameInfo {
+                    frame: 1,
+                    t,
+                    keys: &[&source, &target],
+                    edit: None,
+                    residual: 0.5,
+                },
                 positions: p,
                 linear,
                 expected,
-                keys: &[&source, &target],
-                edit: None,
-                residual: 0.5,
             });
             let added = face_distortions(geometry, faces, p)
                 .iter()
@@ -412,6 +418,119 @@ fn one_pass_measures_what_the_separate_functions_measure() {
     }
 }
 
+/// A panel's rows are the rows of its frames measured alone, bit for bit: frames of one pair
+/// (the distortion they may have read once per face), of two pairs and an edit (read frame by
+/// frame), and a last panel with fewer frames than lanes.
+#[test]
+fn a_panel_measures_each_frame_as_it_measures_the_frame_alone() {
+    let (a, b) = shapes::twisted_torus(2000);
+    let faces = a.faces().to_vec();
+    let interp = Interpolator::new(
+        vec![
+            Model {
+                name: "torus".into(),
+                mesh: a,
+            },
+            Model {
+                name: "twisted".into(),
+                mesh: b,
+            },
+        ],
+        &MorphOptions::default(),
+    )
+    .unwrap();
+    let geometry = interp.geometry();
+    let metrics = Metrics::new(geometry, &faces);
+    let distortions: Vec<Vec<f64>> = interp
+        .models()
+        .iter()
+        .map(|m| face_distortions(geometry, &faces, m.mesh.positions()))
+        .collect();
+    let mut specs: Vec<FrameSpec> = (0..11)
+        .map(|i| FrameSpec::pair(0, 1, i as f64 / 10.0))
+        .collect();
+    specs[9] = FrameSpec::pair(1, 0, 0.25);
+    specs[10].edit = Some(psi_morph::Edit {
+        model: 1,
+        weight: -0.5,
+    });
+    let info = |i: usize, spec: &FrameSpec, residual: f64| {
+        let (s, t) = match spec.mix {
+            psi_morph::Mix::Pair { source, target, .. } => (source, target),
+            _ => unreachable!("pairs only"),
+        };
+        let keys: Vec<&[f64]> = vec![&distortions[s], &distortions[t]];
+        let edit = spec
+            .edit
+            .map(|e| (distortions[e.model].as_slice(), e.weight));
+        (i, keys, edit, residual)
+    };
+    let mut rows: Vec<FrameMetrics> = Vec::new();
+    let mut seen = Vec::new();
+    let frames = interp
+        .frames_inspected(&specs, &mut |view| {
+            let lanes: Vec<_> = view
+                .specs
+                .iter()
+                .zip(view.stats)
+                .enumerate()
+                .map(|(l, (spec, stats))| info(view.first + l, spec, stats.residual))
+                .collect();
+            let infos: Vec<FrameInfo<'_>> = lanes
+                .iter()
+                .map(|(i, keys, edit, residual)| FrameInfo {
+                    frame: *i,
+                    t: *i as f64,
+                    keys,
+                    edit: *edit,
+                    residual: *residual,
+                })
+                .collect();
+            seen.push((view.first, view.specs.len()));
+            rows.extend(metrics.panel(&psi_metrics::Panel {
+                positions: view.positions,
+                linear: view.linear,
+                normals: view.normals,
+                frames: &infos,
+            }));
+        })
+        .unwrap();
+    assert_eq!(seen, [(0, 8), (8, 3)]);
+    let alone = interp.frames_with_normals(&specs).unwrap();
+    for (i, (spec, frame)) in specs.iter().zip(&alone).enumerate() {
+        assert_eq!(frame.positions, frames[i].positions, "frame {i}");
+        let (_, keys, edit, residual) = info(i, spec, frame.stats.residual);
+        let row = metrics.frame(&Sample {
+            info: FrameInfo {
+                frame: i,
+                t: i as f64,
+                keys: &keys,
+                edit,
+                residual,
+            },
+            positions: &frame.positions,
+            linear: &frame.linear,
+            expected: Expected::Normals(frame.normals.as_deref().unwrap()),
+        });
+        let bits = |r: &FrameMetrics| {
+            [
+                r.volume,
+                r.area,
+                r.linear_volume,
+                r.linear_area,
+                r.distortion_mean,
+                r.distortion_max,
+                r.distortion_added,
+                r.residual,
+            ]
+            .map(f64::to_bits)
+        };
+        assert_eq!(bits(&rows[i]), bits(&row), "frame {i}");
+        assert_eq!(rows[i].flipped, row.flipped, "frame {i}");
+        assert!(row.distortion_max > 0.0 || i == 0, "frame {i}: {row:?}");
+    }
+}
+
 #[test]
 fn inactive_domain_faces_are_left_out_of_the_distortion() {
     // Face 1 is degenerate on the domain; in the frame vertex 3 leaves the line, which would be
@@ -422,14 +541,16 @@ fn inactive_domain_faces_are_left_out_of_the_distortion() {
     assert_eq!(g.inactive_faces(), &[1]);
     let frame = vec![DVec3::ZERO, DVec3::X, DVec3::new(0.3, 2.0, 0.0), DVec3::Y];
     let row = Metrics::new(&g, domain.faces()).frame(&Sample {
-        frame: 0,
-        t: 0.0,
+        info: FrameInfo {
+            frame: 0,
+            t: 0.0,
+            keys: &[],
+            edit: None,
+            residual: 0.0,
+        },
         positions: &frame,
         linear: &frame,
         expected: Expected::Domain,
-        keys: &[],
-        edit: None,
-        residual: 0.0,
     });
     let d = distortion(&g, domain.faces(), &frame);
     assert_eq!((row.distortion_mean, row.distortion_max), (d.mean, d.max));
@@ -476,14 +597,16 @@ fn rigid_turn_keeps_the_poisson_volume_and_collapses_the_linear_one() {
             let field = geometry.jacobians(source.faces(), exact.positions());
             let normals = field_normals(geometry, &field);
             metrics.frame(&Sample {
-                frame: i,
-                t,
+                info: FrameInfo {
+                    frame: i,
+                    t,
+                    keys: &[],
+                    edit: None,
+                    residual: frame.stats.residual,
+                },
                 positions: &frame.positions,
                 linear: &linear,
                 expected: Expected::Normals(&normals),
-                keys: &[],
-                edit: None,
-                residual: frame.stats.residual,
             })
         })
         .collect();

@@ -90,8 +90,9 @@ pub(crate) struct PairPanel<'a, B: Sums + ?Sized> {
     pub lanes: [Option<PairLane<'a>>; N],
     /// The right-hand sides, one entry per vertex.
     pub b: &'a mut B,
-    /// Per lane, when asked: one expected normal per face, to be written for the `Some` lanes.
-    pub normals: Option<&'a mut [Vec<DVec3>]>,
+    /// When asked: the expected normals, one entry per face (lane `l` for frame `l`), to be
+    /// written for the `Some` lanes.
+    pub normals: Option<&'a mut [Lanes]>,
 }
 
 impl<B: Sums + ?Sized> PairPanel<'_, B> {
@@ -379,7 +380,7 @@ fn expected_normals<S: Simd8>(
     panel: &Panel<'_, S>,
     values: &FaceValues<S>,
     (f, tri): (usize, [u32; 3]),
-    normals: &mut [Vec<DVec3>],
+    normals: &mut [Lanes],
 ) {
     let FaceValues { face, rotation, .. } = values;
     let (lanes, h) = (panel.lanes, face.h);
@@ -388,10 +389,11 @@ fn expected_normals<S: Simd8>(
         .shared
         .as_ref()
         .filter(|_| face.live.iter().any(|&l| l));
+    let normal = &mut normals[f];
     if !geometry.is_active(f) {
         for (l, lane) in lanes.iter().enumerate() {
             if lane.is_some() {
-                normals[l][f] = DVec3::ZERO;
+                set_lane(normal, l, DVec3::ZERO);
             }
         }
         return;
@@ -419,10 +421,19 @@ fn expected_normals<S: Simd8>(
     let (kk, kh, hh) = (simd.mul(k, k), simd.mul(k, h), simd.mul(h, h));
     let m = |i: usize| simd.fma(kk, a[i], simd.fma(kh, between[i], simd.mul(hh, c[i])));
     let m = [m(0), m(1), m(2)];
-    let rotated = each(rotation.apply(simd, m), |v| simd.store(v));
+    let rotated = rotation.apply(simd, m);
+    if panel.lanes.iter().all(Option::is_some) && face.live.iter().all(|&l| l) {
+        *normal = [
+            simd.store(rotated[0]),
+            simd.store(rotated[1]),
+            simd.store(rotated[2]),
+        ];
+        return;
+    }
+    let rotated = each(rotated, |v| simd.store(v));
     for (l, lane) in lanes.iter().enumerate() {
         let Some(lane) = lane else { continue };
-        normals[l][f] = if face.live[l] {
+        let n = if face.live[l] {
             DVec3::new(rotated[0][l], rotated[1][l], rotated[2][l])
         } else {
             let h = lane.h.face(tri);
@@ -430,6 +441,15 @@ fn expected_normals<S: Simd8>(
                 + geometry.jacobian(f, tri, lane.target.positions()) * h;
             cofactor_times(field, geometry.normals()[f])
         };
+        set_lane(normal, l, n);
+    }
+}
+
+/// Writes `n` into lane `l` of `lanes`.
+#[inline(always)]
+pub(crate) fn set_lane(lanes: &mut Lanes, l: usize, n: DVec3) {
+    for (c, value) in lanes.iter_mut().zip(n.to_array()) {
+        c[l] = value;
     }
 }
 

@@ -6,9 +6,11 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DMat3, DVec3};
 use psi_mesh::Adjacency;
-use psi_ops::{FRAMES_PER_PANEL, FaceGeometry};
+use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
 
-use crate::assembly::{PairFace, PairLane, PairPanel, Sums, cofactor_times, normal_terms};
+use crate::assembly::{
+    PairFace, PairLane, PairPanel, Sums, cofactor_times, normal_terms, set_lane,
+};
 use crate::branches::{RotationBranch, add_turns};
 use crate::pairs::PairTable;
 use crate::{FaceTransforms, FrameSpec, Mix, Model};
@@ -159,15 +161,15 @@ impl Fields {
     }
 
     /// Adds the right-hand sides of a panel of specs (the divergences of their target fields)
-    /// to `b`, spec `l` in lane `l`, and, when `normals` is given (one vector of one value per
-    /// face for each spec), writes their expected normals. Two-model morphs go through
+    /// to `b`, spec `l` in lane `l`, and, when `normals` is given (one entry per face, spec `l`
+    /// in lane `l`), writes their expected normals. Two-model morphs go through
     /// [`PairPanel`] together, one lane each; blends and rig frames are assembled together
     /// face by face ([`Fields::weighted_terms`]); any other spec is assembled on its own.
     pub(crate) fn assemble<B: Sums + ?Sized>(
         &self,
         specs: &[FrameSpec],
         b: &mut B,
-        mut normals: Option<&mut [Vec<DVec3>]>,
+        mut normals: Option<&mut [Lanes]>,
     ) {
         let with_normals = normals.is_some();
         let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] = std::array::from_fn(|l| {
@@ -217,7 +219,7 @@ impl Fields {
         group: &[usize],
         weighted: bool,
         b: &mut B,
-        normals: Option<&mut [Vec<DVec3>]>,
+        normals: Option<&mut [Lanes]>,
     ) {
         let faces = self.faces();
         let mut fields: Vec<Vec<DMat3>> = match normals {
@@ -245,9 +247,9 @@ impl Fields {
         }
         if let Some(normals) = normals {
             for (&l, field) in group.iter().zip(&fields) {
-                let normals = normals[l].iter_mut();
-                for ((normal, g), &n) in normals.zip(field).zip(self.geometry.normals()) {
-                    *normal = cofactor_times(*g, n);
+                for ((normal, g), &n) in normals.iter_mut().zip(field).zip(self.geometry.normals())
+                {
+                    set_lane(normal, l, cofactor_times(*g, n));
                 }
             }
         }
@@ -465,7 +467,7 @@ struct Group<'a, B: Sums + ?Sized> {
     group: &'a [usize],
     weighted: bool,
     b: &'a mut B,
-    normals: Option<&'a mut [Vec<DVec3>]>,
+    normals: Option<&'a mut [Lanes]>,
 }
 
 impl<B: Sums + ?Sized> pulp::WithSimd for Group<'_, B> {

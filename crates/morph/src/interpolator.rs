@@ -9,7 +9,7 @@ use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, PoissonSolver, ScratchPool, SolveS
 use crate::branches::RotationBranch;
 use crate::field::Fields;
 use crate::pairs::{Carry, PairTable};
-use crate::panel::Panel;
+use crate::panel::{Inspect, Panel, PanelView};
 use crate::translation::{Barycenters, Translation};
 use crate::{FaceTransforms, FrameSpec, MorphError};
 
@@ -80,7 +80,8 @@ pub struct Frame {
     /// The normals the frame's target gradient field asks for, one per face: the direction of
     /// `G_T t1 × G_T t2` for a tangent basis of the domain face with `t1 × t2 = n_T` (not of
     /// unit length; zero on inactive domain faces and where `G_T` collapses the face plane).
-    /// Only from [`Interpolator::frames_with_normals`], and never for the linear method.
+    /// Only from [`Interpolator::frames_with_normals`], and never for the linear method
+    /// ([`Interpolator::frames_inspected`] shows them side by side instead).
     pub normals: Option<Vec<DVec3>>,
 }
 
@@ -349,16 +350,53 @@ impl Interpolator {
     /// gradient starts every frame from its own linear blend. Memory stays that of a few frames
     /// however many are asked for at once.
     pub fn frames(&self, specs: &[FrameSpec]) -> Result<Vec<Frame>, MorphError> {
-        self.compute(specs, false)
+        self.compute(specs, None)
     }
 
     /// [`Interpolator::frames`], also giving each frame the normals its target field asks for
     /// in [`Frame::normals`] (for metrics that compare the result with what was asked for).
     pub fn frames_with_normals(&self, specs: &[FrameSpec]) -> Result<Vec<Frame>, MorphError> {
-        self.compute(specs, true)
+        let faces = self.fields.faces().len();
+        let mut normals: Vec<Vec<DVec3>> = Vec::with_capacity(specs.len());
+        let mut keep = |view: PanelView<'_>| {
+            for l in 0..view.specs.len() {
+                let mut frame = self.scratch.take();
+                frame.reserve(faces);
+                frame.extend(
+                    view.normals
+                        .iter()
+                        .map(|n| DVec3::new(n[0][l], n[1][l], n[2][l])),
+                );
+                normals.push(frame);
+            }
+        };
+        let mut frames = self.compute(specs, Some(&mut keep))?;
+        for (frame, normals) in frames.iter_mut().zip(normals) {
+            frame.normals = Some(normals);
+        }
+        Ok(frames)
     }
 
-    fn compute(&self, specs: &[FrameSpec], keep_normals: bool) -> Result<Vec<Frame>, MorphError> {
+    /// [`Interpolator::frames`], showing `inspect` each panel of frames as it was solved, side
+    /// by side ([`PanelView`]: positions, linear blends and expected normals), before the
+    /// panel is unpacked into its frames: a pass over every frame of a panel at once reads each
+    /// vertex once for all of them. Every frame is shown once, in order; panels have
+    /// [`FRAMES_PER_PANEL`] frames, the last one what is left. The frames are the same bits as
+    /// [`Interpolator::frames`] gives. With the linear method there is no solve and `inspect` is
+    /// not called.
+    pub fn frames_inspected(
+        &self,
+        specs: &[FrameSpec],
+        inspect: &mut dyn FnMut(PanelView<'_>),
+    ) -> Result<Vec<Frame>, MorphError> {
+        self.compute(specs, Some(inspect))
+    }
+
+    fn compute(
+        &self,
+        specs: &[FrameSpec],
+        mut inspect: Option<Inspect<'_>>,
+    ) -> Result<Vec<Frame>, MorphError> {
         let (count, n) = (
             self.fields.models.len(),
             self.fields.models[0].mesh.vertex_count(),
@@ -390,7 +428,7 @@ impl Interpolator {
             scratch: &self.scratch,
         };
         let mut frames: Vec<Frame> = Vec::with_capacity(specs.len());
-        for chunk in specs.chunks(FRAMES_PER_PANEL) {
+        for (k, chunk) in specs.chunks(FRAMES_PER_PANEL).enumerate() {
             let linear: Vec<Vec<DVec3>> = chunk
                 .iter()
                 .map(|spec| {
@@ -399,14 +437,17 @@ impl Interpolator {
                     linear
                 })
                 .collect();
-            let (positions, normals, stats) = panel.solve(chunk, &linear, keep_normals)?;
-            let mut normals = normals.into_iter();
+            let inspect: Option<(usize, Inspect<'_>)> = match inspect.as_mut() {
+                Some(inspect) => Some((k * FRAMES_PER_PANEL, &mut **inspect)),
+                None => None,
+            };
+            let (positions, stats) = panel.solve(chunk, &linear, inspect)?;
             for ((positions, linear), stats) in positions.into_iter().zip(linear).zip(stats) {
                 frames.push(Frame {
                     positions,
                     linear,
                     stats,
-                    normals: normals.next(),
+                    normals: None,
                 });
             }
         }
@@ -521,7 +562,7 @@ mod tests {
         for specs in [&mixed[..], &shared[..]] {
             let run = |level: Level| {
                 let mut b = vec![[[0.0; FRAMES_PER_PANEL]; 3]; n];
-                let mut normals = vec![vec![DVec3::ZERO; m]; specs.len()];
+                let mut normals = vec![[[0.0; FRAMES_PER_PANEL]; 3]; m];
                 let panel = PairPanel {
                     geometry: &fields.geometry,
                     faces: fields.faces(),
@@ -529,17 +570,14 @@ mod tests {
                         specs.get(l).and_then(|s| fields.pair_lane(s, true))
                     }),
                     b: &mut b[..],
-                    normals: Some(&mut normals),
+                    normals: Some(&mut normals[..]),
                 };
                 if !run_at(panel, level) {
                     return None;
                 }
                 let bits = |v: f64| v.to_bits();
                 let b: Vec<_> = b.iter().map(|l| l.map(|c| c.map(bits))).collect();
-                let normals: Vec<Vec<_>> = normals
-                    .iter()
-                    .map(|n| n.iter().map(|v| v.to_array().map(bits)).collect())
-                    .collect();
+                let normals: Vec<_> = normals.iter().map(|l| l.map(|c| c.map(bits))).collect();
                 Some((b, normals))
             };
             let portable = run(Level::Portable);

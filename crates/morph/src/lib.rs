@@ -59,7 +59,8 @@ mod translation;
 
 pub use error::MorphError;
 pub use interpolator::{Frame, Interpolator, Method, Model, MorphOptions};
-pub use psi_ops::{FRAMES_PER_PANEL, SolveStats, SolverKind};
+pub use panel::PanelView;
+pub use psi_ops::{FRAMES_PER_PANEL, Lanes, SolveStats, SolverKind};
 pub use spec::{Edit, FrameSpec, Mix, Transition, key_segment};
 pub use transforms::FaceTransforms;
 pub use translation::Translation;

@@ -13,9 +13,34 @@ use crate::{FrameSpec, MorphError};
 /// lanes, well inside the L2 cache).
 const UNPACK_BLOCK: usize = 256;
 
-/// Solved frames: per frame its positions, expected normals (none unless asked for) and
-/// statistics.
-pub(crate) type Solved = (Vec<Vec<DVec3>>, Vec<Vec<DVec3>>, Vec<SolveStats>);
+/// Solved frames: per frame its positions and statistics.
+pub(crate) type Solved = (Vec<Vec<DVec3>>, Vec<SolveStats>);
+
+/// A panel of frames as it was solved, side by side (lane `l` of every entry is frame `l` of
+/// the panel; the lanes past the last frame hold nothing meaningful): what
+/// [`Interpolator::frames_inspected`](crate::Interpolator::frames_inspected) shows of each panel
+/// before its frames are unpacked, for a pass over every frame of the panel at once (the
+/// metrics of `psi-metrics`).
+#[derive(Debug, Clone, Copy)]
+pub struct PanelView<'a> {
+    /// The index of the panel's first frame among the specs asked for.
+    pub first: usize,
+    /// The panel's specs, one per frame.
+    pub specs: &'a [FrameSpec],
+    /// The frames' positions, one entry per vertex: the same bits as their
+    /// [`Frame::positions`](crate::Frame::positions).
+    pub positions: &'a [Lanes],
+    /// The frames' vertex-wise linear blends, one entry per vertex.
+    pub linear: &'a [Lanes],
+    /// The normals the frames' target fields ask for, one entry per face (as
+    /// [`Frame::normals`](crate::Frame::normals)).
+    pub normals: &'a [Lanes],
+    /// What each frame's solve achieved.
+    pub stats: &'a [SolveStats],
+}
+
+/// Called with each panel of [`Panel::solve_side_by_side`] before it is unpacked.
+pub(crate) type Inspect<'i> = &'i mut dyn FnMut(PanelView<'_>);
 
 /// What solving a panel of frames reads: the fields, the solver and its translation rule, and
 /// the buffers kept between calls.
@@ -29,69 +54,52 @@ pub(crate) struct Panel<'a> {
 
 impl Panel<'_> {
     /// The frames of `specs` (at most [`FRAMES_PER_PANEL`]), whose linear blends are `linear`:
-    /// their positions, expected normals (when asked) and statistics. Each frame's solve starts
-    /// from its own linear blend, which the fixed and unused vertices keep, so a frame's result
-    /// does not depend on the other frames of the panel.
+    /// their positions and statistics. Each frame's solve starts from its own linear blend,
+    /// which the fixed and unused vertices keep, so a frame's result does not depend on the
+    /// other frames of the panel. With `inspect` (given `first`, the index of the panel's first
+    /// spec), the panel is solved side by side whatever its size and shown to `inspect`, with
+    /// its expected normals, before it is unpacked.
     pub(crate) fn solve(
         self,
         specs: &[FrameSpec],
         linear: &[Vec<DVec3>],
-        keep_normals: bool,
+        inspect: Option<(usize, Inspect<'_>)>,
     ) -> Result<Solved, MorphError> {
-        match linear {
-            [linear] => self.solve_alone(&specs[0], linear, keep_normals),
-            _ => pulp::Arch::new().dispatch(SideBySide {
+        match (linear, inspect) {
+            ([linear], None) => self.solve_alone(&specs[0], linear),
+            (_, inspect) => pulp::Arch::new().dispatch(SideBySide {
                 panel: self,
                 specs,
                 linear,
-                keep_normals,
+                inspect,
             }),
         }
     }
 
-    /// Empty expected normals for `count` frames when asked for (one per face), else none.
-    fn normals(self, count: usize, keep_normals: bool) -> Vec<Vec<DVec3>> {
-        let faces = self.fields.faces().len();
-        (0..if keep_normals { count } else { 0 })
-            .map(|_| {
-                let mut normals = self.scratch.take();
-                normals.resize(faces, DVec3::ZERO);
-                normals
-            })
-            .collect()
-    }
-
-    /// The right-hand sides of `specs` in a buffer of `n` entries (starting from `zero`), and
-    /// their expected normals when asked.
+    /// The right-hand sides of `specs` in a buffer of `n` entries (starting from `zero`), and,
+    /// when `normals` is given, their expected normals in it (one entry per face).
     #[inline(always)]
     fn right_hand_sides<T: Copy + Send + 'static>(
         self,
         specs: &[FrameSpec],
         n: usize,
         zero: T,
-        keep_normals: bool,
-    ) -> (Vec<T>, Vec<Vec<DVec3>>)
+        normals: Option<&mut [Lanes]>,
+    ) -> Vec<T>
     where
         [T]: Sums,
     {
         let mut b: Vec<T> = self.scratch.take();
         b.resize(n, zero);
-        let mut normals = self.normals(specs.len(), keep_normals);
-        let asked = keep_normals.then_some(&mut normals[..]);
-        self.fields.assemble(specs, &mut b[..], asked);
-        (b, normals)
+        self.fields.assemble(specs, &mut b[..], normals);
+        b
     }
 
     /// One frame, assembled and solved in one vector per vertex and translated.
-    fn solve_alone(
-        self,
-        spec: &FrameSpec,
-        linear: &[DVec3],
-        keep_normals: bool,
-    ) -> Result<Solved, MorphError> {
+    fn solve_alone(self, spec: &FrameSpec, linear: &[DVec3]) -> Result<Solved, MorphError> {
         let (solver, barycenters, scratch) = (self.solver, self.barycenters, self.scratch);
         let specs = std::slice::from_ref(spec);
-        let (b, normals) = self.right_hand_sides(specs, linear.len(), DVec3::ZERO, keep_normals);
+        let b = self.right_hand_sides(specs, linear.len(), DVec3::ZERO, None);
         let mut x: Vec<DVec3> = scratch.take();
         x.extend_from_slice(linear);
         let mut x = [x];
@@ -110,28 +118,33 @@ impl Panel<'_> {
         if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
             return Err(MorphError::NonFiniteResult { vertex });
         }
-        Ok((vec![positions], normals, stats))
+        Ok((vec![positions], stats))
     }
 
-    /// The frames of a panel (two or more), assembled and solved side by side and translated.
-    /// Run through [`SideBySide`], so that its passes over the vertices are compiled for the
-    /// CPU's SIMD level.
+    /// The frames of a panel, assembled and solved side by side and translated, shown to
+    /// `inspect` when given. Run through [`SideBySide`], so that its passes over the vertices
+    /// are compiled for the CPU's SIMD level.
     #[inline(always)]
     fn solve_side_by_side(
         self,
         specs: &[FrameSpec],
         linear: &[Vec<DVec3>],
-        keep_normals: bool,
+        inspect: Option<(usize, Inspect<'_>)>,
     ) -> Result<Solved, MorphError> {
         let (solver, barycenters, scratch) = (self.solver, self.barycenters, self.scratch);
         let (n, frames) = (linear[0].len(), specs.len());
         let zero = [[0.0; FRAMES_PER_PANEL]; 3];
-        let (b, normals) = self.right_hand_sides::<Lanes>(specs, n, zero, keep_normals);
+        let mut normals: Vec<Lanes> = scratch.take();
+        if inspect.is_some() {
+            normals.resize(self.fields.faces().len(), zero);
+        }
+        let asked = inspect.is_some().then_some(&mut normals[..]);
+        let b = self.right_hand_sides::<Lanes>(specs, n, zero, asked);
         // The solve starts from the linear blends, which the fixed and unused vertices keep.
         let mut sums = barycenters.sums();
         let mut x: Vec<Lanes> = scratch.take();
         x.extend((0..n).map(|v| {
-            let mut lanes = [[0.0; FRAMES_PER_PANEL]; 3];
+            let mut lanes = zero;
             for (f, linear) in linear.iter().enumerate() {
                 for c in 0..3 {
                     lanes[c][f] = linear[v][c];
@@ -139,60 +152,118 @@ impl Panel<'_> {
             }
             lanes
         }));
+        let mut blends: Vec<Lanes> = scratch.take();
+        if inspect.is_some() {
+            blends.extend_from_slice(&x);
+        }
         barycenters.add_lanes(&mut sums.linear, &x);
         let stats = solver.solve_lanes(&b, &mut x, frames);
         scratch.give(b);
         let stats = stats?;
         barycenters.add_lanes(&mut sums.solved, &x);
         let shifts = barycenters.shifts(&sums, frames);
-        let mut positions: Vec<Vec<DVec3>> = (0..frames)
-            .map(|_| {
-                let mut p = scratch.take();
-                p.reserve(n);
-                p
-            })
-            .collect();
-        // Frame by frame over blocks of vertices, so that a block's lanes are read from the cache
-        // by all frames.
-        let mut finite = true;
         let groups = &barycenters.group;
-        for (x, groups) in x.chunks(UNPACK_BLOCK).zip(groups.chunks(UNPACK_BLOCK)) {
-            for (f, p) in positions.iter_mut().enumerate() {
-                p.extend(x.iter().zip(groups).map(|(x, &g)| {
-                    let shift = &shifts[g as usize];
-                    let position = DVec3::new(
-                        x[0][f] + shift[0][f],
-                        x[1][f] + shift[1][f],
-                        x[2][f] + shift[2][f],
-                    );
-                    finite &= position.is_finite();
-                    position
-                }));
-            }
-        }
-        scratch.give(x);
-        if !finite {
-            for p in &positions {
-                if let Some(vertex) = p.iter().position(|p| !p.is_finite()) {
-                    return Err(MorphError::NonFiniteResult { vertex });
+        let unpacked = match inspect {
+            Some((first, inspect)) => {
+                let finite = translate(&mut x, groups, &shifts, frames);
+                if finite {
+                    inspect(PanelView {
+                        first,
+                        specs,
+                        positions: &x,
+                        linear: &blends,
+                        normals: &normals,
+                        stats: &stats,
+                    });
                 }
+                unpack(scratch, &x, groups, None, frames)
+            }
+            None => unpack(scratch, &x, groups, Some(&shifts), frames),
+        };
+        scratch.give(x);
+        scratch.give(blends);
+        scratch.give(normals);
+        Ok((unpacked?, stats))
+    }
+}
+
+/// Adds each vertex's component's shift to `x`, lane by lane; whether the first `frames` lanes
+/// are then finite.
+#[inline(always)]
+fn translate(x: &mut [Lanes], groups: &[u32], shifts: &[Lanes], frames: usize) -> bool {
+    let mut finite = true;
+    for (x, &g) in x.iter_mut().zip(groups) {
+        let shift = &shifts[g as usize];
+        for c in 0..3 {
+            for f in 0..FRAMES_PER_PANEL {
+                x[c][f] += shift[c][f];
+            }
+            finite &= x[c][..frames].iter().all(|v| v.is_finite());
+        }
+    }
+    finite
+}
+
+/// The positions of the first `frames` lanes of `x`, plus each vertex's component's shift when
+/// `shifts` is given; the first non-finite vertex is an error.
+#[inline(always)]
+fn unpack(
+    scratch: &ScratchPool,
+    x: &[Lanes],
+    groups: &[u32],
+    shifts: Option<&[Lanes]>,
+    frames: usize,
+) -> Result<Vec<Vec<DVec3>>, MorphError> {
+    let mut positions: Vec<Vec<DVec3>> = (0..frames)
+        .map(|_| {
+            let mut p = scratch.take();
+            p.reserve(x.len());
+            p
+        })
+        .collect();
+    // Frame by frame over blocks of vertices, so that a block's lanes are read from the cache
+    // by all frames.
+    let mut finite = true;
+    for (x, groups) in x.chunks(UNPACK_BLOCK).zip(groups.chunks(UNPACK_BLOCK)) {
+        for (f, p) in positions.iter_mut().enumerate() {
+            p.extend(x.iter().zip(groups).map(|(x, &g)| {
+                let position = match shifts {
+                    Some(shifts) => {
+                        let shift = &shifts[g as usize];
+                        DVec3::new(
+                            x[0][f] + shift[0][f],
+                            x[1][f] + shift[1][f],
+                            x[2][f] + shift[2][f],
+                        )
+                    }
+                    None => DVec3::new(x[0][f], x[1][f], x[2][f]),
+                };
+                finite &= position.is_finite();
+                position
+            }));
+        }
+    }
+    if !finite {
+        for p in &positions {
+            if let Some(vertex) = p.iter().position(|p| !p.is_finite()) {
+                return Err(MorphError::NonFiniteResult { vertex });
             }
         }
-        Ok((positions, normals, stats))
     }
+    Ok(positions)
 }
 
 /// [`Panel::solve_side_by_side`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
 /// for the CPU's SIMD level, into which it and its passes over the vertices (packing the linear
 /// blends side by side, the barycenter sums, unpacking the frames) are inlined.
-struct SideBySide<'a> {
+struct SideBySide<'a, 'i> {
     panel: Panel<'a>,
     specs: &'a [FrameSpec],
     linear: &'a [Vec<DVec3>],
-    keep_normals: bool,
+    inspect: Option<(usize, Inspect<'i>)>,
 }
 
-impl pulp::WithSimd for SideBySide<'_> {
+impl pulp::WithSimd for SideBySide<'_, '_> {
     type Output = Result<Solved, MorphError>;
 
     #[inline(always)]
@@ -201,8 +272,8 @@ impl pulp::WithSimd for SideBySide<'_> {
             panel,
             specs,
             linear,
-            keep_normals,
+            inspect,
         } = self;
-        panel.solve_side_by_side(specs, linear, keep_normals)
+        panel.solve_side_by_side(specs, linear, inspect)
     }
 }

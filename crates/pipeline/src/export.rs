@@ -16,8 +16,8 @@ use std::sync::{Arc, Mutex};
 use psi_config::{OutputPlan, PreviewPlan};
 use psi_io::{Encoded, MeshEncoder};
 use psi_mesh::DVec3;
-use psi_metrics::{Expected, FrameMetrics, Metrics, Sample, Surface, Thresholds};
-use psi_morph::{FrameSpec, Mix, SolveStats};
+use psi_metrics::{Expected, FrameInfo, FrameMetrics, Metrics, Panel, Sample, Surface, Thresholds};
+use psi_morph::{FrameSpec, Mix, PanelView, SolveStats};
 use psi_ops::FaceGeometry;
 use psi_render::{Camera, CameraSettings, Projection, Style};
 
@@ -63,18 +63,37 @@ pub(crate) struct SolvedFrame<'a> {
     pub(crate) linear: &'a [DVec3],
     /// What the solve achieved.
     pub(crate) stats: SolveStats,
-    /// The normals the frame's target gradient field asks for, one per face, not of unit
-    /// length (`psi_morph::Frame::normals`): there when an exporter
-    /// [needs them](Exporter::needs_normals), except for the linear method.
-    pub(crate) expected_normals: Option<&'a [DVec3]>,
+    /// Whether the exporters saw the frame in its panel first ([`Exporter::panel`]): every
+    /// solved frame does when an exporter [measures panels](Exporter::measures_panels); frames
+    /// of the linear method never do.
+    pub(crate) in_panel: bool,
+}
+
+/// A frame of a panel, as [`Exporter::panel`] sees it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PanelFrame {
+    /// Frame index in the whole sequence.
+    pub(crate) index: usize,
+    /// Frame number (`[output] first_frame` + index).
+    pub(crate) number: usize,
+    /// Its time.
+    pub(crate) t: f64,
 }
 
 /// One way of exporting frames.
 pub(crate) trait Exporter: Send + Sync {
-    /// Whether [`Exporter::frame`] reads [`SolvedFrame::expected_normals`] (the interpolator
-    /// computes them only when an exporter needs them).
-    fn needs_normals(&self) -> bool {
+    /// Whether the exporter measures solved frames a panel at a time, side by side
+    /// ([`Exporter::panel`]): the runtime then has the interpolator show every panel it solves
+    /// (`psi_morph::Interpolator::frames_inspected`), with the normals the frames' fields ask
+    /// for, which only a panel carries.
+    fn measures_panels(&self) -> bool {
         false
+    }
+
+    /// A panel of solved frames side by side, before its frames reach [`Exporter::frame`]
+    /// (runs on worker threads, in any order); `frames` are the panel's frames, lane by lane.
+    fn panel(&self, _view: &PanelView<'_>, _frames: &[PanelFrame]) -> Result<(), PipelineError> {
+        Ok(())
     }
 
     /// The files of one frame (runs on worker threads, in any order).
@@ -283,6 +302,9 @@ struct MetricsExporter {
     rows: Mutex<BTreeMap<usize, FrameMetrics>>,
 }
 
+/// A model's distortions face by face, with a weight.
+type Weighted<'a> = (&'a [f64], f64);
+
 impl MetricsExporter {
     fn kept_rows(&self) -> Result<Vec<FrameMetrics>, PipelineError> {
         let rows = self
@@ -291,39 +313,78 @@ impl MetricsExporter {
             .map_err(|_| PipelineError::Internal("a metrics worker panicked".into()))?;
         Ok(rows.values().cloned().collect())
     }
-}
 
-impl Exporter for MetricsExporter {
-    /// Flipped faces are counted against the normals the frame's field asks for.
-    fn needs_normals(&self) -> bool {
-        true
-    }
-
-    fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
-        let keys: Vec<&[f64]> = keys(frame.spec)
+    /// The distortions of the models `spec` lies between, and of its edit with the edit's
+    /// weight.
+    fn keys_of(&self, spec: &FrameSpec) -> (Vec<&[f64]>, Option<Weighted<'_>>) {
+        let keys = keys(spec)
             .into_iter()
             .filter_map(|k| self.keys.get(k).map(Vec::as_slice))
             .collect();
-        let edit = frame
-            .spec
+        let edit = spec
             .edit
             .and_then(|e| Some((self.keys.get(e.model)?.as_slice(), e.weight)));
+        (keys, edit)
+    }
+
+    fn keep(&self, rows: impl IntoIterator<Item = (usize, FrameMetrics)>) {
+        if let Ok(mut kept) = self.rows.lock() {
+            kept.extend(rows);
+        }
+    }
+}
+
+impl Exporter for MetricsExporter {
+    /// Solved frames are measured a panel at a time, with flipped faces counted against the
+    /// normals the frames' fields ask for.
+    fn measures_panels(&self) -> bool {
+        true
+    }
+
+    fn panel(&self, view: &PanelView<'_>, frames: &[PanelFrame]) -> Result<(), PipelineError> {
+        let keys: Vec<_> = view.specs.iter().map(|s| self.keys_of(s)).collect();
+        let infos: Vec<FrameInfo<'_>> = frames
+            .iter()
+            .zip(&keys)
+            .zip(view.stats)
+            .map(|((id, (keys, edit)), stats)| FrameInfo {
+                frame: id.number,
+                t: id.t,
+                keys,
+                edit: *edit,
+                residual: stats.residual,
+            })
+            .collect();
+        let rows = self.metrics.panel(&Panel {
+            positions: view.positions,
+            linear: view.linear,
+            normals: view.normals,
+            frames: &infos,
+        });
+        self.keep(frames.iter().map(|id| id.index).zip(rows));
+        Ok(())
+    }
+
+    /// Frames that were not in a panel (the linear method's) are measured here, flips against
+    /// the domain's normals.
+    fn frame(&self, frame: &SolvedFrame<'_>) -> Result<Vec<Artifact>, PipelineError> {
+        if frame.in_panel {
+            return Ok(Vec::new());
+        }
+        let (keys, edit) = self.keys_of(frame.spec);
         let row = self.metrics.frame(&Sample {
-            keys: &keys,
-            edit,
-            frame: frame.number,
-            t: frame.t,
+            info: FrameInfo {
+                frame: frame.number,
+                t: frame.t,
+                keys: &keys,
+                edit,
+                residual: frame.stats.residual,
+            },
             positions: frame.positions,
             linear: frame.linear,
-            expected: match frame.expected_normals {
-                Some(normals) => Expected::Normals(normals),
-                None => Expected::Domain,
-            },
-            residual: frame.stats.residual,
+            expected: Expected::Domain,
         });
-        if let Ok(mut rows) = self.rows.lock() {
-            rows.insert(frame.index, row);
-        }
+        self.keep([(frame.index, row)]);
         Ok(Vec::new())
     }
 
@@ -353,7 +414,7 @@ impl Exporter for MetricsExporter {
 
 /// The models a frame lies between, whose distortions its faces may have: a pair's source and
 /// target, the models a blend or a rig frame weighs (an edit on top is allowed its own,
-/// `Sample::edit`).
+/// `FrameInfo::edit`).
 fn keys(spec: &FrameSpec) -> Vec<usize> {
     match &spec.mix {
         Mix::Pair { source, target, .. } => vec![*source, *target],

@@ -31,8 +31,10 @@
 //!    `assembly.rs` assemble the right-hand sides side by side, `psi-ops` `solver/` sweeps
 //!    them through the factor, `translation.rs` places the result).
 //! 6. `export.rs`: on the same worker, each exporter turns the solved frame into encoded files
-//!    (meshes through `psi-io`'s `MeshEncoder`, previews through `psi-render`, a metrics row
-//!    through `psi-metrics`), hashed as they are encoded.
+//!    (meshes through `psi-io`'s `MeshEncoder`, previews through `psi-render`), hashed as they
+//!    are encoded. The metrics row comes first, from the frame's panel as the interpolator
+//!    solved it (`Exporter::panel`, `psi-metrics`' `Metrics::panel`: every frame of the panel
+//!    in one pass, with the normals the fields ask for).
 //! 7. `runtime.rs`, the writer: frames arrive over a second bounded channel, are put back in
 //!    frame order and written atomically.
 //! 8. `sequence.rs`: after the last frame, the files of the whole sequence (contact sheet,

@@ -23,11 +23,12 @@ use crossbeam_channel::{RecvTimeoutError, bounded};
 use psi_config::{InputRole, Mode, Plan};
 use psi_mesh::DVec3;
 use psi_morph::{
-    FrameSpec, Interpolator, Mix, Model, MorphError, MorphOptions, Transition, Translation,
+    FrameSpec, Interpolator, Mix, Model, MorphError, MorphOptions, PanelView, Transition,
+    Translation,
 };
 
 use crate::cleanup;
-use crate::export::{Artifact, ExportContext, Exporter, SolvedFrame, exporters};
+use crate::export::{Artifact, ExportContext, Exporter, PanelFrame, SolvedFrame, exporters};
 use crate::load::{Input, load_inputs, union_bounds};
 use crate::lock::{self, Access, FolderLock};
 use crate::manifest::{FileEntry, MANIFEST, Manifest, partial_manifest_name, run_name};
@@ -686,11 +687,33 @@ impl Prepared {
     fn compute(&self, job: Vec<(usize, FrameSpec)>) -> Vec<Result<Done, PipelineError>> {
         let total = self.plan.sequence.frames;
         let (group, specs): (Vec<usize>, Vec<FrameSpec>) = job.into_iter().unzip();
-        let computed = if self.exporters.iter().any(|e| e.needs_normals()) {
-            self.interpolator.frames_with_normals(&specs)
+        let id = |index: usize| PanelFrame {
+            index,
+            number: self.plan.output.first_frame + index,
+            t: frame_time(index, total),
+        };
+        let panels = self.interpolator.solver().is_some()
+            && self.exporters.iter().any(|e| e.measures_panels());
+        let mut failed = None;
+        let computed = if panels {
+            let mut inspect = |view: PanelView<'_>| {
+                let frames: Vec<PanelFrame> = group[view.first..][..view.specs.len()]
+                    .iter()
+                    .map(|&index| id(index))
+                    .collect();
+                for exporter in self.exporters.iter().filter(|e| e.measures_panels()) {
+                    if let Err(e) = exporter.panel(&view, &frames) {
+                        failed.get_or_insert(e);
+                    }
+                }
+            };
+            self.interpolator.frames_inspected(&specs, &mut inspect)
         } else {
             self.interpolator.frames(&specs)
         };
+        if let Some(e) = failed {
+            return vec![Err(e)];
+        }
         let frames = match computed {
             Ok(f) => f,
             Err(e) => return vec![Err(self.frame_error(e, &group))],
@@ -711,7 +734,7 @@ impl Prepared {
                     positions: &frame.positions,
                     linear: &frame.linear,
                     stats: frame.stats,
-                    expected_normals: frame.normals.as_deref(),
+                    in_panel: panels,
                 };
                 let mut files = Vec::new();
                 for exporter in &self.exporters {
