@@ -123,6 +123,7 @@ fn main() {
                         positions: view.positions,
                         linear: view.linear,
                         normals: view.normals,
+                        centroids: view.centroids,
                         frames: &infos,
                     };
                     let t = Instant::now();

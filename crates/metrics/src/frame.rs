@@ -95,6 +95,10 @@ pub struct Panel<'a> {
     pub linear: &'a [Lanes],
     /// The normals their target fields ask for ([`Expected::Normals`]), one entry per face.
     pub normals: &'a [Lanes],
+    /// The vertex centroids of the positions and of the linear blends, lane by lane: the sum of
+    /// the vertex positions in vertex order, from zero, divided by their number (the apex of
+    /// the cones [`crate::signed_volume`] adds up; `psi_morph::PanelView::centroids`).
+    pub centroids: [Lanes; 2],
     /// What each frame's row says besides, lane by lane: at most [`FRAMES_PER_PANEL`]; the
     /// lanes past the last are ignored.
     pub frames: &'a [FrameInfo<'a>],
@@ -281,45 +285,100 @@ impl Block {
     }
 }
 
-/// The running sums of one frame's row, added in face order.
-#[derive(Default)]
-struct RowSums {
-    shape: Shape,
-    linear: Shape,
-    distortion: DistortionSum,
-    added: f64,
-    flipped: Flips,
+/// The running sums of the rows of `K` frames, lane by lane, added in face order: one frame
+/// ([`Metrics::frame`], `K = 1`) or the frames of a panel ([`Metrics::panel`], `K = W`).
+struct RowSums<const K: usize> {
+    twice_area: [f64; K],
+    six_volume: [f64; K],
+    linear_twice_area: [f64; K],
+    linear_six_volume: [f64; K],
+    weighted: [f64; K],
+    max: [f64; K],
+    added: [f64; K],
+    flipped: [Flips; K],
 }
 
-impl RowSums {
-    /// Adds face `f`, whose terms are entry `e` of `block` (an inactive face adds no
-    /// distortion: its terms are 0 with its area 0).
-    #[inline(always)]
-    fn add(&mut self, f: usize, block: &Block, e: usize) {
-        self.shape.add(block.twice_area[e], block.six_cone[e]);
-        self.linear
-            .add(block.linear_twice_area[e], block.linear_six_cone[e]);
-        self.distortion.add(block.distortion[e], block.area[e]);
-        self.added = self.added.max(block.added[e]);
-        self.flipped.record(f, block.facing[e]);
+impl<const K: usize> RowSums<K> {
+    fn new() -> Self {
+        let zero = [0.0; K];
+        Self {
+            twice_area: zero,
+            six_volume: zero,
+            linear_twice_area: zero,
+            linear_six_volume: zero,
+            weighted: zero,
+            max: zero,
+            added: zero,
+            flipped: std::array::from_fn(|_| Flips::default()),
+        }
     }
 
-    /// The row of frame `info`, on a domain of area `area`.
-    fn finish(self, info: &FrameInfo<'_>, area: f64) -> FrameMetrics {
-        let d = self.distortion.finish(area);
-        FrameMetrics {
-            frame: info.frame,
-            t: info.t,
-            volume: self.shape.volume(),
-            area: self.shape.area(),
-            linear_volume: self.linear.volume(),
-            linear_area: self.linear.area(),
-            distortion_mean: d.mean,
-            distortion_max: d.max,
-            distortion_added: self.added,
-            flipped: self.flipped,
-            residual: info.residual,
+    /// Adds face `f`, whose terms in lane `l` are entry `e + l` of `block`, as
+    /// [`Shape::add`], [`DistortionSum::add`] and [`Flips::record`] add it (an inactive face
+    /// adds no distortion: its terms are 0 with its area 0).
+    #[inline(always)]
+    fn add(&mut self, f: usize, block: &Block, e: usize) {
+        let lanes = e..e + K;
+        let at = |values: &[f64; BLOCK]| -> [f64; K] {
+            values[lanes.clone()].try_into().expect("K entries")
+        };
+        let (twice, cone) = (at(&block.twice_area), at(&block.six_cone));
+        let (linear_twice, linear_cone) =
+            (at(&block.linear_twice_area), at(&block.linear_six_cone));
+        let (d, area, added) = (at(&block.distortion), at(&block.area), at(&block.added));
+        for l in 0..K {
+            self.twice_area[l] += twice[l];
+            self.six_volume[l] += cone[l];
+            self.linear_twice_area[l] += linear_twice[l];
+            self.linear_six_volume[l] += linear_cone[l];
+            self.weighted[l] += area[l] * d[l];
+            self.max[l] = self.max[l].max(d[l]);
+            self.added[l] = self.added[l].max(added[l]);
         }
+        let facing = at(&block.facing);
+        if facing.iter().any(|&x| x < 0.0) {
+            for (flipped, facing) in self.flipped.iter_mut().zip(facing) {
+                flipped.record(f, facing);
+            }
+        }
+    }
+
+    /// The rows of frames `infos` (lane by lane), on a domain of area `area`.
+    fn finish(self, infos: &[FrameInfo<'_>], area: f64) -> Vec<FrameMetrics> {
+        let flipped = self.flipped;
+        infos
+            .iter()
+            .zip(flipped)
+            .enumerate()
+            .map(|(l, (info, flipped))| {
+                let shape = Shape {
+                    twice_area: self.twice_area[l],
+                    six_volume: self.six_volume[l],
+                };
+                let linear = Shape {
+                    twice_area: self.linear_twice_area[l],
+                    six_volume: self.linear_six_volume[l],
+                };
+                let d = DistortionSum {
+                    weighted: self.weighted[l],
+                    max: self.max[l],
+                }
+                .finish(area);
+                FrameMetrics {
+                    frame: info.frame,
+                    t: info.t,
+                    volume: shape.volume(),
+                    area: shape.area(),
+                    linear_volume: linear.volume(),
+                    linear_area: linear.area(),
+                    distortion_mean: d.mean,
+                    distortion_max: d.max,
+                    distortion_added: self.added[l],
+                    flipped,
+                    residual: info.residual,
+                }
+            })
+            .collect()
     }
 }
 
@@ -424,7 +483,7 @@ impl Metrics {
         // Both embeddings cut to one length: one bounds check per corner for the two.
         let n = sample.positions.len().min(sample.linear.len());
         let (positions, blend) = (&sample.positions[..n], &sample.linear[..n]);
-        let mut sums = RowSums::default();
+        let mut sums = RowSums::<1>::new();
         let (mut frame, mut linear) = (Corners::default(), Corners::default());
         let mut expected = [[0.0; W]; 3];
         let mut block = Block::default();
@@ -460,7 +519,8 @@ impl Metrics {
                 }
             }
         }
-        sums.finish(&sample.info, self.area)
+        let mut rows = sums.finish(std::slice::from_ref(&sample.info), self.area);
+        rows.remove(0)
     }
 
     /// [`Metrics::panel`]: the faces go a chunk at a time, a [`Block`] of one frame per entry.
@@ -469,14 +529,11 @@ impl Metrics {
     /// steps, and each frame's sums take their lane, face by face.
     #[inline(always)]
     fn measure_panel(&self, panel: &Panel<'_>) -> Vec<FrameMetrics> {
-        let apexes = [
-            lane_centroids(panel.positions),
-            lane_centroids(panel.linear),
-        ];
+        let apexes = panel.centroids;
         let n = panel.positions.len().min(panel.linear.len());
         let (positions, blend) = (&panel.positions[..n], &panel.linear[..n]);
         let frames = panel.frames;
-        let mut sums: Vec<RowSums> = frames.iter().map(|_| RowSums::default()).collect();
+        let mut sums = RowSums::<W>::new();
         // Frames reading the same keys and edit (a panel within one pair, most often) need the
         // allowance once per face.
         let shared = frames.windows(2).all(|w| same_allowance(&w[0], &w[1]));
@@ -513,15 +570,10 @@ impl Metrics {
             }
             block.second(BLOCK);
             for i in 0..chunk.len {
-                for (l, row) in sums.iter_mut().enumerate() {
-                    row.add(k * W + i, &block, i * W + l);
-                }
+                sums.add(k * W + i, &block, i * W);
             }
         }
-        sums.into_iter()
-            .zip(frames)
-            .map(|(row, info)| row.finish(info, self.area))
-            .collect()
+        sums.finish(frames, self.area)
     }
 }
 
@@ -535,24 +587,6 @@ fn same_allowance(a: &FrameInfo<'_>, b: &FrameInfo<'_>) -> bool {
             (Some((x, v)), Some((y, w))) => same(x, y) && v.abs() == w.abs(),
             _ => false,
         }
-}
-
-/// [`vertex_centroid`] of every lane of `positions`: the same sum in vertex order, lane by
-/// lane.
-fn lane_centroids(positions: &[Lanes]) -> Lanes {
-    let mut sum = [[0.0; W]; 3];
-    for p in positions {
-        for (s, x) in sum.iter_mut().zip(p) {
-            for l in 0..W {
-                s[l] += x[l];
-            }
-        }
-    }
-    if positions.is_empty() {
-        return sum;
-    }
-    let n = positions.len() as f64;
-    sum.map(|s| s.map(|s| s / n))
 }
 
 /// [`Metrics::measure_frame`] as a [`pulp::WithSimd`] operation: pulp calls it from a function

@@ -88,8 +88,10 @@ impl Triangle {
 /// [`surface_area`] and [`signed_volume`].
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Shape {
-    twice_area: f64,
-    six_volume: f64,
+    /// Twice the area of the faces added.
+    pub(crate) twice_area: f64,
+    /// Six times their signed cone volume.
+    pub(crate) six_volume: f64,
 }
 
 impl Shape {
@@ -314,8 +316,10 @@ pub fn face_distortions(
 /// added.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct DistortionSum {
-    weighted: f64,
-    max: f64,
+    /// The area-weighted sum of the distortions added.
+    pub(crate) weighted: f64,
+    /// The largest distortion added.
+    pub(crate) max: f64,
 }
 
 impl DistortionSum {

@@ -491,6 +491,7 @@ fn a_panel_measures_each_frame_as_it_measures_the_frame_alone() {
                 positions: view.positions,
                 linear: view.linear,
                 normals: view.normals,
+                centroids: view.centroids,
                 frames: &infos,
             }));
         })

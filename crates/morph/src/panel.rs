@@ -35,6 +35,10 @@ pub struct PanelView<'a> {
     /// The normals the frames' target fields ask for, one entry per face (as
     /// [`Frame::normals`](crate::Frame::normals)).
     pub normals: &'a [Lanes],
+    /// The mean of each frame's positions and of its linear blend, lane by lane: the sum over
+    /// the vertices in vertex order, from zero, divided by their number (what a pass over the
+    /// faces needs first, for cones from the centroid, without a pass of its own).
+    pub centroids: [Lanes; 2],
     /// What each frame's solve achieved.
     pub stats: &'a [SolveStats],
 }
@@ -143,12 +147,16 @@ impl Panel<'_> {
         // The solve starts from the linear blends, which the fixed and unused vertices keep.
         let mut sums = barycenters.sums();
         let mut x: Vec<Lanes> = scratch.take();
+        let mut linear_sum = zero;
         x.extend((0..n).map(|v| {
             let mut lanes = zero;
             for (f, linear) in linear.iter().enumerate() {
                 for c in 0..3 {
                     lanes[c][f] = linear[v][c];
                 }
+            }
+            if inspect.is_some() {
+                accumulate(&mut linear_sum, &lanes);
             }
             lanes
         }));
@@ -165,7 +173,11 @@ impl Panel<'_> {
         let groups = &barycenters.group;
         let unpacked = match inspect {
             Some((first, inspect)) => {
-                let finite = translate(&mut x, groups, &shifts, frames);
+                let (mut finite, mut sum) = (true, zero);
+                for (x, &g) in x.iter_mut().zip(groups) {
+                    finite &= translate(x, &shifts[g as usize], frames);
+                    accumulate(&mut sum, x);
+                }
                 if finite {
                     inspect(PanelView {
                         first,
@@ -173,6 +185,7 @@ impl Panel<'_> {
                         positions: &x,
                         linear: &blends,
                         normals: &normals,
+                        centroids: [mean(sum, n), mean(linear_sum, n)],
                         stats: &stats,
                     });
                 }
@@ -187,21 +200,35 @@ impl Panel<'_> {
     }
 }
 
-/// Adds each vertex's component's shift to `x`, lane by lane; whether the first `frames` lanes
-/// are then finite.
+/// Adds `shift` to `x`, lane by lane; whether the first `frames` lanes are then finite.
 #[inline(always)]
-fn translate(x: &mut [Lanes], groups: &[u32], shifts: &[Lanes], frames: usize) -> bool {
+fn translate(x: &mut Lanes, shift: &Lanes, frames: usize) -> bool {
     let mut finite = true;
-    for (x, &g) in x.iter_mut().zip(groups) {
-        let shift = &shifts[g as usize];
-        for c in 0..3 {
-            for f in 0..FRAMES_PER_PANEL {
-                x[c][f] += shift[c][f];
-            }
-            finite &= x[c][..frames].iter().all(|v| v.is_finite());
+    for c in 0..3 {
+        for f in 0..FRAMES_PER_PANEL {
+            x[c][f] += shift[c][f];
         }
+        finite &= x[c][..frames].iter().all(|v| v.is_finite());
     }
     finite
+}
+
+/// Adds `x` to `sum`, lane by lane.
+#[inline(always)]
+fn accumulate(sum: &mut Lanes, x: &Lanes) {
+    for c in 0..3 {
+        for f in 0..FRAMES_PER_PANEL {
+            sum[c][f] += x[c][f];
+        }
+    }
+}
+
+/// The mean of `n` values whose sum is `sum`, lane by lane (zero for none).
+fn mean(sum: Lanes, n: usize) -> Lanes {
+    if n == 0 {
+        return sum;
+    }
+    sum.map(|c| c.map(|s| s / n as f64))
 }
 
 /// The positions of the first `frames` lanes of `x`, plus each vertex's component's shift when

@@ -359,6 +359,7 @@ impl Exporter for MetricsExporter {
             positions: view.positions,
             linear: view.linear,
             normals: view.normals,
+            centroids: view.centroids,
             frames: &infos,
         });
         self.keep(frames.iter().map(|id| id.index).zip(rows));
