@@ -23,9 +23,9 @@
 //! `w (J_T(V_e) − J_T(V_0))` for an edit.
 
 use glam::{DMat3, DVec3};
-use psi_ops::FRAMES_PER_PANEL;
+use psi_ops::{FRAMES_PER_PANEL, Lanes};
 
-use crate::assembly::{Rotation, Sums, cofactor_times, cross, each};
+use crate::assembly::{Rotation, Sums, cofactor_times, cross, each, set_lane};
 use crate::field::{EditTerms, Fields};
 use crate::simd8::{Simd8, WithSimd8, sin_cos};
 use crate::{FaceTransforms, FrameSpec};
@@ -64,17 +64,18 @@ pub(crate) struct WeightedPanel<'a, B: Sums + ?Sized> {
     fields: &'a Fields,
     lanes: [Option<Lane<'a>>; N],
     b: &'a mut B,
-    normals: Option<&'a mut [Vec<DVec3>]>,
+    normals: Option<&'a mut [Lanes]>,
 }
 
 impl<'a, B: Sums + ?Sized> WeightedPanel<'a, B> {
     /// The panel of the blends and rig frames among `specs` (at most [`FRAMES_PER_PANEL`]),
-    /// adding to `b` and writing `normals` (one vector per spec) when given.
+    /// adding to `b` and writing `normals` (one entry per face, spec `l` in lane `l`) when
+    /// given.
     pub(crate) fn new(
         fields: &'a Fields,
         specs: &[FrameSpec],
         b: &'a mut B,
-        normals: Option<&'a mut [Vec<DVec3>]>,
+        normals: Option<&'a mut [Lanes]>,
     ) -> Self {
         let lanes = std::array::from_fn(|l| {
             let spec = specs.get(l)?;
@@ -202,16 +203,18 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
                 if let Some(normals) = normals.as_deref_mut() {
                     let n = cofactor_times_lanes(simd, &stretch, normal);
                     let n = each(rotation.apply(simd, n), |v| simd.store(v));
-                    for (l, normals) in normals.iter_mut().enumerate().take(N) {
-                        if face_live[l] {
-                            normals[f] = DVec3::new(n[0][l], n[1][l], n[2][l]);
+                    if face_live.iter().all(|&l| l) {
+                        normals[f] = n;
+                    } else {
+                        for l in (0..N).filter(|&l| face_live[l]) {
+                            set_lane(&mut normals[f], l, DVec3::new(n[0][l], n[1][l], n[2][l]));
                         }
                     }
                 }
                 if face_live != live {
                     for (l, lane) in lanes.iter().enumerate() {
                         if let Some(lane) = lane.as_ref().filter(|_| !face_live[l]) {
-                            let normal = normals.as_deref_mut().map(|n| &mut n[l][f]);
+                            let normal = normals.as_deref_mut().map(|n| (&mut n[f], l));
                             linear_lane(fields, lane, (l, f, tri), b, normal);
                         }
                     }
@@ -356,7 +359,7 @@ fn linear_lane<B: Sums + ?Sized>(
     lane: &Lane<'_>,
     (l, f, tri): (usize, usize, [u32; 3]),
     b: &mut B,
-    normal: Option<&mut DVec3>,
+    normal: Option<(&mut Lanes, usize)>,
 ) {
     let edit = lane
         .edit
@@ -374,8 +377,12 @@ fn linear_lane<B: Sums + ?Sized>(
                 * w;
         }
     }
-    if let Some(normal) = normal {
-        *normal = cofactor_times(field, fields.geometry.normals()[f]);
+    if let Some((normal, l)) = normal {
+        set_lane(
+            normal,
+            l,
+            cofactor_times(field, fields.geometry.normals()[f]),
+        );
     }
 }
 
@@ -455,9 +462,21 @@ mod tests {
     ) -> Option<(Vec<Lanes>, Vec<Vec<DVec3>>)> {
         let n = fields.models[0].mesh.vertex_count();
         let mut b = vec![[[0.0; N]; 3]; n];
-        let mut normals = vec![vec![DVec3::ZERO; fields.faces().len()]; specs.len()];
-        let panel = WeightedPanel::new(fields, specs, &mut b[..], Some(&mut normals));
-        run_at(panel, level).then_some((b, normals))
+        let mut normals = vec![[[0.0; N]; 3]; fields.faces().len()];
+        let panel = WeightedPanel::new(fields, specs, &mut b[..], Some(&mut normals[..]));
+        run_at(panel, level).then_some((b, frame_normals(&normals, specs.len())))
+    }
+
+    /// The normals of the first `frames` lanes, frame by frame.
+    fn frame_normals(normals: &[Lanes], frames: usize) -> Vec<Vec<DVec3>> {
+        (0..frames)
+            .map(|l| {
+                normals
+                    .iter()
+                    .map(|n| DVec3::new(n[0][l], n[1][l], n[2][l]))
+                    .collect()
+            })
+            .collect()
     }
 
     #[test]
@@ -486,14 +505,15 @@ mod tests {
         for (l, spec) in specs.iter().enumerate().filter(|(l, _)| *l != 2) {
             let n = b.len();
             let mut alone = vec![DVec3::ZERO; n];
-            let mut alone_normals = vec![vec![DVec3::ZERO; fields.faces().len()]];
+            let mut alone_normals = vec![[[0.0; N]; 3]; fields.faces().len()];
             WeightedPanel::new(
                 fields,
                 std::slice::from_ref(spec),
                 &mut alone[..],
-                Some(&mut alone_normals),
+                Some(&mut alone_normals[..]),
             )
             .dispatch();
+            let alone_normals = frame_normals(&alone_normals, 1);
             for (v, lanes) in b.iter().enumerate() {
                 let lane = DVec3::new(lanes[0][l], lanes[1][l], lanes[2][l]);
                 assert_eq!(
