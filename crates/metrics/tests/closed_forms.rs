@@ -318,24 +318,22 @@ fn relative(a: f64, b: f64) -> f64 {
 
 /// `Metrics::frame` (one pass, chunked, expected normals from the field face by face) against
 /// the separate public functions, on frames of the benchmark pair (the last chunk is not full).
+/// psi-morph's benchmark pair of about `vertices` vertices (a torus and the same torus
+/// twisted), and its interpolator.
+fn twisted_torus(vertices: usize) -> (TriMesh, Interpolator) {
+    let (a, b) = shapes::twisted_torus(vertices);
+    let models = [("torus", a.clone()), ("twisted", b)].map(|(name, mesh)| Model {
+        name: name.into(),
+        mesh,
+    });
+    let interp = Interpolator::new(models.to_vec(), &MorphOptions::default()).unwrap();
+    (a, interp)
+}
+
 #[test]
 fn one_pass_measures_what_the_separate_functions_measure() {
-    let (a, b) = shapes::twisted_torus(3000);
+    let (a, interp) = twisted_torus(3000);
     let faces = a.faces();
-    let interp = Interpolator::new(
-        vec![
-            Model {
-                name: "torus".into(),
-                mesh: a.clone(),
-            },
-            Model {
-                name: "twisted".into(),
-                mesh: b,
-            },
-        ],
-        &MorphOptions::default(),
-    )
-    .unwrap();
     let geometry = interp.geometry();
     let metrics = Metrics::new(geometry, faces);
     let source = face_distortions(geometry, faces, a.positions());
@@ -423,22 +421,8 @@ fn one_pass_measures_what_the_separate_functions_measure() {
 /// frame), and a last panel with fewer frames than lanes.
 #[test]
 fn a_panel_measures_each_frame_as_it_measures_the_frame_alone() {
-    let (a, b) = shapes::twisted_torus(2000);
+    let (a, interp) = twisted_torus(2000);
     let faces = a.faces().to_vec();
-    let interp = Interpolator::new(
-        vec![
-            Model {
-                name: "torus".into(),
-                mesh: a,
-            },
-            Model {
-                name: "twisted".into(),
-                mesh: b,
-            },
-        ],
-        &MorphOptions::default(),
-    )
-    .unwrap();
     let geometry = interp.geometry();
     let metrics = Metrics::new(geometry, &faces);
     let distortions: Vec<Vec<f64>> = interp
@@ -513,20 +497,10 @@ fn a_panel_measures_each_frame_as_it_measures_the_frame_alone() {
             linear: &frame.linear,
             expected: Expected::Normals(frame.normals.as_deref().unwrap()),
         });
-        let bits = |r: &FrameMetrics| {
-            [
-                r.volume,
-                r.area,
-                r.linear_volume,
-                r.linear_area,
-                r.distortion_mean,
-                r.distortion_max,
-                r.distortion_added,
-                r.residual,
-            ]
-            .map(f64::to_bits)
-        };
-        assert_eq!(bits(&rows[i]), bits(&row), "frame {i}");
+        // The CSV text writes every number exactly (shortest round trip, signed zeros too).
+        let text =
+            |r: &FrameMetrics| psi_metrics::csv(std::slice::from_ref(r), Surface::of(&faces));
+        assert_eq!(text(&rows[i]), text(&row), "frame {i}");
         assert_eq!(rows[i].flipped, row.flipped, "frame {i}");
         assert!(row.distortion_max > 0.0 || i == 0, "frame {i}: {row:?}");
     }
