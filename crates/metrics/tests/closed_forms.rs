@@ -12,6 +12,15 @@ use psi_metrics::{
 use psi_morph::{FrameSpec, Interpolator, Model, MorphOptions};
 use psi_ops::FaceGeometry;
 
+/// Frame 0 at time 0, with no keys, edit or residual.
+const BARE: FrameInfo<'static> = FrameInfo {
+    frame: 0,
+    t: 0.0,
+    keys: &[],
+    edit: None,
+    residual: 0.0,
+};
+
 /// The unit cube `[0, 1]³`: vertex `x + 2y + 4z`, two outward triangles per side.
 fn unit_cube() -> TriMesh {
     let positions = (0..8)
@@ -252,13 +261,7 @@ fn frame_against_field(
 ) -> FrameMetrics {
     let normals = field_normals(geometry, field);
     Metrics::new(geometry, mesh.faces()).frame(&Sample {
-        info: FrameInfo {
-            frame: 0,
-            t: 0.0,
-            keys: &[],
-            edit: None,
-            residual: 0.0,
-        },
+        info: BARE,
         positions,
         linear: positions,
         expected: Expected::Normals(&normals),
@@ -516,13 +519,7 @@ fn inactive_domain_faces_are_left_out_of_the_distortion() {
     assert_eq!(g.inactive_faces(), &[1]);
     let frame = vec![DVec3::ZERO, DVec3::X, DVec3::new(0.3, 2.0, 0.0), DVec3::Y];
     let row = Metrics::new(&g, domain.faces()).frame(&Sample {
-        info: FrameInfo {
-            frame: 0,
-            t: 0.0,
-            keys: &[],
-            edit: None,
-            residual: 0.0,
-        },
+        info: BARE,
         positions: &frame,
         linear: &frame,
         expected: Expected::Domain,
