@@ -16,7 +16,7 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
     let plan = if is_config {
         let plan = psi_config::load(&args.inputs[0])?.plan;
         println!("{}: configuration is valid", plan.config_path.display());
-        if let psi_config::Mode::Rig(psi_config::RigWeights::Curves(curves)) = &plan.sequence.mode {
+        if let Some(curves) = plan.sequence.curves() {
             print_take(curves);
         }
         Some(plan)

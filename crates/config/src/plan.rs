@@ -135,6 +135,16 @@ pub struct Sequence {
     pub rest: Rest,
 }
 
+impl Sequence {
+    /// The take of weight curves a rig sequence is driven by (`[sequence] curves`), if any.
+    pub fn curves(&self) -> Option<&Curves> {
+        match &self.mode {
+            Mode::Rig(RigWeights::Curves(curves)) => Some(curves),
+            _ => None,
+        }
+    }
+}
+
 /// How the sequence moves through the models.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Mode {

@@ -2,7 +2,7 @@
 //! row in constant memory.
 
 use std::fs::File;
-use std::io::BufReader;
+use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use crate::CurveError;
@@ -10,12 +10,24 @@ use crate::mapping::{ColumnMap, Mapping, Role};
 use crate::time::{self, RateEstimate};
 
 /// A checked take: its mapping and what the whole file holds. [`Take::rows`] reads the weights.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Two takes are equal when they have the same file, mapping, row count and rate, whatever
+/// the rows hold ([`Take::blake3`] differs then): a watch session tells rows that changed by
+/// their own hashes.
+#[derive(Debug, Clone)]
 pub struct Take {
     path: PathBuf,
     mapping: Mapping,
     rows: usize,
     rate: Option<f64>,
+    blake3: String,
+}
+
+impl PartialEq for Take {
+    fn eq(&self, other: &Self) -> bool {
+        (&self.path, &self.mapping, self.rows, self.rate)
+            == (&other.path, &other.mapping, other.rows, other.rate)
+    }
 }
 
 impl Take {
@@ -29,7 +41,12 @@ impl Take {
         targets: &[String],
         explicit: &[ColumnMap],
     ) -> Result<Self, CurveError> {
-        let mut reader = csv_reader(path)?;
+        let file = File::open(path)
+            .map_err(|e| CurveError::file(path, format!("cannot open the take: {e}")))?;
+        let mut reader = csv_reader(Hashing {
+            file,
+            hasher: blake3::Hasher::new(),
+        });
         let header: Vec<String> = reader
             .headers()
             .map_err(|e| csv_error(path, e))?
@@ -59,12 +76,22 @@ impl Take {
                 "the take has a header but no rows (one row is one frame)",
             ));
         }
+        // The whole file went through the reader (to the end, past any comment lines).
+        let mut rest = reader.into_inner();
+        std::io::copy(&mut rest, &mut std::io::sink())
+            .map_err(|e| CurveError::file(path, format!("cannot read the take: {e}")))?;
         Ok(Self {
             path: path.to_path_buf(),
             mapping,
             rows,
             rate: rate.rate(),
+            blake3: rest.into_inner().hasher.finalize().to_hex().to_string(),
         })
+    }
+
+    /// The BLAKE3 hash of the file's bytes as [`Take::open`] read them, in hex.
+    pub fn blake3(&self) -> &str {
+        &self.blake3
     }
 
     /// The file.
@@ -96,7 +123,9 @@ impl Take {
 
     /// Reads the rows from the first, one at a time.
     pub fn rows(&self) -> Result<Rows<'_>, CurveError> {
-        let mut reader = csv_reader(&self.path)?;
+        let file = File::open(&self.path)
+            .map_err(|e| CurveError::file(&self.path, format!("cannot open the take: {e}")))?;
+        let mut reader = csv_reader(file);
         reader.headers().map_err(|e| csv_error(&self.path, e))?;
         Ok(Rows {
             take: self,
@@ -161,20 +190,32 @@ impl Rows<'_> {
     }
 }
 
-fn csv_reader(path: &Path) -> Result<csv::Reader<BufReader<File>>, CurveError> {
-    let file = File::open(path)
-        .map_err(|e| CurveError::file(path, format!("cannot open the take: {e}")))?;
-    Ok(csv::ReaderBuilder::new()
+fn csv_reader<R: Read>(source: R) -> csv::Reader<BufReader<R>> {
+    csv::ReaderBuilder::new()
         .flexible(true)
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_reader(BufReader::new(file)))
+        .from_reader(BufReader::new(source))
+}
+
+/// A file that hashes what is read of it.
+struct Hashing {
+    file: File,
+    hasher: blake3::Hasher,
+}
+
+impl Read for Hashing {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.file.read(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
 }
 
 /// Reads the next record; `false` at the end of the file.
-fn read_record(
+fn read_record<R: Read>(
     path: &Path,
-    reader: &mut csv::Reader<BufReader<File>>,
+    reader: &mut csv::Reader<BufReader<R>>,
     record: &mut csv::StringRecord,
 ) -> Result<bool, CurveError> {
     reader.read_record(record).map_err(|e| csv_error(path, e))

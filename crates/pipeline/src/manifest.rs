@@ -62,7 +62,8 @@ struct ConfigEntry {
     blake3: String,
 }
 
-/// The manifest of a run: psi's version, the config's hash, every input's hash, the frames
+/// The manifest of a run: psi's version, the config's hash, every input's hash (and a rig's
+/// take's), the frames
 /// and every written file with its hash. Its bytes depend only on the inputs and the selected
 /// frames, never on the number of threads.
 #[derive(Debug, Serialize)]
@@ -70,6 +71,9 @@ pub(crate) struct Manifest<'a> {
     psi_version: &'static str,
     config: ConfigEntry,
     inputs: Vec<InputEntry<'a>>,
+    /// The take of weight curves of a rig sequence (`[sequence] curves`), as it was read.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    curves: Option<ConfigEntry>,
     frame_count: usize,
     frames: [usize; 2],
     files: &'a [FileEntry],
@@ -98,6 +102,10 @@ impl<'a> Manifest<'a> {
                     blake3: &i.hash,
                 })
                 .collect(),
+            curves: plan.sequence.curves().map(|c| ConfigEntry {
+                path: c.take.path().display().to_string(),
+                blake3: c.take.blake3().to_string(),
+            }),
             frame_count: plan.sequence.frames,
             frames: [frames.start, frames.end],
             files,

@@ -176,7 +176,7 @@ fn prepare_reusing(
         e => e.into(),
     })?;
     warnings.extend(interpolator.warnings().iter().cloned());
-    if let psi_config::Mode::Rig(psi_config::RigWeights::Curves(c)) = &plan.sequence.mode {
+    if let Some(c) = plan.sequence.curves() {
         warnings.extend(c.take.mapping().warnings());
     }
     let blender = blender(plan, member);
@@ -349,9 +349,7 @@ impl Prepared {
                 .collect(),
             _ => Vec::new(),
         };
-        if let (false, psi_config::Mode::Rig(psi_config::RigWeights::Curves(c))) =
-            (rows.is_empty(), &plan.sequence.mode)
-        {
+        if let (false, Some(c)) = (rows.is_empty(), plan.sequence.curves()) {
             files.push(c.take.path().to_path_buf());
         }
         if changed.is_empty() && rows.is_empty() {
@@ -449,8 +447,8 @@ impl Prepared {
         Ok(())
     }
 
-    /// What identifies a run in the folder lock: psi's version, the config's text and every
-    /// input's hash (parts of one run agree on all three).
+    /// What identifies a run in the folder lock: psi's version, the config's text, every
+    /// input's hash and a rig's take's (parts of one run agree on all of them).
     fn run_id(&self, config_text: &str) -> String {
         let mut hasher = blake3::Hasher::new();
         hasher.update(env!("CARGO_PKG_VERSION").as_bytes());
@@ -459,6 +457,10 @@ impl Prepared {
         for input in &self.inputs {
             hasher.update(&[0]);
             hasher.update(input.hash.as_bytes());
+        }
+        if let Some(curves) = self.plan.sequence.curves() {
+            hasher.update(&[0]);
+            hasher.update(curves.take.blake3().as_bytes());
         }
         hasher.finalize().to_hex().to_string()
     }

@@ -1,6 +1,6 @@
 //! Rig runs from a take: rows give the frames (one-hot rows the targets, a zero row the base),
-//! the mapping's warnings are given once, a bad take writes nothing, and an edited take writes
-//! again only the frames whose rows changed.
+//! the mapping's warnings are given once, the manifest names the take with its hash, a bad take
+//! writes nothing, and an edited take writes again only the frames whose rows changed.
 
 use std::path::{Path, PathBuf};
 
@@ -75,6 +75,22 @@ fn rows_are_frames_and_one_hot_rows_are_the_targets() {
             .fold(0.0, f64::max);
         assert!(d <= 1e-9 * diag, "frame {frame} against {model}: {d}");
     }
+    // The manifest names the take the frames were read from, with its hash.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("out/manifest.json")).unwrap())
+            .unwrap();
+    let curves = &manifest["curves"];
+    assert_eq!(
+        curves["blake3"].as_str(),
+        Some(blake3::hash(TAKE.as_bytes()).to_hex().as_str()),
+        "{manifest}"
+    );
+    assert!(
+        curves["path"]
+            .as_str()
+            .is_some_and(|p| p.ends_with("take.csv")),
+        "{manifest}"
+    );
 }
 
 #[test]
@@ -129,4 +145,13 @@ fn an_edited_row_rewrites_only_its_frame() {
             "{name}"
         );
     }
+    // The updated folder's manifest names the edited take.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.path().join("out/manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        manifest["curves"]["blake3"].as_str(),
+        Some(blake3::hash(edited.as_bytes()).to_hex().as_str()),
+        "{manifest}"
+    );
 }

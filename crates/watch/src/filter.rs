@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use notify::EventKind;
 use notify::event::{MetadataKind, ModifyKind};
-use psi_config::{Mode, Plan, RigWeights, Selection};
+use psi_config::{Plan, Selection};
 
 /// The files a plan reads, and the folder it writes to: decides which paths of file-system
 /// events are worth a regeneration.
@@ -45,10 +45,7 @@ impl Filter {
                     .filter_map(|m| m.fit.as_ref().map(|f| f.landmarks.clone())),
             )
             .collect();
-        let take = match &plan.sequence.mode {
-            Mode::Rig(RigWeights::Curves(c)) => Some(c.take.path().to_path_buf()),
-            _ => None,
-        };
+        let take = plan.sequence.curves().map(|c| c.take.path().to_path_buf());
         Self {
             config: plan.config_path.clone(),
             inputs,
