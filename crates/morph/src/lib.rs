@@ -26,7 +26,10 @@
 //! frames likewise (`exp(Σ w_k ω_k) (Σ w_k S_k) J`, each model's transforms read once for all
 //! of them), and the panel goes to the solver side by side. A frame gets the same bits alone and in any panel, with
 //! Cholesky and with conjugate gradient (which starts each frame from its own linear blend).
-//! [`Interpolator::recycle`] hands a finished frame's buffers back for the next ones.
+//! [`Interpolator::recycle`] hands a finished frame's buffers back for the next ones;
+//! [`Interpolator::frames_inspected`] shows each panel as it was solved, side by side
+//! ([`PanelView`]: positions, linear blends, the normals the fields ask for), to a pass that
+//! reads every frame of a panel at once (the metrics).
 //!
 //! One frame's path, one file a step:
 //!
