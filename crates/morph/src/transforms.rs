@@ -137,7 +137,7 @@ impl FaceTransforms {
     /// the unit quaternion `(sin(hθ/2) â, cos(hθ/2))` with the axis `â` and the half angle `θ/2`
     /// stored per face, and the stretch is built from its non-zero terms only (the same values as
     /// `(1 − h) I + h S`). The sine and cosine are those of the panel assembly
-    /// ([`crate::simd8::sin_cos`]), so a face turns by the same rotation in either; inlined, so
+    /// (`simd8::sin_cos`), so a face turns by the same rotation in either; inlined, so
     /// that within the interpolator's SIMD dispatch its fused multiply-adds are instructions.
     #[inline(always)]
     pub fn at(&self, f: usize, h: f64) -> DMat3 {
