@@ -138,10 +138,14 @@ impl Panel<'_> {
         let (solver, barycenters, scratch) = (self.solver, self.barycenters, self.scratch);
         let (n, frames) = (linear[0].len(), specs.len());
         let zero = [[0.0; FRAMES_PER_PANEL]; 3];
-        let mut normals: Vec<Lanes> = scratch.take();
-        if inspect.is_some() {
-            normals.resize(self.fields.faces().len(), zero);
-        }
+        // Every face's entry is written for every frame of the panel (the other lanes are
+        // never read), so the buffer need not be cleared first.
+        let faces = if inspect.is_some() {
+            self.fields.faces().len()
+        } else {
+            0
+        };
+        let mut normals: Vec<Lanes> = scratch.take_len(faces, zero);
         let asked = inspect.is_some().then_some(&mut normals[..]);
         let b = self.right_hand_sides::<Lanes>(specs, n, zero, asked);
         // The solve starts from the linear blends, which the fixed and unused vertices keep.

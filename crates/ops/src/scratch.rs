@@ -33,15 +33,30 @@ impl ScratchPool {
     /// An empty vector of `T`, with the capacity of a vector given back earlier when there is
     /// one.
     pub fn take<T: Send + 'static>(&self) -> Vec<T> {
+        let mut vector = self.reuse();
+        vector.clear();
+        vector
+    }
+
+    /// A vector of `len` entries of `T`: a vector given back earlier, with whatever values its
+    /// entries held, cut or extended with `fill` to `len` (all `fill` when there is none). For
+    /// a buffer the caller writes wherever it later reads: it saves filling the whole of it.
+    pub fn take_len<T: Copy + Send + 'static>(&self, len: usize, fill: T) -> Vec<T> {
+        let mut vector = self.reuse();
+        vector.resize(len, fill);
+        vector
+    }
+
+    /// A vector of `T` given back earlier, as it was given (a new one when there is none),
+    /// counted as taken.
+    fn reuse<T: Send + 'static>(&self) -> Vec<T> {
         let mut free = self.free.lock().unwrap_or_else(PoisonError::into_inner);
         free.out += 1;
         free.peak = free.peak.max(free.out);
         let found = free.buffers.iter().position(|b| b.is::<Vec<T>>());
-        let mut vector = found
+        found
             .and_then(|i| free.buffers.swap_remove(i).downcast::<Vec<T>>().ok())
-            .map_or_else(Vec::new, |b| *b);
-        vector.clear();
-        vector
+            .map_or_else(Vec::new, |b| *b)
     }
 
     /// How many vectors the pool holds.
@@ -90,6 +105,16 @@ mod tests {
         assert!(c.is_empty() && c.capacity() >= 10);
         let d: Vec<f64> = pool.take();
         assert_eq!(d.capacity(), 0);
+    }
+
+    #[test]
+    fn a_sized_buffer_keeps_what_it_held_and_fills_the_rest() {
+        let pool = ScratchPool::default();
+        assert_eq!(pool.take_len(2, 9u8), [9, 9]);
+        pool.give(vec![1u8, 2, 3]);
+        assert_eq!(pool.take_len(5, 0u8), [1, 2, 3, 0, 0]);
+        pool.give(vec![4u8, 5, 6]);
+        assert_eq!(pool.take_len(2, 0u8), [4, 5]);
     }
 
     #[test]
