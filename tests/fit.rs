@@ -317,6 +317,19 @@ fn a_config_model_is_fitted_on_load_once_and_checked() {
     let out = psi(dir, &["run", "run.toml", "-q"]);
     assert!(out.status.success(), "{}", stderr(&out, dir));
     assert_eq!(cache_files(dir).len(), 1);
+    // The manifest names the landmarks file the target was fitted from, with its hash.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("out/manifest.json")).unwrap()).unwrap();
+    let marks = &manifest["inputs"][1]["landmarks"];
+    assert_eq!(
+        marks["blake3"].as_str(),
+        Some(blake3::hash(landmarks().as_bytes()).to_hex().as_str()),
+        "{manifest}"
+    );
+    assert!(
+        manifest["inputs"][0].get("landmarks").is_none(),
+        "{manifest}"
+    );
     // The last frame is the target model: the same positions as `psi fit` writes.
     let fit = psi_fit(dir, &["-q"]);
     assert!(fit.status.success(), "{}", stderr(&fit, dir));

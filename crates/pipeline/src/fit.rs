@@ -37,6 +37,9 @@ pub struct FitCheck {
     pub target: PathBuf,
     /// The landmarks file.
     pub landmarks: PathBuf,
+    /// BLAKE3 hash of the landmarks file's bytes, hex (for the manifest and the run's identity).
+    #[serde(skip)]
+    pub landmarks_blake3: String,
     /// Whether the fit came from the cache.
     pub cached: bool,
     /// How good the fit is.
@@ -108,6 +111,7 @@ pub(crate) fn fit_input(
             model: target.name.clone(),
             target: target.path.clone(),
             landmarks: landmarks.to_path_buf(),
+            landmarks_blake3: blake3::hash(&bytes).to_hex().to_string(),
             cached: from_cache,
             quality,
         }),

@@ -54,6 +54,9 @@ struct InputEntry<'a> {
     name: &'a str,
     path: String,
     blake3: &'a str,
+    /// The landmarks file of a model fitted on load (`fit = "marks.txt"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    landmarks: Option<ConfigEntry>,
 }
 
 #[derive(Debug, Serialize)]
@@ -62,8 +65,8 @@ struct ConfigEntry {
     blake3: String,
 }
 
-/// The manifest of a run: psi's version, the config's hash, every input's hash (and a rig's
-/// take's), the frames
+/// The manifest of a run: psi's version, the config's hash, every input's hash (with a fitted
+/// model's landmarks file, and a rig's take), the frames
 /// and every written file with its hash. Its bytes depend only on the inputs and the selected
 /// frames, never on the number of threads.
 #[derive(Debug, Serialize)]
@@ -100,6 +103,10 @@ impl<'a> Manifest<'a> {
                     name: &i.name,
                     path: i.path.display().to_string(),
                     blake3: &i.hash,
+                    landmarks: i.fit.as_ref().map(|f| ConfigEntry {
+                        path: f.landmarks.display().to_string(),
+                        blake3: f.landmarks_blake3.clone(),
+                    }),
                 })
                 .collect(),
             curves: plan.sequence.curves().map(|c| ConfigEntry {

@@ -448,7 +448,8 @@ impl Prepared {
     }
 
     /// What identifies a run in the folder lock: psi's version, the config's text, every
-    /// input's hash and a rig's take's (parts of one run agree on all of them).
+    /// input's hash (with a fitted model's landmarks file's) and a rig's take's (parts of one
+    /// run agree on all of them).
     fn run_id(&self, config_text: &str) -> String {
         let mut hasher = blake3::Hasher::new();
         hasher.update(env!("CARGO_PKG_VERSION").as_bytes());
@@ -457,6 +458,9 @@ impl Prepared {
         for input in &self.inputs {
             hasher.update(&[0]);
             hasher.update(input.hash.as_bytes());
+            if let Some(fit) = &input.fit {
+                hasher.update(fit.landmarks_blake3.as_bytes());
+            }
         }
         if let Some(curves) = self.plan.sequence.curves() {
             hasher.update(&[0]);
