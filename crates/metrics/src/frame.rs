@@ -186,14 +186,11 @@ impl DomainChunk {
     }
 }
 
-/// Entries measured together: the faces of a chunk of one frame, or the frames of the [`W`]
-/// faces of one chunk. Each entry's terms go in two steps over the whole block, so that the
+/// Entries measured together: the faces of [`W`] chunks of one frame, or the frames of the
+/// [`W`] faces of one chunk. Each entry's terms go in two steps over the whole block, so that the
 /// square roots and divisions of different entries overlap instead of each waiting for the
 /// last.
 const BLOCK: usize = W * W;
-
-/// Chunks of one frame in a [`Block`] (the fastest of 1 to 8 on a 42k-vertex torus).
-const FRAME_CHUNKS: usize = W;
 
 /// The terms of a block's entries, by entry: what the sums of a row take of one face of a
 /// frame.
@@ -268,12 +265,11 @@ impl Block {
         self.allowed[e] = allowed;
     }
 
-    /// The second step of the first `entries` entries: the areas' square roots
-    /// ([`Triangle::twice_area`]) and the distortion ([`TangentMap::distortion`], 0 on an
-    /// inactive domain face, of area 0).
+    /// The second step of every entry: the areas' square roots ([`Triangle::twice_area`]) and
+    /// the distortion ([`TangentMap::distortion`], 0 on an inactive domain face, of area 0).
     #[inline(always)]
-    fn second(&mut self, entries: usize) {
-        for e in 0..entries.min(BLOCK) {
+    fn second(&mut self) {
+        for e in 0..BLOCK {
             let twice = self.twice_area[e].sqrt();
             self.twice_area[e] = twice;
             self.linear_twice_area[e] = self.linear_twice_area[e].sqrt();
@@ -313,9 +309,10 @@ impl<const K: usize> RowSums<K> {
         }
     }
 
-    /// Adds face `f`, whose terms in lane `l` are entry `e + l` of `block`, as
-    /// [`Shape::add`], [`DistortionSum::add`] and [`Flips::record`] add it (an inactive face
-    /// adds no distortion: its terms are 0 with its area 0).
+    /// Adds face `f`, whose terms in lane `l` are entry `e + l` of `block`: [`Shape::add`],
+    /// [`DistortionSum::add`] and [`Flips::record`] lane by lane, their fields kept by lane so
+    /// that the adds run on vector registers (an inactive face adds no distortion: its terms are
+    /// 0 with its area 0).
     #[inline(always)]
     fn add(&mut self, f: usize, block: &Block, e: usize) {
         let lanes = e..e + K;
@@ -469,7 +466,7 @@ impl Metrics {
         }
     }
 
-    /// [`Metrics::frame`]: the faces go [`FRAME_CHUNKS`] chunks at a time, one face per entry
+    /// [`Metrics::frame`]: the faces go [`W`] chunks at a time, one face per entry
     /// of a [`Block`]. A chunk is gathered by coordinate (its corners from the positions, its
     /// expected normals), its faces' steps are computed in loops that run on vector registers
     /// (four faces at a time with AVX2, eight with AVX-512), and they are added up in face
@@ -487,9 +484,9 @@ impl Metrics {
         let (mut frame, mut linear) = (Corners::default(), Corners::default());
         let mut expected = [[0.0; W]; 3];
         let mut block = Block::default();
-        for (b, chunks) in self.chunks.chunks(FRAME_CHUNKS).enumerate() {
+        for (b, chunks) in self.chunks.chunks(W).enumerate() {
             for (c, chunk) in chunks.iter().enumerate() {
-                let first = (b * FRAME_CHUNKS + c) * W;
+                let first = (b * W + c) * W;
                 for (i, &corners) in chunk.corners[..chunk.len].iter().enumerate() {
                     frame.set(i, positions, corners);
                     linear.set(i, blend, corners);
@@ -512,10 +509,10 @@ impl Metrics {
                     block.first(c * W + i, corners, apexes, face, normal);
                 }
             }
-            block.second(FRAME_CHUNKS * W);
+            block.second();
             for (c, chunk) in chunks.iter().enumerate() {
                 for i in 0..chunk.len {
-                    sums.add((b * FRAME_CHUNKS + c) * W + i, &block, c * W + i);
+                    sums.add((b * W + c) * W + i, &block, c * W + i);
                 }
             }
         }
@@ -568,7 +565,7 @@ impl Metrics {
                     block.first(i * W + l, faces, apexes, face, at(normal));
                 }
             }
-            block.second(BLOCK);
+            block.second();
             for i in 0..chunk.len {
                 sums.add(k * W + i, &block, i * W);
             }
