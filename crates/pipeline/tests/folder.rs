@@ -2,6 +2,8 @@
 //! one writer at a time (parts of one run side by side), no leftovers of earlier runs, and
 //! config values found wrong with the meshes named by their line.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -17,10 +19,7 @@ struct Fixture {
 impl Fixture {
     fn new() -> Self {
         let dir = tempfile::tempdir().unwrap();
-        let meshes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/meshes/bar");
-        for name in ["straight.ply", "bent.ply", "bulged.ply"] {
-            std::fs::copy(meshes.join(name), dir.path().join(name)).unwrap();
-        }
+        common::copy_bar_meshes(dir.path());
         Self { dir }
     }
 

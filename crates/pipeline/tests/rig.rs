@@ -2,6 +2,8 @@
 //! the mapping's warnings are given once, the manifest names the take with its hash, a bad take
 //! writes nothing, and an edited take writes again only the frames whose rows changed.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use psi_pipeline::{Silent, prepare};
@@ -30,10 +32,7 @@ const TAKE: &str = "frame,Bent,bulged,HeadYaw,Extra\n\
     4,1.2,-0.3,0.1,1\n";
 
 fn setup(dir: &Path, take: &str) -> PathBuf {
-    let meshes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/meshes/bar");
-    for name in ["straight.ply", "bent.ply", "bulged.ply"] {
-        std::fs::copy(meshes.join(name), dir.join(name)).unwrap();
-    }
+    common::copy_bar_meshes(dir);
     std::fs::write(dir.join("take.csv"), take).unwrap();
     let config = dir.join("run.toml");
     std::fs::write(&config, CONFIG).unwrap();

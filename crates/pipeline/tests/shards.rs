@@ -1,6 +1,8 @@
 //! A shard of a run writes the same bytes as the same frames of the whole run, with either
 //! solver: a frame's result depends on its spec only, not on the frames computed with it.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -13,10 +15,7 @@ const SOLVERS: [&str; 2] = [
 
 /// A key sequence straight → bent → straight with an edit fading in, 19 frames, in `dir`.
 fn config(dir: &Path, solver: &str) -> PathBuf {
-    let meshes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/meshes/bar");
-    for name in ["straight.ply", "bent.ply", "bulged.ply"] {
-        std::fs::copy(meshes.join(name), dir.join(name)).unwrap();
-    }
+    common::copy_bar_meshes(dir);
     let text = format!(
         "[models]\nstraight = \"straight.ply\"\nbent = \"bent.ply\"\n\n[sequence]\nframes = 19\n\
          keys = [\"straight\", \"bent\", \"straight\"]\n\n[deformation]\nedited = \"bulged.ply\"\n\

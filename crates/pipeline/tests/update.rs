@@ -1,6 +1,8 @@
 //! A session updated after an input changed writes again only the frames that read it, and
 //! ends with the same files as a fresh run on the new inputs.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -21,10 +23,7 @@ dir = "out"
 "#;
 
 fn setup(dir: &Path) -> PathBuf {
-    let meshes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/meshes/bar");
-    for name in ["straight.ply", "bent.ply", "bulged.ply"] {
-        std::fs::copy(meshes.join(name), dir.join(name)).unwrap();
-    }
+    common::copy_bar_meshes(dir);
     let config = dir.join("run.toml");
     std::fs::write(&config, CONFIG).unwrap();
     config
