@@ -731,10 +731,11 @@ impl Prepared {
             .zip(&specs)
             .map(|((index, frame), spec)| {
                 let stem = sequence::frame_stem(&self.plan.output, total, index);
+                let PanelFrame { index, number, t } = id(index);
                 let solved = SolvedFrame {
                     index,
-                    number: self.plan.output.first_frame + index,
-                    t: frame_time(index, total),
+                    number,
+                    t,
                     spec,
                     stem: &stem,
                     positions: &frame.positions,
