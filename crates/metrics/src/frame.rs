@@ -2,12 +2,11 @@
 //! side by side as the solver has them.
 
 use glam::DVec3;
+use psi_ops::simd8::{self, FirstLane, LANES, Simd8, WithSimd8};
 use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
 
-use crate::measure::{
-    DistortionSum, Flips, Shape, TangentMap, Triangle, domain_area, gram_distortion,
-    vertex_centroid,
-};
+use crate::kernel::{DomainFace, Face, LaneSums, Sums, Terms, Vec3, terms};
+use crate::measure::{Flips, TangentMap, domain_area, vertex_centroid};
 
 /// What [`Metrics::frame`] measures of one frame: one row of `metrics.csv`.
 #[derive(Debug, Clone, PartialEq)]
@@ -104,15 +103,17 @@ pub struct Panel<'a> {
     pub frames: &'a [FrameInfo<'a>],
 }
 
-/// Lanes of the per-face pass: the faces of a chunk of one frame ([`Metrics::frame`]) or one
-/// face of the frames of a panel ([`Metrics::panel`]).
-const W: usize = FRAMES_PER_PANEL;
+/// Lanes of the per-face pass: the faces of a chunk of one frame ([`Metrics::frame`]) or the
+/// frames of a panel on one face ([`Metrics::panel`]).
+const W: usize = LANES;
+
+const _: () = assert!(W == FRAMES_PER_PANEL, "one lane per frame of a panel");
 
 /// One value per lane.
 type L = [f64; W];
 
 /// What [`Metrics`] keeps of [`W`] consecutive domain faces, by entry (`[i]` is face `i` of
-/// the chunk), so that a loop over the faces of a chunk runs on vector registers.
+/// the chunk): loaded into the lanes of a chunk's faces, or each entry into every lane.
 #[derive(Debug, Clone)]
 struct DomainChunk {
     /// Faces in the chunk: [`W`], fewer in the last one (the other entries are zero).
@@ -127,6 +128,8 @@ struct DomainChunk {
     alpha: [L; 2],
     /// [`TangentMap::beta`], by entry.
     beta: [L; 2],
+    /// [`TangentMap::det`], by entry.
+    det: L,
 }
 
 /// The distortion face `f` may have in a frame: the largest in any of its keys, plus the
@@ -153,6 +156,7 @@ impl DomainChunk {
             normal: [[0.0; W]; 3],
             alpha: [[0.0; W]; 2],
             beta: [[0.0; W]; 2],
+            det: [0.0; W],
         };
         for (i, &corners) in faces.iter().enumerate() {
             let f = first + i;
@@ -166,216 +170,31 @@ impl DomainChunk {
                 chunk.alpha[j][i] = map.alpha[j];
                 chunk.beta[j][i] = map.beta[j];
             }
+            chunk.det[i] = map.det();
         }
         chunk
     }
 
-    /// The domain normal of face `i`.
+    /// The chunk's faces, one per lane.
     #[inline(always)]
-    fn normal(&self, i: usize) -> DVec3 {
-        DVec3::new(self.normal[0][i], self.normal[1][i], self.normal[2][i])
+    fn faces<S: Simd8>(&self, s: S) -> DomainFace<S::V> {
+        DomainFace {
+            alpha: [s.load(self.alpha[0]), s.load(self.alpha[1])],
+            beta: [s.load(self.beta[0]), s.load(self.beta[1])],
+            det: s.load(self.det),
+            area: s.load(self.area),
+        }
     }
 
-    /// The tangent map of face `i`.
+    /// Face `i` of the chunk in every lane.
     #[inline(always)]
-    fn map(&self, i: usize) -> TangentMap {
-        TangentMap {
-            alpha: [self.alpha[0][i], self.alpha[1][i]],
-            beta: [self.beta[0][i], self.beta[1][i]],
+    fn face<S: Simd8>(&self, s: S, i: usize) -> DomainFace<S::V> {
+        DomainFace {
+            alpha: [s.splat(self.alpha[0][i]), s.splat(self.alpha[1][i])],
+            beta: [s.splat(self.beta[0][i]), s.splat(self.beta[1][i])],
+            det: s.splat(self.det[i]),
+            area: s.splat(self.area[i]),
         }
-    }
-}
-
-/// Entries measured together: the faces of [`W`] chunks of one frame, or the frames of the
-/// [`W`] faces of one chunk. Each entry's terms go in two steps over the whole block, so that the
-/// square roots and divisions of different entries overlap instead of each waiting for the
-/// last.
-const BLOCK: usize = W * W;
-
-/// The terms of a block's entries, by entry: what the sums of a row take of one face of a
-/// frame.
-struct Block {
-    twice_area: [f64; BLOCK],
-    linear_twice_area: [f64; BLOCK],
-    six_cone: [f64; BLOCK],
-    linear_six_cone: [f64; BLOCK],
-    facing: [f64; BLOCK],
-    /// [`TangentMap::gram`] of the frame's face.
-    gram: [[f64; BLOCK]; 3],
-    /// [`TangentMap::det`] of the domain face.
-    det: [f64; BLOCK],
-    /// The domain face's area.
-    area: [f64; BLOCK],
-    /// The distortion the face may have in the frame.
-    allowed: [f64; BLOCK],
-    /// [`crate::face_distortion`] of the frame's face, 0 on an inactive domain face.
-    distortion: [f64; BLOCK],
-    /// How far the distortion exceeds the allowed one.
-    added: [f64; BLOCK],
-}
-
-impl Default for Block {
-    fn default() -> Self {
-        let zero = [0.0; BLOCK];
-        Self {
-            twice_area: zero,
-            linear_twice_area: zero,
-            six_cone: zero,
-            linear_six_cone: zero,
-            facing: zero,
-            gram: [zero; 3],
-            det: zero,
-            area: zero,
-            allowed: zero,
-            distortion: zero,
-            added: zero,
-        }
-    }
-}
-
-impl Block {
-    /// The first step of entry `e`, the face `frame` of the frame and `linear` of its linear
-    /// blend, with the cones from `apexes` (the frame's and the blend's), the domain face's
-    /// tangent map and area, the distortion the face may have and the normal it should have:
-    /// everything before a square root. Without branches, so that a loop of it over entries
-    /// runs on vector registers.
-    #[inline(always)]
-    fn first(
-        &mut self,
-        e: usize,
-        (frame, linear): ([DVec3; 3], [DVec3; 3]),
-        apexes: [DVec3; 2],
-        (map, area, allowed): (TangentMap, f64, f64),
-        expected: DVec3,
-    ) {
-        // The same entry for every `e < BLOCK`; it tells the compiler that every store below
-        // is in range, so the callers' loops run without bounds checks, on vector registers.
-        let e = e % BLOCK;
-        let tri = Triangle::of(frame);
-        let blend = Triangle::of(linear);
-        self.twice_area[e] = tri.twice_area_squared();
-        self.linear_twice_area[e] = blend.twice_area_squared();
-        self.six_cone[e] = tri.six_cone(apexes[0]);
-        self.linear_six_cone[e] = blend.six_cone(apexes[1]);
-        self.facing[e] = tri.facing(expected);
-        let [a, b, c] = map.gram(&tri);
-        (self.gram[0][e], self.gram[1][e], self.gram[2][e]) = (a, b, c);
-        self.det[e] = map.det();
-        self.area[e] = area;
-        self.allowed[e] = allowed;
-    }
-
-    /// The second step of every entry: the areas' square roots ([`Triangle::twice_area`]) and
-    /// the distortion ([`TangentMap::distortion`], 0 on an inactive domain face, of area 0).
-    #[inline(always)]
-    fn second(&mut self) {
-        for e in 0..BLOCK {
-            let twice = self.twice_area[e].sqrt();
-            self.twice_area[e] = twice;
-            self.linear_twice_area[e] = self.linear_twice_area[e].sqrt();
-            let gram = [self.gram[0][e], self.gram[1][e], self.gram[2][e]];
-            let d = gram_distortion(gram, self.det[e] * twice);
-            self.distortion[e] = if self.area[e] > 0.0 { d } else { 0.0 };
-            self.added[e] = self.distortion[e] - self.allowed[e];
-        }
-    }
-}
-
-/// The running sums of the rows of `K` frames, lane by lane, added in face order: one frame
-/// ([`Metrics::frame`], `K = 1`) or the frames of a panel ([`Metrics::panel`], `K = W`).
-struct RowSums<const K: usize> {
-    twice_area: [f64; K],
-    six_volume: [f64; K],
-    linear_twice_area: [f64; K],
-    linear_six_volume: [f64; K],
-    weighted: [f64; K],
-    max: [f64; K],
-    added: [f64; K],
-    flipped: [Flips; K],
-}
-
-impl<const K: usize> RowSums<K> {
-    fn new() -> Self {
-        let zero = [0.0; K];
-        Self {
-            twice_area: zero,
-            six_volume: zero,
-            linear_twice_area: zero,
-            linear_six_volume: zero,
-            weighted: zero,
-            max: zero,
-            added: zero,
-            flipped: std::array::from_fn(|_| Flips::default()),
-        }
-    }
-
-    /// Adds face `f`, whose terms in lane `l` are entry `e + l` of `block`: [`Shape::add`],
-    /// [`DistortionSum::add`] and [`Flips::record`] lane by lane, their fields kept by lane so
-    /// that the adds run on vector registers (an inactive face adds no distortion: its terms are
-    /// 0 with its area 0).
-    #[inline(always)]
-    fn add(&mut self, f: usize, block: &Block, e: usize) {
-        let lanes = e..e + K;
-        let at = |values: &[f64; BLOCK]| -> [f64; K] {
-            values[lanes.clone()].try_into().expect("K entries")
-        };
-        let (twice, cone) = (at(&block.twice_area), at(&block.six_cone));
-        let (linear_twice, linear_cone) =
-            (at(&block.linear_twice_area), at(&block.linear_six_cone));
-        let (d, area, added) = (at(&block.distortion), at(&block.area), at(&block.added));
-        for l in 0..K {
-            self.twice_area[l] += twice[l];
-            self.six_volume[l] += cone[l];
-            self.linear_twice_area[l] += linear_twice[l];
-            self.linear_six_volume[l] += linear_cone[l];
-            self.weighted[l] += area[l] * d[l];
-            self.max[l] = self.max[l].max(d[l]);
-            self.added[l] = self.added[l].max(added[l]);
-        }
-        let facing = at(&block.facing);
-        if facing.iter().any(|&x| x < 0.0) {
-            for (flipped, facing) in self.flipped.iter_mut().zip(facing) {
-                flipped.record(f, facing);
-            }
-        }
-    }
-
-    /// The rows of frames `infos` (lane by lane), on a domain of area `area`.
-    fn finish(self, infos: &[FrameInfo<'_>], area: f64) -> Vec<FrameMetrics> {
-        let flipped = self.flipped;
-        infos
-            .iter()
-            .zip(flipped)
-            .enumerate()
-            .map(|(l, (info, flipped))| {
-                let shape = Shape {
-                    twice_area: self.twice_area[l],
-                    six_volume: self.six_volume[l],
-                };
-                let linear = Shape {
-                    twice_area: self.linear_twice_area[l],
-                    six_volume: self.linear_six_volume[l],
-                };
-                let d = DistortionSum {
-                    weighted: self.weighted[l],
-                    max: self.max[l],
-                }
-                .finish(area);
-                FrameMetrics {
-                    frame: info.frame,
-                    t: info.t,
-                    volume: shape.volume(),
-                    area: shape.area(),
-                    linear_volume: linear.volume(),
-                    linear_area: linear.area(),
-                    distortion_mean: d.mean,
-                    distortion_max: d.max,
-                    distortion_added: self.added[l],
-                    flipped,
-                    residual: info.residual,
-                }
-            })
-            .collect()
     }
 }
 
@@ -417,9 +236,9 @@ impl Metrics {
     /// The numbers are exactly those of [`crate::signed_volume`], [`crate::surface_area`],
     /// [`crate::distortion`] and [`crate::flipped_faces`] (with the normals [`Expected`]
     /// names), added up in the same face order, but in one pass over the faces. It runs with
-    /// the widest SIMD the processor has (AVX-512 or AVX2 on x86-64, through `pulp`); every
-    /// operation is the same per lane and none is fused, so the bits do not depend on the
-    /// vector width.
+    /// the widest SIMD the processor has (AVX-512 or AVX2 on x86-64, [`psi_ops::simd8`]), a
+    /// face per lane; every operation is the same per lane and none is fused, so the bits do not
+    /// depend on the vector width.
     ///
     /// # Panics
     /// If the expected normals or a key's distortions are not one per face, or a face index is
@@ -429,17 +248,23 @@ impl Metrics {
         if let Expected::Normals(normals) = sample.expected {
             assert_eq!(normals.len(), self.faces, "one expected normal per face");
         }
-        pulp::Arch::new().dispatch(MeasureFrame {
-            metrics: self,
-            sample,
-        })
+        let mut rows = Vec::with_capacity(1);
+        simd8::dispatch(
+            MeasureFrame {
+                metrics: self,
+                sample,
+                rows: &mut rows,
+            },
+            false,
+        );
+        rows.remove(0)
     }
 
     /// Measures the frames of a panel, side by side: one row per frame of
     /// [`Panel::frames`], each the same bits as [`Metrics::frame`] gives that frame alone
     /// with [`Expected::Normals`] (the same terms, added up in the same face order, lane by
-    /// lane). Reading a face's corners once for every frame of the panel, it costs about
-    /// what [`Metrics::frame`] costs for one frame.
+    /// lane, a frame per lane). Reading a face's corners once for every frame of the panel, it
+    /// costs about what [`Metrics::frame`] costs for one frame.
     ///
     /// # Panics
     /// If the panel has more than [`FRAMES_PER_PANEL`] frames, the normals or a key's
@@ -452,10 +277,16 @@ impl Metrics {
             "one expected normal per face"
         );
         self.check_keys(panel.frames);
-        pulp::Arch::new().dispatch(MeasurePanel {
-            metrics: self,
-            panel,
-        })
+        let mut rows = Vec::with_capacity(panel.frames.len());
+        simd8::dispatch(
+            MeasurePanel {
+                metrics: self,
+                panel,
+                rows: &mut rows,
+            },
+            false,
+        );
+        rows
     }
 
     fn check_keys(&self, frames: &[FrameInfo<'_>]) {
@@ -466,112 +297,146 @@ impl Metrics {
         }
     }
 
-    /// [`Metrics::frame`]: the faces go [`W`] chunks at a time, one face per entry
-    /// of a [`Block`]. A chunk is gathered by coordinate (its corners from the positions, its
-    /// expected normals), its faces' steps are computed in loops that run on vector registers
-    /// (four faces at a time with AVX2, eight with AVX-512), and they are added up in face
-    /// order.
+    /// [`Metrics::frame`]: the faces go a chunk at a time, a face per lane. A chunk is gathered
+    /// by coordinate (its corners from the positions, its expected normals), its terms
+    /// computed in the lanes and added up face by face, in face order.
     #[inline(always)]
-    fn measure_frame(&self, sample: &Sample<'_>) -> FrameMetrics {
+    fn measure_frame<S: Simd8>(&self, s: S, sample: &Sample<'_>) -> FrameMetrics {
         let apexes = [
             vertex_centroid(sample.positions),
             vertex_centroid(sample.linear),
-        ];
+        ]
+        .map(|c| [s.splat(c.x), s.splat(c.y), s.splat(c.z)]);
         // Both embeddings cut to one length: one bounds check per corner for the two.
         let n = sample.positions.len().min(sample.linear.len());
         let (positions, blend) = (&sample.positions[..n], &sample.linear[..n]);
-        let mut sums = RowSums::<1>::new();
+        let mut sums = Sums::new(FirstLane, 1);
         let (mut frame, mut linear) = (Corners::default(), Corners::default());
-        let mut expected = [[0.0; W]; 3];
-        let mut block = Block::default();
-        for (b, chunks) in self.chunks.chunks(W).enumerate() {
-            for (c, chunk) in chunks.iter().enumerate() {
-                let first = (b * W + c) * W;
-                for (i, &corners) in chunk.corners[..chunk.len].iter().enumerate() {
-                    frame.set(i, positions, corners);
-                    linear.set(i, blend, corners);
-                    let n = match sample.expected {
-                        Expected::Domain => chunk.normal(i),
-                        Expected::Normals(normals) => normals[first + i],
-                    };
-                    for (j, e) in expected.iter_mut().enumerate() {
-                        e[i] = n[j];
+        for (k, chunk) in self.chunks.iter().enumerate() {
+            let first = k * W;
+            let mut expected = [[0.0; W]; 3];
+            let mut allowance = [0.0; W];
+            for (i, &corners) in chunk.corners[..chunk.len].iter().enumerate() {
+                frame.set(i, positions, corners);
+                linear.set(i, blend, corners);
+                let n = match sample.expected {
+                    Expected::Domain => {
+                        DVec3::new(chunk.normal[0][i], chunk.normal[1][i], chunk.normal[2][i])
                     }
+                    Expected::Normals(normals) => normals[first + i],
+                };
+                for (j, e) in expected.iter_mut().enumerate() {
+                    e[i] = n[j];
                 }
-                let mut allowance = [0.0; W];
-                for (i, a) in allowance[..chunk.len].iter_mut().enumerate() {
-                    *a = allowed(&sample.info, first + i);
-                }
-                for i in 0..W {
-                    let normal = DVec3::new(expected[0][i], expected[1][i], expected[2][i]);
-                    let face = (chunk.map(i), chunk.area[i], allowance[i]);
-                    let corners = (frame.corners(i), linear.corners(i));
-                    block.first(c * W + i, corners, apexes, face, normal);
-                }
+                allowance[i] = allowed(&sample.info, first + i);
             }
-            block.second();
-            for (c, chunk) in chunks.iter().enumerate() {
-                for i in 0..chunk.len {
-                    sums.add((b * W + c) * W + i, &block, c * W + i);
-                }
+            let face = Face {
+                frame: frame.load(s),
+                linear: linear.load(s),
+                allowed: s.load(allowance),
+                expected: [
+                    s.load(expected[0]),
+                    s.load(expected[1]),
+                    s.load(expected[2]),
+                ],
+            };
+            let terms = store(s, terms(s, &face, &chunk.faces(s), &apexes));
+            for i in 0..chunk.len {
+                sums.add(FirstLane, first + i, &Terms::lane(&terms, i), chunk.area[i]);
             }
         }
-        let mut rows = sums.finish(std::slice::from_ref(&sample.info), self.area);
+        let mut rows = rows(
+            sums.lanes(FirstLane),
+            std::slice::from_ref(&sample.info),
+            self.area,
+        );
         rows.remove(0)
     }
 
-    /// [`Metrics::panel`]: the faces go a chunk at a time, a [`Block`] of one frame per entry.
-    /// A face's corners are read in place (each a [`Lanes`] of every frame), the first steps
-    /// computed in a loop over the lanes that runs on vector registers, then the block's second
-    /// steps, and each frame's sums take their lane, face by face.
+    /// [`Metrics::panel`]: the faces go one at a time, a frame per lane: a face's corners are
+    /// read in place (each a [`Lanes`] of every frame), its terms computed in the lanes and
+    /// added to every frame's sums.
     #[inline(always)]
-    fn measure_panel(&self, panel: &Panel<'_>) -> Vec<FrameMetrics> {
-        let apexes = panel.centroids;
+    fn measure_panel<S: Simd8>(&self, s: S, panel: &Panel<'_>) -> Vec<FrameMetrics> {
+        let lanes = |x: &Lanes| [s.load(x[0]), s.load(x[1]), s.load(x[2])];
+        let apexes = [lanes(&panel.centroids[0]), lanes(&panel.centroids[1])];
         let n = panel.positions.len().min(panel.linear.len());
         let (positions, blend) = (&panel.positions[..n], &panel.linear[..n]);
         let frames = panel.frames;
-        let mut sums = RowSums::<W>::new();
+        let mut sums = Sums::new(s, frames.len());
         // Frames reading the same keys and edit (a panel within one pair, most often) need the
         // allowance once per face.
         let shared = frames.windows(2).all(|w| same_allowance(&w[0], &w[1]));
-        let mut block = Block::default();
         for (k, chunk) in self.chunks.iter().enumerate() {
             for (i, &tri) in chunk.corners[..chunk.len].iter().enumerate() {
                 let f = k * W + i;
                 let (a, b, c) = (tri[0] as usize, tri[1] as usize, tri[2] as usize);
-                let corners = [&positions[a], &positions[b], &positions[c]];
-                let blends = [&blend[a], &blend[b], &blend[c]];
-                let normal = &panel.normals[f];
-                let mut allowance = [0.0; W];
-                match frames.first() {
-                    Some(info) if shared => allowance = [allowed(info, f); W],
+                let allowed = match frames.first() {
+                    Some(info) if shared => s.splat(allowed(info, f)),
                     _ => {
+                        let mut allowance = [0.0; W];
                         for (a, info) in allowance.iter_mut().zip(frames) {
                             *a = allowed(info, f);
                         }
+                        s.load(allowance)
                     }
-                }
-                let map = chunk.map(i);
-                for l in 0..W {
-                    let at = |x: &Lanes| DVec3::new(x[0][l], x[1][l], x[2][l]);
-                    // Explicit arrays: `<[_; 3]>::map` may be left out of line, without the
-                    // SIMD level this is compiled for.
-                    let faces = (
-                        [at(corners[0]), at(corners[1]), at(corners[2])],
-                        [at(blends[0]), at(blends[1]), at(blends[2])],
-                    );
-                    let apexes = [at(&apexes[0]), at(&apexes[1])];
-                    let face = (map, chunk.area[i], allowance[l]);
-                    block.first(i * W + l, faces, apexes, face, at(normal));
-                }
-            }
-            block.second();
-            for i in 0..chunk.len {
-                sums.add(k * W + i, &block, i * W);
+                };
+                let face = Face {
+                    frame: [
+                        lanes(&positions[a]),
+                        lanes(&positions[b]),
+                        lanes(&positions[c]),
+                    ],
+                    linear: [lanes(&blend[a]), lanes(&blend[b]), lanes(&blend[c])],
+                    allowed,
+                    expected: lanes(&panel.normals[f]),
+                };
+                let domain = chunk.face(s, i);
+                sums.add(s, f, &terms(s, &face, &domain, &apexes), domain.area);
             }
         }
-        sums.finish(frames, self.area)
+        rows(sums.lanes(s), frames, self.area)
     }
+}
+
+/// Every field of `terms`, stored.
+#[inline(always)]
+fn store<S: Simd8>(s: S, terms: Terms<S::V>) -> Terms<L> {
+    Terms {
+        twice_area: [s.store(terms.twice_area[0]), s.store(terms.twice_area[1])],
+        six_cone: [s.store(terms.six_cone[0]), s.store(terms.six_cone[1])],
+        facing: s.store(terms.facing),
+        distortion: s.store(terms.distortion),
+        added: s.store(terms.added),
+    }
+}
+
+/// The rows of frames `infos` from their sums, on a domain of area `area`.
+fn rows(
+    sums: impl Iterator<Item = LaneSums>,
+    infos: &[FrameInfo<'_>],
+    area: f64,
+) -> Vec<FrameMetrics> {
+    infos
+        .iter()
+        .zip(sums)
+        .map(|(info, sums)| {
+            let d = sums.distortion.finish(area);
+            FrameMetrics {
+                frame: info.frame,
+                t: info.t,
+                volume: sums.shape.volume(),
+                area: sums.shape.area(),
+                linear_volume: sums.linear.volume(),
+                linear_area: sums.linear.area(),
+                distortion_mean: d.mean,
+                distortion_max: d.max,
+                distortion_added: sums.added,
+                flipped: sums.flipped,
+                residual: info.residual,
+            }
+        })
+        .collect()
 }
 
 /// Whether two frames may have the same distortion on every face: the same keys and edit.
@@ -586,35 +451,33 @@ fn same_allowance(a: &FrameInfo<'_>, b: &FrameInfo<'_>) -> bool {
         }
 }
 
-/// [`Metrics::measure_frame`] as a [`pulp::WithSimd`] operation: pulp calls it from a function
-/// compiled for the processor's SIMD level, and since it and everything it calls per face are
-/// `#[inline(always)]`, they are compiled for that level too.
+/// [`Metrics::measure_frame`] as a [`WithSimd8`] operation: [`simd8::dispatch`] calls it from a
+/// function compiled for the processor's SIMD level, and since it and everything it calls per
+/// face are `#[inline(always)]`, they are compiled for that level too.
 struct MeasureFrame<'a> {
     metrics: &'a Metrics,
     sample: &'a Sample<'a>,
+    rows: &'a mut Vec<FrameMetrics>,
 }
 
-impl pulp::WithSimd for MeasureFrame<'_> {
-    type Output = FrameMetrics;
-
+impl WithSimd8 for MeasureFrame<'_> {
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> FrameMetrics {
-        self.metrics.measure_frame(self.sample)
+    fn run<S: Simd8>(self, s: S) {
+        self.rows.push(self.metrics.measure_frame(s, self.sample));
     }
 }
 
-/// [`Metrics::measure_panel`] as a [`pulp::WithSimd`] operation, as [`MeasureFrame`].
+/// [`Metrics::measure_panel`] as a [`WithSimd8`] operation, as [`MeasureFrame`].
 struct MeasurePanel<'a> {
     metrics: &'a Metrics,
     panel: &'a Panel<'a>,
+    rows: &'a mut Vec<FrameMetrics>,
 }
 
-impl pulp::WithSimd for MeasurePanel<'_> {
-    type Output = Vec<FrameMetrics>;
-
+impl WithSimd8 for MeasurePanel<'_> {
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> Vec<FrameMetrics> {
-        self.metrics.measure_panel(self.panel)
+    fn run<S: Simd8>(self, s: S) {
+        *self.rows = self.metrics.measure_panel(s, self.panel);
     }
 }
 
@@ -634,10 +497,10 @@ impl Corners {
         }
     }
 
-    /// The corners of entry `i`.
+    /// The corners, one face per lane.
     #[inline(always)]
-    fn corners(&self, i: usize) -> [DVec3; 3] {
-        let corner = |[x, y, z]: &[L; 3]| DVec3::new(x[i], y[i], z[i]);
+    fn load<S: Simd8>(&self, s: S) -> [Vec3<S::V>; 3] {
+        let corner = |[x, y, z]: &[L; 3]| [s.load(*x), s.load(*y), s.load(*z)];
         [corner(&self.0[0]), corner(&self.0[1]), corner(&self.0[2])]
     }
 }

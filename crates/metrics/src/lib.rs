@@ -56,6 +56,7 @@
 mod csv;
 mod flags;
 mod frame;
+mod kernel;
 mod measure;
 mod plot;
 mod summary;

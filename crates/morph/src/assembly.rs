@@ -21,8 +21,9 @@ use psi_mesh::TriMesh;
 use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
 
 use crate::FaceTransforms;
-use crate::simd8::{Simd8, WithSimd8, sin_cos};
+use crate::sin_cos::sin_cos;
 use crate::spec::Transition;
+use psi_ops::simd8::{Simd8, WithSimd8};
 
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
@@ -98,7 +99,7 @@ pub(crate) struct PairPanel<'a, B: Sums + ?Sized> {
 impl<B: Sums + ?Sized> PairPanel<'_, B> {
     /// Runs the panel with the best [`Simd8`] of this CPU, lane 0 only when `B` keeps no other.
     pub(crate) fn dispatch(self) {
-        crate::simd8::dispatch(self, B::FIRST_LANE_ONLY);
+        psi_ops::simd8::dispatch(self, B::FIRST_LANE_ONLY);
     }
 }
 

@@ -529,7 +529,7 @@ mod tests {
 
     #[test]
     fn the_panel_assembly_has_the_same_bits_with_every_simd_level() {
-        use crate::simd8::{Level, run_at};
+        use psi_ops::simd8::{Level, run_at};
         let bar = shapes::bar(10, 20, 0.3, 3.0, true);
         let bent = shapes::bend_bar(&bar, 3.0, 2.0);
         let twisted = shapes::twist_bar(&bar, 3.0, 1.5);

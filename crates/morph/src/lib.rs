@@ -41,7 +41,8 @@
 //!   divergence terms and the per-pair state of `pairs.rs` (one slot per ordered pair of
 //!   models, and what a rebuild carries over);
 //! - `assembly.rs`: the right-hand sides of the two-model frames of a panel, one SIMD lane per
-//!   frame, on the lane-wise arithmetic of `simd8.rs`; `weighted.rs`: those of the blends and
+//!   frame, on the lane-wise arithmetic of `psi_ops::simd8` (the angles' sines and cosines in
+//!   `sin_cos.rs`); `weighted.rs`: those of the blends and
 //!   rig frames of a panel, likewise, block of faces by block, each model's transforms read once
 //!   for all of them;
 //! - `linear.rs`: the vertex-wise linear blends of a panel, which the translation rule and the
@@ -60,7 +61,7 @@ mod linear;
 mod pairs;
 mod panel;
 pub mod rotation;
-mod simd8;
+mod sin_cos;
 mod spec;
 mod transforms;
 mod translation;

@@ -7,8 +7,8 @@ use psi_ops::FRAMES_PER_PANEL;
 
 use crate::assembly::each;
 use crate::field::Fields;
-use crate::simd8::{Simd8, WithSimd8};
 use crate::{FrameSpec, Mix};
+use psi_ops::simd8::{Simd8, WithSimd8};
 
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
@@ -49,7 +49,7 @@ impl Fields {
                 blends: &blends,
                 outs: &mut *outs,
             };
-            crate::simd8::dispatch(op, specs.len() == 1);
+            psi_ops::simd8::dispatch(op, specs.len() == 1);
         }
         for (spec, out) in specs.iter().zip(outs) {
             if let Some(edit) = &spec.edit {

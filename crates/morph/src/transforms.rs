@@ -4,7 +4,8 @@ use glam::{DMat3, DQuat, DVec3};
 use psi_mesh::TriMesh;
 
 use crate::rotation::{exp_rotation, log_rotation, polar};
-use crate::simd8::{FirstLane, sin_cos};
+use crate::sin_cos::sin_cos;
+use psi_ops::simd8::FirstLane;
 
 /// The frame of a face: edges `v2 − v1`, `v3 − v1` and the unit normal, as columns.
 fn face_frame(mesh: &TriMesh, f: usize) -> DMat3 {
@@ -137,7 +138,7 @@ impl FaceTransforms {
     /// the unit quaternion `(sin(hθ/2) â, cos(hθ/2))` with the axis `â` and the half angle `θ/2`
     /// stored per face, and the stretch is built from its non-zero terms only (the same values as
     /// `(1 − h) I + h S`). The sine and cosine are those of the panel assembly
-    /// (`simd8::sin_cos`), so a face turns by the same rotation in either; inlined, so
+    /// (`sin_cos.rs`), so a face turns by the same rotation in either; inlined, so
     /// that within the interpolator's SIMD dispatch its fused multiply-adds are instructions.
     #[inline(always)]
     pub fn at(&self, f: usize, h: f64) -> DMat3 {

@@ -11,7 +11,7 @@
 //! per face.
 //!
 //! [`WeightedPanel`] computes that for up to [`FRAMES_PER_PANEL`] frames at once on the
-//! lane-wise arithmetic of `simd8.rs`. Faces go in blocks; a block's sums of the models'
+//! lane-wise arithmetic of `psi_ops::simd8`. Faces go in blocks; a block's sums of the models'
 //! rotation vectors and stretches, times every lane's weight, are added up a few models at a
 //! time, face by face in registers (so each model's arrays are read in order, side by side with
 //! a few others); then come the exponential, the stretch and the corners, face by face. A lane
@@ -27,8 +27,9 @@ use psi_ops::{FRAMES_PER_PANEL, Lanes};
 
 use crate::assembly::{Rotation, Sums, cofactor_times, cross, each, set_lane};
 use crate::field::{EditTerms, Fields};
-use crate::simd8::{Simd8, WithSimd8, sin_cos};
+use crate::sin_cos::sin_cos;
 use crate::{FaceTransforms, FrameSpec};
+use psi_ops::simd8::{Simd8, WithSimd8};
 
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
@@ -105,7 +106,7 @@ impl<'a, B: Sums + ?Sized> WeightedPanel<'a, B> {
 
     /// Runs the panel with the best [`Simd8`] of this CPU, lane 0 only when `B` keeps no other.
     pub(crate) fn dispatch(self) {
-        crate::simd8::dispatch(self, B::FIRST_LANE_ONLY);
+        psi_ops::simd8::dispatch(self, B::FIRST_LANE_ONLY);
     }
 }
 
@@ -390,10 +391,10 @@ fn linear_lane<B: Sums + ?Sized>(
 mod tests {
     use super::*;
     use crate::rotation::exp_rotation;
-    use crate::simd8::{Level, run_at};
     use crate::{Edit, Interpolator, Mix, Model, MorphOptions};
     use psi_mesh::shapes;
     use psi_ops::Lanes;
+    use psi_ops::simd8::{Level, run_at};
 
     /// A bar, bent, twisted and stretched, on the bent bar's domain; face 0 of the first bar is
     /// collapsed, so every transform from it has a singular face.

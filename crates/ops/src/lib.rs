@@ -20,6 +20,8 @@
 //!   explicit SIMD; `cg.rs` Jacobi-preconditioned conjugate gradient for meshes whose factor
 //!   would not fit. [`PoissonSolver::kind`] says which it is.
 //! - [`ScratchPool`] (`scratch.rs`): buffers kept between calls.
+//! - [`simd8`]: eight lanes of `f64` arithmetic, one per frame of a panel, explicitly
+//!   vectorised: what the passes over a panel of frames in `psi-morph` and `psi-metrics` run on.
 //!
 //! The least-squares problem is `argmin_X Σ_T A_T ‖J_T(X) − G_T‖²_F`; its normal equations are
 //! `L X = B` with `B` the divergence of `G`. Both sides are built from the same gradients, so
@@ -35,6 +37,7 @@
 mod geometry;
 mod laplacian;
 mod scratch;
+pub mod simd8;
 mod solver;
 
 pub use geometry::FaceGeometry;
