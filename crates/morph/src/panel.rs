@@ -175,46 +175,24 @@ impl Panel<'_> {
         barycenters.add_lanes(&mut sums.solved, &x);
         let shifts = barycenters.shifts(&sums, frames);
         let groups = &barycenters.group;
-        let unpacked = match inspect {
-            Some((first, inspect)) => {
-                let (mut finite, mut sum) = (true, zero);
-                for (x, &g) in x.iter_mut().zip(groups) {
-                    finite &= translate(x, &shifts[g as usize], frames);
-                    accumulate(&mut sum, x);
-                }
-                if finite {
-                    inspect(PanelView {
-                        first,
-                        specs,
-                        positions: &x,
-                        linear: &blends,
-                        normals: &normals,
-                        centroids: [mean(sum, n), mean(linear_sum, n)],
-                        stats: &stats,
-                    });
-                }
-                unpack(scratch, &x, groups, None, frames)
-            }
-            None => unpack(scratch, &x, groups, Some(&shifts), frames),
-        };
+        let centroids = inspect.is_some().then(|| [zero, linear_sum]);
+        let unpacked = unpack(scratch, &mut x, groups, &shifts, frames, centroids);
+        if let (Ok((_, Some([sum, linear_sum]))), Some((first, inspect))) = (&unpacked, inspect) {
+            inspect(PanelView {
+                first,
+                specs,
+                positions: &x,
+                linear: &blends,
+                normals: &normals,
+                centroids: [mean(*sum, n), mean(*linear_sum, n)],
+                stats: &stats,
+            });
+        }
         scratch.give(x);
         scratch.give(blends);
         scratch.give(normals);
-        Ok((unpacked?, stats))
+        Ok((unpacked?.0, stats))
     }
-}
-
-/// Adds `shift` to `x`, lane by lane; whether the first `frames` lanes are then finite.
-#[inline(always)]
-fn translate(x: &mut Lanes, shift: &Lanes, frames: usize) -> bool {
-    let mut finite = true;
-    for c in 0..3 {
-        for f in 0..FRAMES_PER_PANEL {
-            x[c][f] += shift[c][f];
-        }
-        finite &= x[c][..frames].iter().all(|v| v.is_finite());
-    }
-    finite
 }
 
 /// Adds `x` to `sum`, lane by lane.
@@ -235,16 +213,19 @@ fn mean(sum: Lanes, n: usize) -> Lanes {
     sum.map(|c| c.map(|s| s / n as f64))
 }
 
-/// The positions of the first `frames` lanes of `x`, plus each vertex's component's shift when
-/// `shifts` is given; the first non-finite vertex is an error.
+/// The positions of the first `frames` lanes of `x` once each vertex is moved by its
+/// component's shift (in place: `x` then holds the translated frames); the first non-finite
+/// vertex is an error. With `sums` (starting values), the translated positions are added to its
+/// first entry, vertex by vertex in vertex order, lane by lane, and both entries are returned.
 #[inline(always)]
 fn unpack(
     scratch: &ScratchPool,
-    x: &[Lanes],
+    x: &mut [Lanes],
     groups: &[u32],
-    shifts: Option<&[Lanes]>,
+    shifts: &[Lanes],
     frames: usize,
-) -> Result<Vec<Vec<DVec3>>, MorphError> {
+    mut sums: Option<[Lanes; 2]>,
+) -> Result<(Vec<Vec<DVec3>>, Option<[Lanes; 2]>), MorphError> {
     let mut positions: Vec<Vec<DVec3>> = (0..frames)
         .map(|_| {
             let mut p = scratch.take();
@@ -252,23 +233,24 @@ fn unpack(
             p
         })
         .collect();
-    // Frame by frame over blocks of vertices, so that a block's lanes are read from the cache
-    // by all frames.
+    // A block of vertices translated, then taken frame by frame, so that its lanes are read
+    // from the cache by all frames.
     let mut finite = true;
-    for (x, groups) in x.chunks(UNPACK_BLOCK).zip(groups.chunks(UNPACK_BLOCK)) {
+    for (x, groups) in x.chunks_mut(UNPACK_BLOCK).zip(groups.chunks(UNPACK_BLOCK)) {
+        for (x, &g) in x.iter_mut().zip(groups) {
+            let shift = &shifts[g as usize];
+            for c in 0..3 {
+                for f in 0..FRAMES_PER_PANEL {
+                    x[c][f] += shift[c][f];
+                }
+            }
+            if let Some([sum, _]) = sums.as_mut() {
+                accumulate(sum, x);
+            }
+        }
         for (f, p) in positions.iter_mut().enumerate() {
-            p.extend(x.iter().zip(groups).map(|(x, &g)| {
-                let position = match shifts {
-                    Some(shifts) => {
-                        let shift = &shifts[g as usize];
-                        DVec3::new(
-                            x[0][f] + shift[0][f],
-                            x[1][f] + shift[1][f],
-                            x[2][f] + shift[2][f],
-                        )
-                    }
-                    None => DVec3::new(x[0][f], x[1][f], x[2][f]),
-                };
+            p.extend(x.iter().map(|x| {
+                let position = DVec3::new(x[0][f], x[1][f], x[2][f]);
                 finite &= position.is_finite();
                 position
             }));
@@ -281,7 +263,7 @@ fn unpack(
             }
         }
     }
-    Ok(positions)
+    Ok((positions, sums))
 }
 
 /// [`Panel::solve_side_by_side`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
