@@ -378,9 +378,9 @@ impl Interpolator {
     }
 
     /// [`Interpolator::frames`], showing `inspect` each panel of frames as it was solved, side
-    /// by side ([`PanelView`]: positions, linear blends and expected normals), before the
-    /// panel is unpacked into its frames: a pass over every frame of a panel at once reads each
-    /// vertex once for all of them. Every frame is shown once, in order; panels have
+    /// by side ([`PanelView`]: positions, linear blends and expected normals), as well as
+    /// unpacked into its frames: a pass over every frame of a panel at once reads each vertex
+    /// once for all of them. Every frame is shown once, in order; panels have
     /// [`FRAMES_PER_PANEL`] frames, the last one what is left. The frames are the same bits as
     /// [`Interpolator::frames`] gives. With the linear method there is no solve and `inspect` is
     /// not called.

@@ -18,9 +18,9 @@ pub(crate) type Solved = (Vec<Vec<DVec3>>, Vec<SolveStats>);
 
 /// A panel of frames as it was solved, side by side (lane `l` of every entry is frame `l` of
 /// the panel; the lanes past the last frame hold nothing meaningful): what
-/// [`Interpolator::frames_inspected`](crate::Interpolator::frames_inspected) shows of each panel
-/// before its frames are unpacked, for a pass over every frame of the panel at once (the
-/// metrics of `psi-metrics`).
+/// [`Interpolator::frames_inspected`](crate::Interpolator::frames_inspected) shows of each panel,
+/// still side by side, for a pass over every frame of the panel at once (the metrics of
+/// `psi-metrics`).
 #[derive(Debug, Clone, Copy)]
 pub struct PanelView<'a> {
     /// The index of the panel's first frame among the specs asked for.
@@ -43,7 +43,8 @@ pub struct PanelView<'a> {
     pub stats: &'a [SolveStats],
 }
 
-/// Called with each panel of [`Panel::solve_side_by_side`] before it is unpacked.
+/// Called with each panel of [`Panel::solve_side_by_side`], side by side, once its frames are
+/// translated and unpacked.
 pub(crate) type Inspect<'i> = &'i mut dyn FnMut(PanelView<'_>);
 
 /// What solving a panel of frames reads: the fields, the solver and its translation rule, and
@@ -62,7 +63,7 @@ impl Panel<'_> {
     /// which the fixed and unused vertices keep, so a frame's result does not depend on the
     /// other frames of the panel. With `inspect` (given `first`, the index of the panel's first
     /// spec), the panel is solved side by side whatever its size and shown to `inspect`, with
-    /// its expected normals, before it is unpacked.
+    /// its expected normals, once its frames are unpacked.
     pub(crate) fn solve(
         self,
         specs: &[FrameSpec],
@@ -175,23 +176,24 @@ impl Panel<'_> {
         barycenters.add_lanes(&mut sums.solved, &x);
         let shifts = barycenters.shifts(&sums, frames);
         let groups = &barycenters.group;
-        let centroids = inspect.is_some().then(|| [zero, linear_sum]);
-        let unpacked = unpack(scratch, &mut x, groups, &shifts, frames, centroids);
-        if let (Ok((_, Some([sum, linear_sum]))), Some((first, inspect))) = (&unpacked, inspect) {
+        let mut sum = zero;
+        let summed = inspect.is_some().then_some(&mut sum);
+        let unpacked = unpack(scratch, &mut x, groups, &shifts, frames, summed);
+        if let (Ok(_), Some((first, inspect))) = (&unpacked, inspect) {
             inspect(PanelView {
                 first,
                 specs,
                 positions: &x,
                 linear: &blends,
                 normals: &normals,
-                centroids: [mean(*sum, n), mean(*linear_sum, n)],
+                centroids: [mean(sum, n), mean(linear_sum, n)],
                 stats: &stats,
             });
         }
         scratch.give(x);
         scratch.give(blends);
         scratch.give(normals);
-        Ok((unpacked?.0, stats))
+        Ok((unpacked?, stats))
     }
 }
 
@@ -215,8 +217,8 @@ fn mean(sum: Lanes, n: usize) -> Lanes {
 
 /// The positions of the first `frames` lanes of `x` once each vertex is moved by its
 /// component's shift (in place: `x` then holds the translated frames); the first non-finite
-/// vertex is an error. With `sums` (starting values), the translated positions are added to its
-/// first entry, vertex by vertex in vertex order, lane by lane, and both entries are returned.
+/// vertex is an error. With `sum`, the translated positions are added to it, vertex by vertex in
+/// vertex order, lane by lane.
 #[inline(always)]
 fn unpack(
     scratch: &ScratchPool,
@@ -224,8 +226,8 @@ fn unpack(
     groups: &[u32],
     shifts: &[Lanes],
     frames: usize,
-    mut sums: Option<[Lanes; 2]>,
-) -> Result<(Vec<Vec<DVec3>>, Option<[Lanes; 2]>), MorphError> {
+    mut sum: Option<&mut Lanes>,
+) -> Result<Vec<Vec<DVec3>>, MorphError> {
     let mut positions: Vec<Vec<DVec3>> = (0..frames)
         .map(|_| {
             let mut p = scratch.take();
@@ -244,7 +246,7 @@ fn unpack(
                     x[c][f] += shift[c][f];
                 }
             }
-            if let Some([sum, _]) = sums.as_mut() {
+            if let Some(sum) = sum.as_deref_mut() {
                 accumulate(sum, x);
             }
         }
@@ -263,7 +265,7 @@ fn unpack(
             }
         }
     }
-    Ok((positions, sums))
+    Ok(positions)
 }
 
 /// [`Panel::solve_side_by_side`] as a [`pulp::WithSimd`]: pulp calls it from a function compiled
