@@ -36,12 +36,13 @@
 //! Cost: [`Metrics::new`] computes once per domain what every frame needs of each face (its
 //! corners, area and normal, and the Jacobian on its tangent plane as four constants on the
 //! frame's edges); [`Metrics::frame`] is then one pass over the faces, a chunk of them at a
-//! time, that computes each face's edges once for the volume, the area, the distortion and the
-//! flip test against the expected normals (which the interpolator computes with the field), on
-//! vector registers (AVX-512 or AVX2 where the processor has them). [`Metrics::panel`] makes
-//! the same pass over a panel of frames with one frame per vector lane: each face's corners
-//! are read once for every frame of the panel, where they lie side by side, which is what
-//! makes the metrics of a run cheap (the pipeline measures solved frames this way, through
+//! time, one face per vector lane, that computes each face's edges once for the volume, the
+//! area, the distortion and the flip test against the expected normals (which the interpolator
+//! computes with the field), on the eight lanes of [`psi_ops::simd8`] (AVX-512 or AVX2
+//! registers where the processor has them; `kernel.rs` has the terms of a face, written once
+//! for both passes). [`Metrics::panel`] makes the same pass over a panel of frames with one
+//! frame per vector lane: each face's corners are read once for every frame of the panel,
+//! where they lie side by side, which is what makes the metrics of a run cheap (the pipeline measures solved frames this way, through
 //! `psi_morph::Interpolator::frames_inspected`). `benches/metrics.rs` measures both; the
 //! README gives the figures.
 //!
