@@ -11,8 +11,8 @@
 //! then per frame, in batches of 16 frames solved side by side as the pipeline does: a
 //! two-model frame (neutral → jawOpen), and rig frames with 2, 10 and all 55 targets active,
 //! each with its ratio to the two-model frame. Timings are CPU time of the bench's thread (so
-//! that other load on a shared machine does not count), the median of several runs of four
-//! batches each with the best in parentheses; ratios are of the best runs.
+//! that other load on a shared machine does not count), the median of several runs of as many
+//! batches as last 0.4 s with the best in parentheses; ratios are of the best runs.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -21,9 +21,9 @@ use psi_morph::{FrameSpec, Interpolator, Mix, Model, MorphOptions};
 
 const BATCH: usize = 16;
 
-/// Batches per timed run: enough CPU time that the thread's clock, which some kernels advance
-/// only at scheduler ticks (4 ms), resolves a run to about 1 %.
-const BATCHES_PER_RUN: usize = 4;
+/// CPU time a timed run lasts at least: the thread's clock, which some kernels advance only at
+/// scheduler ticks (4 ms), then resolves a run to about 1 %.
+const RUN_MS: f64 = 400.0;
 
 /// The targets active in the 10-target frames (the first two are the 2-target frames').
 const ACTIVE: [&str; 10] = [
@@ -163,14 +163,18 @@ fn main() {
     println!("|---|---:|---:|");
     let mut reference = None;
     for (name, specs) in &cases {
-        let (median, best) = time_ms(runs, || {
-            for _ in 0..BATCHES_PER_RUN {
-                for frame in interp.frames(specs).expect("frames") {
-                    interp.recycle(frame);
-                }
+        let batch = || {
+            for frame in interp.frames(specs).expect("frames") {
+                interp.recycle(frame);
             }
-        });
-        let frames = (BATCH * BATCHES_PER_RUN) as f64;
+        };
+        // Batches per run: as many as last RUN_MS, from the wall-clock time of one.
+        let start = Instant::now();
+        batch();
+        let one = start.elapsed().as_secs_f64() * 1e3;
+        let batches = (RUN_MS / one).ceil().clamp(1.0, 1000.0) as usize;
+        let (median, best) = time_ms(runs, || (0..batches).for_each(|_| batch()));
+        let frames = (BATCH * batches) as f64;
         let (median, best) = (median / frames, best / frames);
         let base = *reference.get_or_insert(best);
         println!("| {name} | {median:.2} ({best:.2}) | {:.2}× |", best / base);

@@ -34,8 +34,9 @@ use psi_ops::simd8::{Simd8, WithSimd8};
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
 
-/// Faces per block (the block's sums, nine vectors a face: 18 KiB, within the L1 cache).
-const BLOCK: usize = 32;
+/// Faces per block: the block's sums, nine vectors a face (72 KiB, within the L2 cache), stay
+/// in the cache while each model's transforms are read a block of faces at a time.
+const BLOCK: usize = 128;
 
 /// Models per pass over a block's sums.
 const MODELS_PER_PASS: usize = 8;
