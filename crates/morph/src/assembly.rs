@@ -45,7 +45,7 @@ pub(crate) struct PairFace {
 impl PairFace {
     /// The record of face `f` of `transforms`, whose source model has the corner terms `terms`.
     pub(crate) fn new(transforms: &FaceTransforms, f: usize, terms: &[DVec3; 3]) -> Self {
-        let s = transforms.stretches()[f];
+        let s = transforms.stretch(f);
         Self {
             axis: transforms.axis(f),
             term: [terms[0].to_array(), terms[1].to_array()],

@@ -157,7 +157,7 @@ impl Fields {
             let source = &self.models[s].mesh;
             let pair = self.pair(s, t, None);
             (0..source.face_count())
-                .map(|f| normal_terms(source.face_cross(f), pair.stretches()[f]))
+                .map(|f| normal_terms(source.face_cross(f), pair.stretch(f)))
                 .collect()
         })
     }

@@ -7,8 +7,9 @@ use glam::{DMat3, DQuat, DVec3};
 ///
 /// For `det H > 0` (the transform between two right-handed face frames of non-inverted faces),
 /// `R` is the orthogonal polar factor, found by Higham's scaled Newton iteration, and `S` is the
-/// symmetric positive definite stretch (symmetric to rounding; it is not re-symmetrised, so that
-/// `R S` reproduces `H` to rounding, which keeps the end points of an interpolation exact).
+/// symmetric positive definite stretch (symmetric to rounding: `R S` reproduces `H` to rounding,
+/// which keeps the end points of an interpolation exact; [`crate::FaceTransforms`] keeps its
+/// lower triangle, which is as close).
 ///
 /// For `det H ≤ 0` (a face inverted between the two models) the closest rotation is taken from
 /// the singular value decomposition with the smallest singular direction flipped, and `S = Rᵀ H`

@@ -18,7 +18,8 @@ fn face_frame(mesh: &TriMesh, f: usize) -> DMat3 {
 ///
 /// For face `T`, `H_T = F_b F_a⁻¹` with `F = [v2 − v1, v3 − v1, n]`, decomposed as `H = R S`
 /// ([`crate::rotation::polar`]); `R` is stored as a rotation vector `ω` (`|ω| ≤ π`, computed
-/// through the unit quaternion, accurate for every angle). `H` maps `a`'s face edges to `b`'s and `a`'s normal to
+/// through the unit quaternion, accurate for every angle), and `S`, symmetric to rounding, by its
+/// lower triangle (the stretch used everywhere is that triangle mirrored, exactly symmetric). `H` maps `a`'s face edges to `b`'s and `a`'s normal to
 /// `b`'s, so `H J_T(V_a) = J_T(V_b)` on any domain mesh: that is what makes the end points of the
 /// interpolation exact.
 ///
@@ -30,7 +31,8 @@ pub struct FaceTransforms {
     /// Per face, what [`FaceTransforms::at`] needs of `ω` whatever `h` is: the unit axis and half
     /// the angle (all zero for no rotation), so a frame costs no square root or division.
     axes: Vec<[f64; 4]>,
-    stretches: Vec<DMat3>,
+    /// `S` by its lower triangle, [`FaceTransforms::stretches`].
+    stretches: Vec<[f64; 6]>,
     singular: Vec<u32>,
     is_singular: Vec<bool>,
 }
@@ -62,12 +64,12 @@ impl FaceTransforms {
             match decomposed {
                 Some((r, s)) => {
                     rotations.push(log_rotation(r));
-                    stretches.push(s);
+                    stretches.push(lower_triangle(s));
                 }
                 None => {
                     is_singular[f] = true;
                     rotations.push(DVec3::ZERO);
-                    stretches.push(DMat3::IDENTITY);
+                    stretches.push(lower_triangle(DMat3::IDENTITY));
                 }
             }
         }
@@ -86,7 +88,7 @@ impl FaceTransforms {
         Self {
             rotations: vec![DVec3::ZERO; face_count],
             axes: vec![[0.0; 4]; face_count],
-            stretches: vec![DMat3::IDENTITY; face_count],
+            stretches: vec![lower_triangle(DMat3::IDENTITY); face_count],
             singular: Vec::new(),
             is_singular: vec![false; face_count],
         }
@@ -116,9 +118,20 @@ impl FaceTransforms {
         self.rotations = rotations;
     }
 
-    /// The stretch `S` of every face.
-    pub fn stretches(&self) -> &[DMat3] {
+    /// The stretch `S` of every face by its lower triangle, column by column:
+    /// `[S₀₀, S₁₀, S₂₀, S₁₁, S₂₁, S₂₂]`.
+    pub fn stretches(&self) -> &[[f64; 6]] {
         &self.stretches
+    }
+
+    /// The stretch `S` of face `f`: the symmetric matrix of its lower triangle.
+    pub fn stretch(&self, f: usize) -> DMat3 {
+        let [s00, s10, s20, s11, s21, s22] = self.stretches[f];
+        DMat3::from_cols(
+            DVec3::new(s00, s10, s20),
+            DVec3::new(s10, s11, s21),
+            DVec3::new(s20, s21, s22),
+        )
     }
 
     /// Faces without a transform (degenerate in the first model), in increasing order.
@@ -145,12 +158,12 @@ impl FaceTransforms {
         let [x, y, z, half] = self.axes[f];
         let (sin, cos) = sin_cos(FirstLane, h * half);
         let rotation = DMat3::from_quat(DQuat::from_xyzw(x * sin, y * sin, z * sin, cos));
-        let s = &self.stretches[f];
+        let [s00, s10, s20, s11, s21, s22] = self.stretches[f];
         let k = 1.0 - h;
         let stretch = DMat3::from_cols(
-            DVec3::new(k + h * s.x_axis.x, h * s.x_axis.y, h * s.x_axis.z),
-            DVec3::new(h * s.y_axis.x, k + h * s.y_axis.y, h * s.y_axis.z),
-            DVec3::new(h * s.z_axis.x, h * s.z_axis.y, k + h * s.z_axis.z),
+            DVec3::new(k + h * s00, h * s10, h * s20),
+            DVec3::new(h * s10, k + h * s11, h * s21),
+            DVec3::new(h * s20, h * s21, k + h * s22),
         );
         rotation * stretch
     }
@@ -162,8 +175,15 @@ impl FaceTransforms {
 
     /// The full transform `H = R S` of face `f`.
     pub fn full(&self, f: usize) -> DMat3 {
-        exp_rotation(self.rotations[f]) * self.stretches[f]
+        exp_rotation(self.rotations[f]) * self.stretch(f)
     }
+}
+
+/// The lower triangle of `s`, column by column.
+fn lower_triangle(s: DMat3) -> [f64; 6] {
+    [
+        s.x_axis.x, s.x_axis.y, s.x_axis.z, s.y_axis.y, s.y_axis.z, s.z_axis.z,
+    ]
 }
 
 /// The unit axis and half angle `[â, θ/2]` of every rotation vector `ω = θ â` (zero for `ω = 0`).
@@ -199,7 +219,7 @@ mod tests {
         assert!(t.singular_faces().is_empty());
         for f in 0..t.face_count() {
             assert!((t.rotations()[f] - w).length() < 1e-12);
-            let s = t.stretches()[f] - DMat3::IDENTITY;
+            let s = t.stretch(f) - DMat3::IDENTITY;
             assert!(s.to_cols_array().iter().all(|v| v.abs() < 1e-12));
             assert!(
                 (t.at(f, 0.0) - DMat3::IDENTITY)

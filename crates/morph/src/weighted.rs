@@ -2,8 +2,8 @@
 //!
 //! A blend's target field on face `T` is `G_T = R(ω) S D J_T(V_0)`, with `ω = Σ w_k ω_k` and
 //! `S = Σ w_k S_k` over its non-zero model weights ([`Mix::model_weights`](crate::Mix)),
-//! `(ω_k, S_k)` the transform from model 0 to model `k` (`ω_0 = 0`, `S_0 = I`; each `S_k` read
-//! as the symmetric matrix of its lower triangle, which a polar factor is to rounding), and `D`
+//! `(ω_k, S_k)` the transform from model 0 to model `k` (`ω_0 = 0`, `S_0 = I`; each `S_k`
+//! symmetric, [`FaceTransforms::stretch`](crate::FaceTransforms::stretch)), and `D`
 //! its edit's `D_w` (the identity without one). Each corner of the face adds `R(ω) S D c` for
 //! model 0's corner term `c`, the third corner minus the sum of the other two (a face's corner
 //! terms sum to zero), with `R(ω)` the unit quaternion `(sin(θ/2) ω/θ, cos(θ/2))`, `θ = |ω|`.
@@ -230,7 +230,8 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
 /// every lane.
 struct Weighted<'a, S: Simd8> {
     rotations: &'a [DVec3],
-    stretches: &'a [DMat3],
+    /// [`FaceTransforms::stretches`]: each stretch by its lower triangle.
+    stretches: &'a [[f64; 6]],
     weights: S::V,
 }
 
@@ -239,25 +240,24 @@ type FaceSums<S> = ([<S as Simd8>::V; 6], [<S as Simd8>::V; 3]);
 
 /// Adds `w_k ω_k` and `w_k S_k` of face `f` for the given models to the face's sums in every
 /// lane, each as a product then a sum, in model order, six sums and then three, which stay in
-/// registers while the models are read. `S_k` is read as the symmetric matrix of its lower
-/// triangle (a polar factor is symmetric to rounding).
+/// registers while the models are read (`S_k` by its lower triangle).
 #[inline(always)]
 fn add_weighted<S: Simd8>(simd: S, sums: &mut FaceSums<S>, models: &[Weighted<'_, S>], f: usize) {
     let mut first = sums.0;
     for m in models {
-        let (r, s) = (m.rotations[f], m.stretches[f].x_axis);
-        add_terms(simd, &mut first, m.weights, [r.x, r.y, r.z, s.x, s.y, s.z]);
+        let (r, s) = (m.rotations[f], &m.stretches[f]);
+        add_terms(
+            simd,
+            &mut first,
+            m.weights,
+            [r.x, r.y, r.z, s[0], s[1], s[2]],
+        );
     }
     sums.0 = first;
     let mut second = sums.1;
     for m in models {
         let s = &m.stretches[f];
-        add_terms(
-            simd,
-            &mut second,
-            m.weights,
-            [s.y_axis.y, s.y_axis.z, s.z_axis.z],
-        );
+        add_terms(simd, &mut second, m.weights, [s[3], s[4], s[5]]);
     }
     sums.1 = second;
 }
@@ -554,14 +554,8 @@ mod tests {
             if t.is_singular(f) {
                 return None;
             }
-            let m = t.stretches()[f];
-            let lower = DMat3::from_cols(
-                m.x_axis,
-                DVec3::new(m.x_axis.y, m.y_axis.y, m.y_axis.z),
-                DVec3::new(m.x_axis.z, m.y_axis.z, m.z_axis.z),
-            );
             omega += w * t.rotations()[f];
-            s += lower * w;
+            s += t.stretch(f) * w;
         }
         let field = exp_rotation(omega) * s;
         match fields.edit(spec) {
