@@ -8,7 +8,8 @@
 //! Printed: the set-up (the domain factored, then every target's per-face transforms extracted
 //! with [`Interpolator::prepare_targets`]) in seconds and its memory per target (the growth of
 //! the peak resident memory while the transforms are extracted, divided by the target count);
-//! then per frame, in batches of 16 frames solved side by side as the pipeline does: a
+//! then per frame, in batches of [`psi_morph::FRAMES_PER_GROUP`] (16) frames as the pipeline
+//! computes them (two panels solved side by side, a rig's assembled together): a
 //! two-model frame (neutral → jawOpen), and rig frames with 2, 10 and all 55 targets active,
 //! each with its ratio to the two-model frame. Timings are CPU time of the bench's thread (so
 //! that other load on a shared machine does not count), the median of several runs of as many
@@ -19,7 +20,8 @@ use std::time::Instant;
 
 use psi_morph::{FrameSpec, Interpolator, Mix, Model, MorphOptions};
 
-const BATCH: usize = 16;
+/// Frames per call: a group, as the pipeline computes a rig's frames.
+const BATCH: usize = psi_morph::FRAMES_PER_GROUP;
 
 /// CPU time a timed run lasts at least: the thread's clock, which some kernels advance only at
 /// scheduler ticks (4 ms), then resolves a run to about 1 %.

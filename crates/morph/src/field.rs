@@ -13,7 +13,7 @@ use crate::assembly::{
 };
 use crate::branches::{RotationBranch, add_turns};
 use crate::pairs::PairTable;
-use crate::weighted::WeightedPanel;
+use crate::weighted::{Panel as WeightedPart, WeightedPanel};
 use crate::{FaceTransforms, FrameSpec, Mix, Model};
 
 /// An edit as a field reads it: the transforms from model 0 to the edited model, that model,
@@ -200,38 +200,53 @@ impl Fields {
         &self,
         specs: &[FrameSpec],
         b: &mut B,
-        mut normals: Option<&mut [Lanes]>,
+        normals: Option<&mut [Lanes]>,
     ) {
-        let with_normals = normals.is_some();
-        let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] = std::array::from_fn(|l| {
-            specs
-                .get(l)
-                .and_then(|spec| self.pair_lane(spec, with_normals))
-        });
-        if lanes.iter().any(Option::is_some) {
-            PairPanel {
-                geometry: &self.geometry,
-                faces: self.faces(),
-                lanes,
-                b,
-                normals: normals.as_deref_mut(),
+        self.assemble_panels(vec![(specs, b, normals)]);
+    }
+
+    /// [`Fields::assemble`] for each of up to
+    /// [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE) panels, with the blends and rig
+    /// frames of all of them in one [`WeightedPanel`], which reads each model's transforms once
+    /// for all of them. Each frame's right-hand side and normals are the same bits as
+    /// [`Fields::assemble`] of its panel alone gives.
+    pub(crate) fn assemble_panels<B: Sums + ?Sized>(
+        &self,
+        mut panels: Vec<WeightedPart<'_, '_, B>>,
+    ) {
+        for (specs, b, normals) in &mut panels {
+            let with_normals = normals.is_some();
+            let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] = std::array::from_fn(|l| {
+                specs
+                    .get(l)
+                    .and_then(|spec| self.pair_lane(spec, with_normals))
+            });
+            let paired = lanes.each_ref().map(Option::is_some);
+            if paired.iter().any(|&p| p) {
+                PairPanel {
+                    geometry: &self.geometry,
+                    faces: self.faces(),
+                    lanes,
+                    b: &mut **b,
+                    normals: normals.as_deref_mut(),
+                }
+                .dispatch();
             }
-            .dispatch();
+            let alone =
+                (0..specs.len()).filter(|&l| !paired[l] && specs[l].mix.model_weights().is_none());
+            for lane in alone {
+                pulp::Arch::new().dispatch(Alone {
+                    fields: self,
+                    spec: &specs[lane],
+                    lane,
+                    b: &mut **b,
+                    normals: normals.as_deref_mut(),
+                });
+            }
         }
-        let weighted = WeightedPanel::new(self, specs, &mut *b, normals.as_deref_mut());
+        let weighted = WeightedPanel::panels(self, panels);
         if !weighted.is_empty() {
             weighted.dispatch();
-        }
-        let alone = (0..specs.len())
-            .filter(|&l| lanes[l].is_none() && specs[l].mix.model_weights().is_none());
-        for lane in alone {
-            pulp::Arch::new().dispatch(Alone {
-                fields: self,
-                spec: &specs[lane],
-                lane,
-                b: &mut *b,
-                normals: normals.as_deref_mut(),
-            });
         }
     }
 

@@ -11,7 +11,7 @@ use crate::field::Fields;
 use crate::pairs::{Carry, PairTable};
 use crate::panel::{Inspect, Panel, PanelView};
 use crate::translation::{Barycenters, Translation};
-use crate::{FaceTransforms, FrameSpec, MorphError};
+use crate::{FRAMES_PER_GROUP, FaceTransforms, FrameSpec, MorphError};
 
 /// How in-between shapes are made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -345,7 +345,8 @@ impl Interpolator {
     }
 
     /// Computes several frames. They are assembled and solved side by side,
-    /// [`FRAMES_PER_PANEL`] at a time, and each frame's result is the same bits however the
+    /// [`FRAMES_PER_PANEL`] at a time (blends and rig frames assembled [`FRAMES_PER_GROUP`] at a
+    /// time), and each frame's result is the same bits however the
     /// frames are grouped (alone, in any panel, in any call), with either solver: conjugate
     /// gradient starts every frame from its own linear blend. Memory stays that of a few frames
     /// however many are asked for at once.
@@ -430,21 +431,36 @@ impl Interpolator {
             scratch: &self.scratch,
         };
         let mut frames: Vec<Frame> = Vec::with_capacity(specs.len());
-        for (k, chunk) in specs.chunks(FRAMES_PER_PANEL).enumerate() {
-            let mut linear: Vec<Vec<DVec3>> = chunk.iter().map(|_| self.scratch.take()).collect();
-            self.fields.linear_into(chunk, &mut linear);
-            let inspect: Option<(usize, Inspect<'_>)> = match inspect.as_mut() {
-                Some(inspect) => Some((k * FRAMES_PER_PANEL, &mut **inspect)),
+        for (k, group) in specs.chunks(FRAMES_PER_GROUP).enumerate() {
+            let chunks: Vec<&[FrameSpec]> = group.chunks(FRAMES_PER_PANEL).collect();
+            let linears: Vec<Vec<Vec<DVec3>>> = chunks
+                .iter()
+                .map(|chunk| {
+                    let mut linear: Vec<Vec<DVec3>> =
+                        chunk.iter().map(|_| self.scratch.take()).collect();
+                    self.fields.linear_into(chunk, &mut linear);
+                    linear
+                })
+                .collect();
+            let panels: Vec<(&[FrameSpec], &[Vec<DVec3>])> = chunks
+                .iter()
+                .zip(&linears)
+                .map(|(chunk, linear)| (*chunk, &linear[..]))
+                .collect();
+            let inspect: Option<Inspect<'_>> = match inspect.as_mut() {
+                Some(inspect) => Some(&mut **inspect),
                 None => None,
             };
-            let (positions, stats) = panel.solve(chunk, &linear, inspect)?;
-            for ((positions, linear), stats) in positions.into_iter().zip(linear).zip(stats) {
-                frames.push(Frame {
-                    positions,
-                    linear,
-                    stats,
-                    normals: None,
-                });
+            let solved = panel.solve_panels(&panels, k * FRAMES_PER_GROUP, inspect)?;
+            for ((positions, stats), linear) in solved.into_iter().zip(linears) {
+                for ((positions, linear), stats) in positions.into_iter().zip(linear).zip(stats) {
+                    frames.push(Frame {
+                        positions,
+                        linear,
+                        stats,
+                        normals: None,
+                    });
+                }
             }
         }
         Ok(frames)

@@ -24,7 +24,8 @@
 //! the lanes of SIMD registers (the divergence of `R(hω)((1 − h) I + h S) J` as rotated vectors,
 //! with a lane-wise sine and cosine, the one [`FaceTransforms::at`] uses too), blends and rig
 //! frames likewise (`exp(Σ w_k ω_k) (Σ w_k S_k) J`, each model's transforms read once for all
-//! of them), and the panel goes to the solver side by side. A frame gets the same bits alone and in any panel, with
+//! of them, and for two panels at once when a call has [`FRAMES_PER_GROUP`] such frames), and
+//! the panel goes to the solver side by side. A frame gets the same bits alone and in any panel, with
 //! Cholesky and with conjugate gradient (which starts each frame from its own linear blend).
 //! [`Interpolator::recycle`] hands a finished frame's buffers back for the next ones;
 //! [`Interpolator::frames_inspected`] shows each panel as it was solved, side by side
@@ -71,6 +72,11 @@ pub use error::MorphError;
 pub use interpolator::{Frame, Interpolator, Method, Model, MorphOptions};
 pub use panel::PanelView;
 pub use psi_ops::{FRAMES_PER_PANEL, Lanes, SolveStats, SolverKind};
+
+/// Frames whose right-hand sides are assembled together: with blends and rig frames in both of
+/// its panels, a call of [`Interpolator::frames`] reads each model's transforms once for this
+/// many frames (the results are the same bits however frames are grouped).
+pub const FRAMES_PER_GROUP: usize = FRAMES_PER_PANEL * weighted::PANELS_AT_ONCE;
 pub use spec::{Edit, FrameSpec, Mix, Transition, key_segment};
 pub use transforms::FaceTransforms;
 pub use translation::Translation;

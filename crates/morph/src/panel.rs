@@ -4,7 +4,6 @@
 use glam::DVec3;
 use psi_ops::{FRAMES_PER_PANEL, Lanes, PoissonSolver, ScratchPool, SolveStats};
 
-use crate::assembly::Sums;
 use crate::field::Fields;
 use crate::translation::Barycenters;
 use crate::{FrameSpec, MorphError};
@@ -43,6 +42,10 @@ pub struct PanelView<'a> {
     pub stats: &'a [SolveStats],
 }
 
+/// A panel's right-hand sides side by side and its expected normals (empty when not asked
+/// for), from [`Panel::assemble_lanes`].
+type Assembled = (Vec<Lanes>, Vec<Lanes>);
+
 /// Called with each panel of [`Panel::solve_side_by_side`], side by side, once its frames are
 /// translated and unpacked.
 pub(crate) type Inspect<'i> = &'i mut dyn FnMut(PanelView<'_>);
@@ -72,39 +75,106 @@ impl Panel<'_> {
     ) -> Result<Solved, MorphError> {
         match (linear, inspect) {
             ([linear], None) => self.solve_alone(&specs[0], linear),
-            (_, inspect) => pulp::Arch::new().dispatch(SideBySide {
-                panel: self,
-                specs,
-                linear,
-                inspect,
-            }),
+            (_, inspect) => {
+                let [assembled] = self.assemble_lanes([specs], linear[0].len(), inspect.is_some());
+                self.side_by_side(specs, linear, assembled, inspect)
+            }
         }
     }
 
-    /// The right-hand sides of `specs` in a buffer of `n` entries (starting from `zero`), and,
-    /// when `normals` is given, their expected normals in it (one entry per face).
-    #[inline(always)]
-    fn right_hand_sides<T: Copy + Send + 'static>(
+    /// The frames of up to [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE) panels (each its specs and their linear blends),
+    /// as [`Panel::solve`] gives each panel, `inspect` given `first` for the first panel's
+    /// first spec. When both panels have blends or rig frames, their right-hand sides are
+    /// assembled together, reading each model's transforms once for both, then each panel is
+    /// solved side by side; the frames are the same bits either way.
+    pub(crate) fn solve_panels(
+        self,
+        panels: &[(&[FrameSpec], &[Vec<DVec3>])],
+        first: usize,
+        mut inspect: Option<Inspect<'_>>,
+    ) -> Result<Vec<Solved>, MorphError> {
+        let weighted = |specs: &[FrameSpec]| specs.iter().any(|s| s.mix.model_weights().is_some());
+        match panels {
+            [(a, linear_a), (b, linear_b)] if weighted(a) && weighted(b) => {
+                let n = linear_a[0].len();
+                let [assembled_a, assembled_b] =
+                    self.assemble_lanes([*a, *b], n, inspect.is_some());
+                let solved_a =
+                    self.side_by_side(a, linear_a, assembled_a, shown(&mut inspect, first, 0));
+                let solved_b =
+                    self.side_by_side(b, linear_b, assembled_b, shown(&mut inspect, first, 1));
+                Ok(vec![solved_a?, solved_b?])
+            }
+            _ => panels
+                .iter()
+                .enumerate()
+                .map(|(k, (specs, linear))| {
+                    self.solve(specs, linear, shown(&mut inspect, first, k))
+                })
+                .collect(),
+        }
+    }
+
+    /// The right-hand sides of the panels `panels` (at most
+    /// [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE)) side by side in
+    /// buffers of `n` entries, assembled together ([`Fields::assemble_panels`]), each with its
+    /// expected normals when `with_normals` (one entry per face; empty otherwise).
+    fn assemble_lanes<const P: usize>(
+        self,
+        panels: [&[FrameSpec]; P],
+        n: usize,
+        with_normals: bool,
+    ) -> [Assembled; P] {
+        let zero = [[0.0; FRAMES_PER_PANEL]; 3];
+        let faces = if with_normals {
+            self.fields.faces().len()
+        } else {
+            0
+        };
+        // Every entry of the buffers is written for every frame of the panel (the other lanes
+        // are never read), so the normals need not be cleared first.
+        let mut assembled: [Assembled; P] = std::array::from_fn(|_| {
+            let mut b: Vec<Lanes> = self.scratch.take();
+            b.resize(n, zero);
+            (b, self.scratch.take_len(faces, zero))
+        });
+        let parts = assembled
+            .iter_mut()
+            .zip(panels)
+            .map(|((b, normals), specs)| {
+                let normals = with_normals.then_some(&mut normals[..]);
+                (specs, &mut b[..], normals)
+            })
+            .collect();
+        self.fields.assemble_panels(parts);
+        assembled
+    }
+
+    /// A panel assembled by [`Panel::assemble_lanes`], solved side by side through
+    /// [`SideBySide`].
+    fn side_by_side(
         self,
         specs: &[FrameSpec],
-        n: usize,
-        zero: T,
-        normals: Option<&mut [Lanes]>,
-    ) -> Vec<T>
-    where
-        [T]: Sums,
-    {
-        let mut b: Vec<T> = self.scratch.take();
-        b.resize(n, zero);
-        self.fields.assemble(specs, &mut b[..], normals);
-        b
+        linear: &[Vec<DVec3>],
+        assembled: Assembled,
+        inspect: Option<(usize, Inspect<'_>)>,
+    ) -> Result<Solved, MorphError> {
+        pulp::Arch::new().dispatch(SideBySide {
+            panel: self,
+            specs,
+            linear,
+            assembled,
+            inspect,
+        })
     }
 
     /// One frame, assembled and solved in one vector per vertex and translated.
     fn solve_alone(self, spec: &FrameSpec, linear: &[DVec3]) -> Result<Solved, MorphError> {
         let (solver, barycenters, scratch) = (self.solver, self.barycenters, self.scratch);
         let specs = std::slice::from_ref(spec);
-        let b = self.right_hand_sides(specs, linear.len(), DVec3::ZERO, None);
+        let mut b: Vec<DVec3> = scratch.take();
+        b.resize(linear.len(), DVec3::ZERO);
+        self.fields.assemble(specs, &mut b[..], None);
         let mut x: Vec<DVec3> = scratch.take();
         x.extend_from_slice(linear);
         let mut x = [x];
@@ -134,21 +204,12 @@ impl Panel<'_> {
         self,
         specs: &[FrameSpec],
         linear: &[Vec<DVec3>],
+        (b, normals): Assembled,
         inspect: Option<(usize, Inspect<'_>)>,
     ) -> Result<Solved, MorphError> {
         let (solver, barycenters, scratch) = (self.solver, self.barycenters, self.scratch);
         let (n, frames) = (linear[0].len(), specs.len());
         let zero = [[0.0; FRAMES_PER_PANEL]; 3];
-        // Every face's entry is written for every frame of the panel (the other lanes are
-        // never read), so the buffer need not be cleared first.
-        let faces = if inspect.is_some() {
-            self.fields.faces().len()
-        } else {
-            0
-        };
-        let mut normals: Vec<Lanes> = scratch.take_len(faces, zero);
-        let asked = inspect.is_some().then_some(&mut normals[..]);
-        let b = self.right_hand_sides::<Lanes>(specs, n, zero, asked);
         // The solve starts from the linear blends, which the fixed and unused vertices keep.
         let mut sums = barycenters.sums();
         let mut x: Vec<Lanes> = scratch.take();
@@ -195,6 +256,17 @@ impl Panel<'_> {
         scratch.give(normals);
         Ok((unpacked?, stats))
     }
+}
+
+/// `inspect` for panel `k` of a call whose first spec is `first`: given the index of the
+/// panel's first spec.
+fn shown<'s>(
+    inspect: &'s mut Option<Inspect<'_>>,
+    first: usize,
+    k: usize,
+) -> Option<(usize, Inspect<'s>)> {
+    let first = first + k * FRAMES_PER_PANEL;
+    inspect.as_mut().map(|i| (first, &mut **i as Inspect<'s>))
 }
 
 /// Adds `x` to `sum`, lane by lane.
@@ -275,6 +347,7 @@ struct SideBySide<'a, 'i> {
     panel: Panel<'a>,
     specs: &'a [FrameSpec],
     linear: &'a [Vec<DVec3>],
+    assembled: Assembled,
     inspect: Option<(usize, Inspect<'i>)>,
 }
 
@@ -287,8 +360,9 @@ impl pulp::WithSimd for SideBySide<'_, '_> {
             panel,
             specs,
             linear,
+            assembled,
             inspect,
         } = self;
-        panel.solve_side_by_side(specs, linear, inspect)
+        panel.solve_side_by_side(specs, linear, assembled, inspect)
     }
 }

@@ -34,8 +34,9 @@ use psi_ops::simd8::{Simd8, WithSimd8};
 /// Lanes per vector: one per frame of a panel.
 const N: usize = FRAMES_PER_PANEL;
 
-/// Faces per block: the block's sums, nine vectors a face (72 KiB, within the L2 cache), stay
-/// in the cache while each model's transforms are read a block of faces at a time.
+/// Faces per block: the block's sums, nine vectors a face and panel (72 KiB a panel, within the
+/// L2 cache), stay in the cache while each model's transforms are read a block of faces at a
+/// time.
 const BLOCK: usize = 128;
 
 /// Models per pass over a block's sums.
@@ -59,165 +60,223 @@ impl Lane<'_> {
     }
 }
 
-/// Adds the right-hand sides of the blends and rig frames of a panel to `b` (lane `l` for spec
-/// `l`; the other lanes are left untouched) and, when asked, writes their expected normals. Run
-/// it with [`WeightedPanel::dispatch`].
-pub(crate) struct WeightedPanel<'a, B: Sums + ?Sized> {
-    fields: &'a Fields,
+/// The panels a [`WeightedPanel`] assembles at most at once, reading each model's transforms
+/// once for all of them.
+pub(crate) const PANELS_AT_ONCE: usize = 2;
+
+/// One panel of a [`WeightedPanel`]: its frames that are blends or rig frames (spec `l` in
+/// lane `l`), the right-hand sides they add to and the normals they write when asked.
+struct Part<'a, B: ?Sized> {
     lanes: [Option<Lane<'a>>; N],
     b: &'a mut B,
     normals: Option<&'a mut [Lanes]>,
 }
 
+/// Adds the right-hand sides of the blends and rig frames of a panel, or of up to
+/// [`PANELS_AT_ONCE`] panels, to their `b` (lane `l` for spec `l`; the other lanes are left
+/// untouched) and, when asked, writes their expected normals. Run it with
+/// [`WeightedPanel::dispatch`].
+pub(crate) struct WeightedPanel<'a, B: Sums + ?Sized> {
+    fields: &'a Fields,
+    parts: Vec<Part<'a, B>>,
+}
+
 impl<'a, B: Sums + ?Sized> WeightedPanel<'a, B> {
-    /// The panel of the blends and rig frames among `specs` (at most [`FRAMES_PER_PANEL`]),
-    /// adding to `b` and writing `normals` (one entry per face, spec `l` in lane `l`) when
+    /// The panels of the blends and rig frames among each of `panels`' specs (at most
+    /// [`PANELS_AT_ONCE`] panels, each of at most [`FRAMES_PER_PANEL`] specs), adding to the
+    /// panel's `b` and writing its normals (one entry per face, spec `l` in lane `l`) when
     /// given.
-    pub(crate) fn new(
-        fields: &'a Fields,
-        specs: &[FrameSpec],
-        b: &'a mut B,
-        normals: Option<&'a mut [Lanes]>,
-    ) -> Self {
-        let lanes = std::array::from_fn(|l| {
-            let spec = specs.get(l)?;
-            let weights = spec.mix.model_weights()?;
-            Some(Lane {
-                transforms: weights
-                    .iter()
-                    .filter(|m| m.0 != 0)
-                    .map(|m| fields.pair(0, m.0, None))
-                    .collect(),
-                edit: fields.edit(spec),
-                weights,
+    ///
+    /// # Panics
+    /// If there are more than [`PANELS_AT_ONCE`] panels.
+    pub(crate) fn panels(fields: &'a Fields, panels: Vec<Panel<'a, '_, B>>) -> Self {
+        assert!(panels.len() <= PANELS_AT_ONCE, "too many panels at once");
+        let parts = panels
+            .into_iter()
+            .map(|(specs, b, normals)| Part {
+                lanes: std::array::from_fn(|l| {
+                    let spec = specs.get(l)?;
+                    let weights = spec.mix.model_weights()?;
+                    Some(Lane {
+                        transforms: weights
+                            .iter()
+                            .filter(|m| m.0 != 0)
+                            .map(|m| fields.pair(0, m.0, None))
+                            .collect(),
+                        edit: fields.edit(spec),
+                        weights,
+                    })
+                }),
+                b,
+                normals,
             })
-        });
-        Self {
-            fields,
-            lanes,
-            b,
-            normals,
-        }
+            .filter(|part| part.lanes.iter().any(Option::is_some))
+            .collect();
+        Self { fields, parts }
     }
 
     /// True when no spec is a blend or a rig frame.
     pub(crate) fn is_empty(&self) -> bool {
-        self.lanes.iter().all(Option::is_none)
+        self.parts.is_empty()
     }
 
-    /// Runs the panel with the best [`Simd8`] of this CPU, lane 0 only when `B` keeps no other.
+    /// Runs the panels with the best [`Simd8`] of this CPU, lane 0 only when `B` keeps no other.
     pub(crate) fn dispatch(self) {
         psi_ops::simd8::dispatch(self, B::FIRST_LANE_ONLY);
     }
 }
 
+/// A panel's specs, the right-hand sides they add to and the normals they write when asked:
+/// what [`WeightedPanel::panels`] takes of each panel.
+pub(crate) type Panel<'a, 's, B> = (&'s [FrameSpec], &'a mut B, Option<&'a mut [Lanes]>);
+
 impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
     #[inline(always)]
     fn run<S: Simd8>(self, simd: S) {
-        let Self {
-            fields,
-            lanes,
-            b,
-            mut normals,
-        } = self;
+        match self.parts.len() {
+            0 => {}
+            1 => self.run_parts::<S, 1>(simd),
+            _ => self.run_parts::<S, PANELS_AT_ONCE>(simd),
+        }
+    }
+}
+
+/// What the faces of one [`Part`] start from and how they finish, the same for every face.
+struct PartState<S: Simd8> {
+    /// Which lanes hold a frame.
+    live: [bool; N],
+    /// A face's sums before any model other than the base: the base's weight in the stretch.
+    start: FaceSums<S>,
+    /// Whether some frame has an edit.
+    edited: bool,
+    /// Whether some frame's transform has a singular face.
+    may_be_singular: bool,
+}
+
+impl<B: Sums + ?Sized> WeightedPanel<'_, B> {
+    /// [`WithSimd8::run`] for `P` parts: a block of faces at a time, the models' transforms read
+    /// once for every part, then each part's faces finished.
+    #[inline(always)]
+    fn run_parts<S: Simd8, const P: usize>(self, simd: S) {
+        let Self { fields, mut parts } = self;
+        debug_assert_eq!(parts.len(), P);
         let faces = fields.faces();
         let base_terms = fields.corner_terms(0);
-        let base_normals = normals.as_ref().map(|_| fields.base_normal_terms());
-        let live: [bool; N] = std::array::from_fn(|l| lanes[l].is_some());
-        let weight = |l: usize, k: usize| {
-            lanes[l]
+        let with_normals = parts.iter().any(|part| part.normals.is_some());
+        let base_normals = with_normals.then(|| fields.base_normal_terms());
+        let weight = |part: &Part<'_, B>, l: usize, k: usize| {
+            part.lanes[l]
                 .as_ref()
                 .and_then(|lane| lane.weights.iter().find(|m| m.0 == k))
                 .map_or(0.0, |m| m.1)
         };
-        // The models other than model 0 that some lane weighs, in model order, with the weight
-        // of every lane.
-        let mut used: Vec<usize> = lanes
+        let zero = simd.splat(0.0);
+        let states: Vec<PartState<S>> = parts
             .iter()
-            .flatten()
+            .map(|part| {
+                let base = simd.load(std::array::from_fn(|l| weight(part, l, 0)));
+                let lanes = part.lanes.iter().flatten();
+                PartState {
+                    live: std::array::from_fn(|l| part.lanes[l].is_some()),
+                    start: ([zero, zero, zero, base, zero, zero], [base, zero, base]),
+                    edited: lanes.clone().any(|lane| lane.edit.is_some()),
+                    may_be_singular: lanes.clone().any(|lane| {
+                        let edit = lane.edit.map(|e| e.0);
+                        lane.transforms
+                            .iter()
+                            .copied()
+                            .chain(edit)
+                            .any(|t| !t.singular_faces().is_empty())
+                    }),
+                }
+            })
+            .collect();
+        // The models other than model 0 that some lane of some part weighs, in model order,
+        // with the weight of every lane of every part.
+        let mut used: Vec<usize> = parts
+            .iter()
+            .flat_map(|part| part.lanes.iter().flatten())
             .flat_map(|lane| lane.weights.iter().map(|m| m.0))
             .filter(|&k| k != 0)
             .collect();
         used.sort_unstable();
         used.dedup();
-        let models: Vec<Weighted<'_, S>> = used
+        let models: Vec<Weighted<'_, S, P>> = used
             .iter()
             .map(|&k| {
                 let transforms = fields.pair(0, k, None);
                 Weighted {
                     rotations: transforms.rotations(),
                     stretches: transforms.stretches(),
-                    weights: simd.load(std::array::from_fn(|l| weight(l, k))),
+                    weights: std::array::from_fn(|p| {
+                        simd.load(std::array::from_fn(|l| weight(&parts[p], l, k)))
+                    }),
                 }
             })
             .collect();
-        let base = simd.load(std::array::from_fn(|l| weight(l, 0)));
-        let edited = lanes.iter().flatten().any(|lane| lane.edit.is_some());
-        let may_be_singular = lanes.iter().flatten().any(|lane| {
-            let edit = lane.edit.map(|e| e.0);
-            lane.transforms
-                .iter()
-                .copied()
-                .chain(edit)
-                .any(|t| !t.singular_faces().is_empty())
-        });
-        let zero = simd.splat(0.0);
-        let start_sums = ([zero, zero, zero, base, zero, zero], [base, zero, base]);
-        let mut sums = [start_sums; BLOCK];
+        let starts: [FaceSums<S>; P] = std::array::from_fn(|p| states[p].start);
+        // On the heap: a block's sums for two panels are 144 KiB.
+        let mut sums: Vec<[FaceSums<S>; P]> = std::iter::repeat_n(starts, BLOCK).collect();
         for start in (0..faces.len()).step_by(BLOCK) {
             let block = start..(start + BLOCK).min(faces.len());
             let sums = &mut sums[..block.len()];
-            sums.fill(start_sums);
+            sums.fill(starts);
             for pass in models.chunks(MODELS_PER_PASS) {
                 for (face, f) in sums.iter_mut().zip(block.clone()) {
                     add_weighted(simd, face, pass, f);
                 }
             }
-            for (f, face) in block.zip(sums.iter()) {
-                let tri = faces[f];
-                let ([w0, w1, w2, s00, s10, s20], [s11, s21, s22]) = *face;
-                let face_live = if may_be_singular {
-                    std::array::from_fn(|l| lanes[l].as_ref().is_some_and(|l| !l.is_singular(f)))
-                } else {
-                    live
-                };
-                let normal = base_normals.map(|n| n[f]);
-                let (terms, normal) = if edited {
-                    edited_terms(simd, &lanes, face_live, f, &base_terms[f], normal)
-                } else {
-                    let splat = |v: DVec3| each(v.to_array(), |x| simd.splat(x));
-                    let terms = [splat(base_terms[f][0]), splat(base_terms[f][1])];
-                    (terms, splat(normal.unwrap_or(DVec3::ZERO)))
-                };
-                let stretch = [[s00, s10, s20], [s10, s11, s21], [s20, s21, s22]];
-                let rotation = exp(simd, [w0, w1, w2]);
-                let first = rotation.apply(simd, times(simd, &stretch, terms[0]));
-                let second = rotation.apply(simd, times(simd, &stretch, terms[1]));
-                let third = [
-                    simd.neg(simd.add(first[0], second[0])),
-                    simd.neg(simd.add(first[1], second[1])),
-                    simd.neg(simd.add(first[2], second[2])),
-                ];
-                let mask = simd.mask(face_live);
-                for (&v, value) in tri.iter().zip([first, second, third]) {
-                    b.add(simd, v as usize, mask, value);
-                }
-                if let Some(normals) = normals.as_deref_mut() {
-                    let n = cofactor_times_lanes(simd, &stretch, normal);
-                    let n = each(rotation.apply(simd, n), |v| simd.store(v));
-                    if face_live.iter().all(|&l| l) {
-                        normals[f] = n;
+            for (p, (part, state)) in parts.iter_mut().zip(&states).enumerate() {
+                let Part { lanes, b, normals } = part;
+                let live = state.live;
+                for (f, face) in block.clone().zip(sums.iter()) {
+                    let tri = faces[f];
+                    let ([w0, w1, w2, s00, s10, s20], [s11, s21, s22]) = face[p];
+                    let face_live = if state.may_be_singular {
+                        std::array::from_fn(|l| {
+                            lanes[l].as_ref().is_some_and(|l| !l.is_singular(f))
+                        })
                     } else {
-                        for l in (0..N).filter(|&l| face_live[l]) {
-                            set_lane(&mut normals[f], l, DVec3::new(n[0][l], n[1][l], n[2][l]));
+                        live
+                    };
+                    let normal = base_normals.map(|n| n[f]);
+                    let (terms, normal) = if state.edited {
+                        edited_terms(simd, lanes, face_live, f, &base_terms[f], normal)
+                    } else {
+                        let splat = |v: DVec3| each(v.to_array(), |x| simd.splat(x));
+                        let terms = [splat(base_terms[f][0]), splat(base_terms[f][1])];
+                        (terms, splat(normal.unwrap_or(DVec3::ZERO)))
+                    };
+                    let stretch = [[s00, s10, s20], [s10, s11, s21], [s20, s21, s22]];
+                    let rotation = exp(simd, [w0, w1, w2]);
+                    let first = rotation.apply(simd, times(simd, &stretch, terms[0]));
+                    let second = rotation.apply(simd, times(simd, &stretch, terms[1]));
+                    let third = [
+                        simd.neg(simd.add(first[0], second[0])),
+                        simd.neg(simd.add(first[1], second[1])),
+                        simd.neg(simd.add(first[2], second[2])),
+                    ];
+                    let mask = simd.mask(face_live);
+                    for (&v, value) in tri.iter().zip([first, second, third]) {
+                        b.add(simd, v as usize, mask, value);
+                    }
+                    if let Some(normals) = normals.as_deref_mut() {
+                        let n = cofactor_times_lanes(simd, &stretch, normal);
+                        let n = each(rotation.apply(simd, n), |v| simd.store(v));
+                        if face_live.iter().all(|&l| l) {
+                            normals[f] = n;
+                        } else {
+                            for l in (0..N).filter(|&l| face_live[l]) {
+                                set_lane(&mut normals[f], l, DVec3::new(n[0][l], n[1][l], n[2][l]));
+                            }
                         }
                     }
-                }
-                if face_live != live {
-                    for (l, lane) in lanes.iter().enumerate() {
-                        if let Some(lane) = lane.as_ref().filter(|_| !face_live[l]) {
-                            let normal = normals.as_deref_mut().map(|n| (&mut n[f], l));
-                            linear_lane(fields, lane, (l, f, tri), b, normal);
+                    if face_live != live {
+                        for (l, lane) in lanes.iter().enumerate() {
+                            if let Some(lane) = lane.as_ref().filter(|_| !face_live[l]) {
+                                let normal = normals.as_deref_mut().map(|n| (&mut n[f], l));
+                                linear_lane(fields, lane, (l, f, tri), &mut **b, normal);
+                            }
                         }
                     }
                 }
@@ -227,39 +286,46 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
 }
 
 /// What [`add_weighted`] reads of one model: its transforms from model 0 and its weight in
-/// every lane.
-struct Weighted<'a, S: Simd8> {
+/// every lane of each of `P` panels.
+struct Weighted<'a, S: Simd8, const P: usize> {
     rotations: &'a [DVec3],
     /// [`FaceTransforms::stretches`]: each stretch by its lower triangle.
     stretches: &'a [[f64; 6]],
-    weights: S::V,
+    weights: [S::V; P],
 }
 
 /// A face's sums in every lane: `ω` and the first column of `S`, then `S_11, S_21, S_22`.
 type FaceSums<S> = ([<S as Simd8>::V; 6], [<S as Simd8>::V; 3]);
 
 /// Adds `w_k ω_k` and `w_k S_k` of face `f` for the given models to the face's sums in every
-/// lane, each as a product then a sum, in model order, six sums and then three, which stay in
-/// registers while the models are read (`S_k` by its lower triangle).
+/// lane of each of `P` panels, each as a product then a sum, in model order, six sums and then
+/// three, which stay in registers while the models are read (`S_k` by its lower triangle),
+/// each model's values read once for all panels.
 #[inline(always)]
-fn add_weighted<S: Simd8>(simd: S, sums: &mut FaceSums<S>, models: &[Weighted<'_, S>], f: usize) {
-    let mut first = sums.0;
+fn add_weighted<S: Simd8, const P: usize>(
+    simd: S,
+    sums: &mut [FaceSums<S>; P],
+    models: &[Weighted<'_, S, P>],
+    f: usize,
+) {
+    let mut first: [[S::V; 6]; P] = std::array::from_fn(|p| sums[p].0);
     for m in models {
         let (r, s) = (m.rotations[f], &m.stretches[f]);
-        add_terms(
-            simd,
-            &mut first,
-            m.weights,
-            [r.x, r.y, r.z, s[0], s[1], s[2]],
-        );
+        let values = [r.x, r.y, r.z, s[0], s[1], s[2]];
+        for (first, &w) in first.iter_mut().zip(&m.weights) {
+            add_terms(simd, first, w, values);
+        }
     }
-    sums.0 = first;
-    let mut second = sums.1;
+    let mut second: [[S::V; 3]; P] = std::array::from_fn(|p| sums[p].1);
     for m in models {
         let s = &m.stretches[f];
-        add_terms(simd, &mut second, m.weights, [s[3], s[4], s[5]]);
+        for (second, &w) in second.iter_mut().zip(&m.weights) {
+            add_terms(simd, second, w, [s[3], s[4], s[5]]);
+        }
     }
-    sums.1 = second;
+    for (sums, (first, second)) in sums.iter_mut().zip(first.into_iter().zip(second)) {
+        *sums = (first, second);
+    }
 }
 
 /// `sums + w values`, lane by lane, as a product then a sum.
@@ -465,7 +531,8 @@ mod tests {
         let n = fields.models[0].mesh.vertex_count();
         let mut b = vec![[[0.0; N]; 3]; n];
         let mut normals = vec![[[0.0; N]; 3]; fields.faces().len()];
-        let panel = WeightedPanel::new(fields, specs, &mut b[..], Some(&mut normals[..]));
+        let panel =
+            WeightedPanel::panels(fields, vec![(specs, &mut b[..], Some(&mut normals[..]))]);
         run_at(panel, level).then_some((b, frame_normals(&normals, specs.len())))
     }
 
@@ -508,13 +575,12 @@ mod tests {
             let n = b.len();
             let mut alone = vec![DVec3::ZERO; n];
             let mut alone_normals = vec![[[0.0; N]; 3]; fields.faces().len()];
-            WeightedPanel::new(
-                fields,
+            let one = (
                 std::slice::from_ref(spec),
                 &mut alone[..],
                 Some(&mut alone_normals[..]),
-            )
-            .dispatch();
+            );
+            WeightedPanel::panels(fields, vec![one]).dispatch();
             let alone_normals = frame_normals(&alone_normals, 1);
             for (v, lanes) in b.iter().enumerate() {
                 let lane = DVec3::new(lanes[0][l], lanes[1][l], lanes[2][l]);

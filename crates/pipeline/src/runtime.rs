@@ -37,8 +37,15 @@ use crate::schedule::{Blender, Composer, Specs, blender, composer, frame_time};
 use crate::sequence;
 use crate::{PipelineError, Reporter};
 
-/// Frames computed together on one worker (assembled and solved side by side in one call).
-const GROUP: usize = psi_morph::FRAMES_PER_PANEL;
+/// Frames computed together on one worker (assembled and solved side by side in one call) in a
+/// sequence of `mode`: a panel, or for blends and rigs, whose assembly reads each model's
+/// transforms once for a whole group, [`psi_morph::FRAMES_PER_GROUP`].
+fn group_size(mode: &Mode) -> usize {
+    match mode {
+        Mode::Blend { .. } | Mode::Rig(_) => psi_morph::FRAMES_PER_GROUP,
+        Mode::Keys { .. } => psi_morph::FRAMES_PER_PANEL,
+    }
+}
 
 /// Which frames a run computes.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -535,14 +542,15 @@ impl Prepared {
                 create_folder(&out.join(sub))?;
             }
         }
-        let groups = groups(frames.iter());
+        let group = group_size(&self.plan.sequence.mode);
+        let groups = groups(frames.iter(), group);
         let cancel = AtomicBool::new(false);
         let threads = threads.max(1);
         // The producer reads each group's specs as it schedules the group (a rig's take row by
         // row), so at most the groups in this channel and on the workers are held at a time.
         let mut specs = self.specs()?;
         let (job_tx, job_rx) = bounded::<Result<Vec<(usize, FrameSpec)>, PipelineError>>(threads);
-        let (done_tx, done_rx) = bounded::<Result<Done, PipelineError>>(2 * threads * GROUP);
+        let (done_tx, done_rx) = bounded::<Result<Done, PipelineError>>(2 * threads * group);
         reporter.begin(frames.len());
         let frame_list = frames.clone();
         let result = std::thread::scope(|s| {
@@ -890,13 +898,13 @@ fn write_artifact(out: &Path, artifact: &Artifact) -> Result<(), PipelineError> 
 }
 
 /// The groups of frames solved together, one after another: frames with the same index divided
-/// by [`GROUP`] (a frame's result does not depend on its group).
-fn groups(frames: impl Iterator<Item = usize>) -> impl Iterator<Item = Vec<usize>> {
+/// by `size` (a frame's result does not depend on its group).
+fn groups(frames: impl Iterator<Item = usize>, size: usize) -> impl Iterator<Item = Vec<usize>> {
     let mut frames = frames.peekable();
     std::iter::from_fn(move || {
         let first = frames.next()?;
         let mut group = vec![first];
-        while let Some(f) = frames.next_if(|f| f / GROUP == first / GROUP) {
+        while let Some(f) = frames.next_if(|f| f / size == first / size) {
             group.push(f);
         }
         Some(group)
@@ -945,10 +953,10 @@ mod tests {
 
     #[test]
     fn groups_are_aligned() {
-        let g = GROUP;
+        let g = psi_morph::FRAMES_PER_PANEL;
         let frames: Vec<usize> = (2..2 * g + 3).collect();
         let range = |a: usize, b: usize| (a..b).collect::<Vec<_>>();
-        let grouped = |f: &[usize]| groups(f.iter().copied()).collect::<Vec<_>>();
+        let grouped = |f: &[usize]| groups(f.iter().copied(), g).collect::<Vec<_>>();
         assert_eq!(
             grouped(&frames),
             vec![range(2, g), range(g, 2 * g), range(2 * g, 2 * g + 3)]
