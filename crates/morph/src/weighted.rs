@@ -11,12 +11,13 @@
 //! per face.
 //!
 //! [`WeightedPanel`] computes that for up to [`FRAMES_PER_PANEL`] frames at once on the
-//! lane-wise arithmetic of `psi_ops::simd8`. Faces go in blocks; a block's sums of the models'
-//! rotation vectors and stretches, times every lane's weight, are added up a few models at a
-//! time, face by face in registers (so each model's arrays are read in order, side by side with
+//! lane-wise arithmetic of `psi_ops::simd8`, for one panel or for up to [`PANELS_AT_ONCE`]
+//! panels together. Faces go in blocks; a block's sums of the models' rotation vectors and
+//! stretches, times every lane's weight, are added up a few models at a time, face by face in
+//! registers for every panel (so each model's arrays are read once, in order, side by side with
 //! a few others); then come the exponential, the stretch and the corners, face by face. A lane
 //! adds `0 · x` for the models only other lanes weigh, which leaves its sums' bits as they are
-//! (they start at `+0` or the base's weight and, added as a product then a sum, never become
+//! (they start at `+0` or the base's weight and, added with fused multiply-adds, never become
 //! `−0`); every other step is lane-wise, so a frame's field has the same bits in any lane, next
 //! to any other frames, at every SIMD level. On a face where one of a frame's transforms (or its
 //! edit's) is singular, the frame's lane is blended linearly instead: `Σ w_k J_T(V_k)`, plus
@@ -298,7 +299,7 @@ struct Weighted<'a, S: Simd8, const P: usize> {
 type FaceSums<S> = ([<S as Simd8>::V; 6], [<S as Simd8>::V; 3]);
 
 /// Adds `w_k ω_k` and `w_k S_k` of face `f` for the given models to the face's sums in every
-/// lane of each of `P` panels, each as a product then a sum, in model order, six sums and then
+/// lane of each of `P` panels, each as one fused multiply-add, in model order, six sums and then
 /// three, which stay in registers while the models are read (`S_k` by its lower triangle),
 /// each model's values read once for all panels.
 #[inline(always)]
@@ -328,11 +329,11 @@ fn add_weighted<S: Simd8, const P: usize>(
     }
 }
 
-/// `sums + w values`, lane by lane, as a product then a sum.
+/// `sums + w values`, lane by lane, each as one fused multiply-add.
 #[inline(always)]
 fn add_terms<S: Simd8, const K: usize>(simd: S, sums: &mut [S::V; K], w: S::V, values: [f64; K]) {
     for (sum, v) in sums.iter_mut().zip(values) {
-        *sum = simd.add(*sum, simd.mul(w, simd.splat(v)));
+        *sum = simd.fma(w, simd.splat(v), *sum);
     }
 }
 
