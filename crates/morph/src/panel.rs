@@ -76,8 +76,9 @@ impl Panel<'_> {
         match (linear, inspect) {
             ([linear], None) => self.solve_alone(&specs[0], linear),
             (_, inspect) => {
-                let [assembled] = self.assemble_lanes([specs], linear[0].len(), inspect.is_some());
-                self.side_by_side(specs, linear, assembled, inspect)
+                let mut assembled =
+                    self.assemble_lanes(&[specs], linear[0].len(), inspect.is_some());
+                self.side_by_side(specs, linear, assembled.remove(0), inspect)
             }
         }
     }
@@ -94,37 +95,37 @@ impl Panel<'_> {
         mut inspect: Option<Inspect<'_>>,
     ) -> Result<Vec<Solved>, MorphError> {
         let weighted = |specs: &[FrameSpec]| specs.iter().any(|s| s.mix.model_weights().is_some());
-        match panels {
-            [(a, linear_a), (b, linear_b)] if weighted(a) && weighted(b) => {
-                let n = linear_a[0].len();
-                let [assembled_a, assembled_b] =
-                    self.assemble_lanes([*a, *b], n, inspect.is_some());
-                let solved_a =
-                    self.side_by_side(a, linear_a, assembled_a, shown(&mut inspect, first, 0));
-                let solved_b =
-                    self.side_by_side(b, linear_b, assembled_b, shown(&mut inspect, first, 1));
-                Ok(vec![solved_a?, solved_b?])
-            }
-            _ => panels
+        if panels.len() > 1 && panels.iter().all(|(specs, _)| weighted(specs)) {
+            let specs: Vec<&[FrameSpec]> = panels.iter().map(|(specs, _)| *specs).collect();
+            let n = panels[0].1[0].len();
+            let assembled = self.assemble_lanes(&specs, n, inspect.is_some());
+            let solved: Vec<_> = panels
                 .iter()
+                .zip(assembled)
                 .enumerate()
-                .map(|(k, (specs, linear))| {
-                    self.solve(specs, linear, shown(&mut inspect, first, k))
+                .map(|(k, ((specs, linear), assembled))| {
+                    self.side_by_side(specs, linear, assembled, shown(&mut inspect, first, k))
                 })
-                .collect(),
+                .collect();
+            return solved.into_iter().collect();
         }
+        panels
+            .iter()
+            .enumerate()
+            .map(|(k, (specs, linear))| self.solve(specs, linear, shown(&mut inspect, first, k)))
+            .collect()
     }
 
     /// The right-hand sides of the panels `panels` (at most
     /// [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE)) side by side in
     /// buffers of `n` entries, assembled together ([`Fields::assemble_panels`]), each with its
     /// expected normals when `with_normals` (one entry per face; empty otherwise).
-    fn assemble_lanes<const P: usize>(
+    fn assemble_lanes(
         self,
-        panels: [&[FrameSpec]; P],
+        panels: &[&[FrameSpec]],
         n: usize,
         with_normals: bool,
-    ) -> [Assembled; P] {
+    ) -> Vec<Assembled> {
         let zero = [[0.0; FRAMES_PER_PANEL]; 3];
         let faces = if with_normals {
             self.fields.faces().len()
@@ -133,17 +134,20 @@ impl Panel<'_> {
         };
         // Every entry of the buffers is written for every frame of the panel (the other lanes
         // are never read), so the normals need not be cleared first.
-        let mut assembled: [Assembled; P] = std::array::from_fn(|_| {
-            let mut b: Vec<Lanes> = self.scratch.take();
-            b.resize(n, zero);
-            (b, self.scratch.take_len(faces, zero))
-        });
+        let mut assembled: Vec<Assembled> = panels
+            .iter()
+            .map(|_| {
+                let mut b: Vec<Lanes> = self.scratch.take();
+                b.resize(n, zero);
+                (b, self.scratch.take_len(faces, zero))
+            })
+            .collect();
         let parts = assembled
             .iter_mut()
             .zip(panels)
             .map(|((b, normals), specs)| {
                 let normals = with_normals.then_some(&mut normals[..]);
-                (specs, &mut b[..], normals)
+                (*specs, &mut b[..], normals)
             })
             .collect();
         self.fields.assemble_panels(parts);

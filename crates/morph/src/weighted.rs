@@ -63,7 +63,7 @@ impl Lane<'_> {
 
 /// The panels a [`WeightedPanel`] assembles at most at once, reading each model's transforms
 /// once for all of them.
-pub(crate) const PANELS_AT_ONCE: usize = 2;
+pub(crate) const PANELS_AT_ONCE: usize = 4;
 
 /// One panel of a [`WeightedPanel`]: its frames that are blends or rig frames (spec `l` in
 /// lane `l`), the right-hand sides they add to and the normals they write when asked.
@@ -137,6 +137,8 @@ impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
         match self.parts.len() {
             0 => {}
             1 => self.run_parts::<S, 1>(simd),
+            2 => self.run_parts::<S, 2>(simd),
+            3 => self.run_parts::<S, 3>(simd),
             _ => self.run_parts::<S, PANELS_AT_ONCE>(simd),
         }
     }
