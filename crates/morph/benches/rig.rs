@@ -8,8 +8,8 @@
 //! Printed: the set-up (the domain factored, then every target's per-face transforms extracted
 //! with [`Interpolator::prepare_targets`]) in seconds and its memory per target (the growth of
 //! the peak resident memory while the transforms are extracted, divided by the target count);
-//! then per frame, in batches of [`psi_morph::FRAMES_PER_GROUP`] (16) frames as the pipeline
-//! computes them (two panels solved side by side, a rig's assembled together): a
+//! then per frame, in batches of [`psi_morph::FRAMES_PER_GROUP`] (32) frames as the pipeline
+//! computes them (four panels, a rig's assembled together, each solved side by side): a
 //! two-model frame (neutral → jawOpen), and rig frames with 2, 10 and all 55 targets active,
 //! each with its ratio to the two-model frame. Timings are CPU time of the bench's thread (so
 //! that other load on a shared machine does not count), the median of several runs of as many

@@ -83,10 +83,10 @@ impl Panel<'_> {
         }
     }
 
-    /// The frames of up to [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE) panels (each its specs and their linear blends),
-    /// as [`Panel::solve`] gives each panel, `inspect` given `first` for the first panel's
-    /// first spec. When both panels have blends or rig frames, their right-hand sides are
-    /// assembled together, reading each model's transforms once for both, then each panel is
+    /// The frames of up to [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE) panels (each its
+    /// specs and their linear blends), as [`Panel::solve`] gives each panel, `inspect` given
+    /// `first` for the first panel's first spec. When every panel has blends or rig frames, their right-hand sides are
+    /// assembled together, reading each model's transforms once for all of them, then each is
     /// solved side by side; the frames are the same bits either way.
     pub(crate) fn solve_panels(
         self,

@@ -218,7 +218,7 @@ impl<B: Sums + ?Sized> WeightedPanel<'_, B> {
             })
             .collect();
         let starts: [FaceSums<S>; P] = std::array::from_fn(|p| states[p].start);
-        // On the heap: a block's sums for two panels are 144 KiB.
+        // On the heap: a block's sums for four panels are 288 KiB.
         let mut sums: Vec<[FaceSums<S>; P]> = std::iter::repeat_n(starts, BLOCK).collect();
         for start in (0..faces.len()).step_by(BLOCK) {
             let block = start..(start + BLOCK).min(faces.len());
