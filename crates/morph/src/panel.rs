@@ -85,9 +85,10 @@ impl Panel<'_> {
 
     /// The frames of up to [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE) panels (each its
     /// specs and their linear blends), as [`Panel::solve`] gives each panel, `inspect` given
-    /// `first` for the first panel's first spec. When every panel has blends or rig frames, their right-hand sides are
-    /// assembled together, reading each model's transforms once for all of them, then each is
-    /// solved side by side; the frames are the same bits either way.
+    /// `first` for the first panel's first spec. When every panel has blends or rig frames,
+    /// their right-hand sides are assembled together, reading each model's transforms once for
+    /// all of them, then each is solved side by side; the frames are the same bits either way.
+    /// The first panel that fails ends the call.
     pub(crate) fn solve_panels(
         self,
         panels: &[(&[FrameSpec], &[Vec<DVec3>])],
@@ -99,7 +100,7 @@ impl Panel<'_> {
             let specs: Vec<&[FrameSpec]> = panels.iter().map(|(specs, _)| *specs).collect();
             let n = panels[0].1[0].len();
             let assembled = self.assemble_lanes(&specs, n, inspect.is_some());
-            let solved: Vec<_> = panels
+            return panels
                 .iter()
                 .zip(assembled)
                 .enumerate()
@@ -107,7 +108,6 @@ impl Panel<'_> {
                     self.side_by_side(specs, linear, assembled, shown(&mut inspect, first, k))
                 })
                 .collect();
-            return solved.into_iter().collect();
         }
         panels
             .iter()
@@ -117,9 +117,9 @@ impl Panel<'_> {
     }
 
     /// The right-hand sides of the panels `panels` (at most
-    /// [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE)) side by side in
-    /// buffers of `n` entries, assembled together ([`Fields::assemble_panels`]), each with its
-    /// expected normals when `with_normals` (one entry per face; empty otherwise).
+    /// [`PANELS_AT_ONCE`](crate::weighted::PANELS_AT_ONCE)) side by side in buffers of `n`
+    /// entries, assembled together ([`Fields::assemble_panels`]), each with its expected normals
+    /// when `with_normals` (one entry per face; empty otherwise).
     fn assemble_lanes(
         self,
         panels: &[&[FrameSpec]],
