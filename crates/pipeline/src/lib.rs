@@ -26,10 +26,11 @@
 //!    mixes (a key sequence, possibly local, or a weighted blend) and the composer adds the
 //!    edit: a [`psi_morph::FrameSpec`].
 //! 5. `runtime.rs`, `Prepared::run`: a producer sends groups of frames to the workers over a
-//!    bounded channel; a worker hands its group's specs to the interpolator (`psi-morph`:
-//!    `spec.rs` validates, `field.rs` builds each face's target gradient, `panel.rs` and
-//!    `assembly.rs` assemble the right-hand sides side by side, `psi-ops` `solver/` sweeps
-//!    them through the factor, `translation.rs` places the result).
+//!    bounded channel (a panel of 8 for a key sequence, four panels for a blend or a rig); a
+//!    worker hands its group's specs to the interpolator (`psi-morph`: `spec.rs` validates,
+//!    `field.rs` builds each face's target gradient, `panel.rs` with `assembly.rs` (two-model
+//!    frames) and `weighted.rs` (blends and rigs) assemble the right-hand sides side by side,
+//!    `psi-ops` `solver/` sweeps them through the factor, `translation.rs` places the result).
 //! 6. `export.rs`: on the same worker, each exporter turns the solved frame into encoded files
 //!    (meshes through `psi-io`'s `MeshEncoder`, previews through `psi-render`), hashed as they
 //!    are encoded. The metrics row comes first, from the frame's panel as the interpolator
