@@ -129,7 +129,8 @@ pub struct FitPlan {
 pub struct Sequence {
     /// Number of frames; frame `i` is at `t = i / (frames − 1)` (`t = 0` for a single frame).
     pub frames: usize,
-    /// Key sequence or weighted blend (default: keys through every model at [`even_times`]).
+    /// Key sequence, weighted blend or rig (default: keys through every model at evenly spaced
+    /// times).
     pub mode: Mode,
     /// What happens outside every region.
     pub rest: Rest,

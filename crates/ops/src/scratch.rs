@@ -11,7 +11,7 @@ use std::sync::{Mutex, PoisonError};
 /// it holds at most one buffer of a kind per thread that was working at the same time, and it
 /// frees them when it is dropped with its owner. Buffers given that were not taken (results a
 /// caller hands back) are kept only up to the most that were ever out at once, or
-/// [`KEPT_ANYWAY`], so the pool never grows with the number of calls.
+/// sixteen, so the pool never grows with the number of calls.
 #[derive(Default)]
 pub struct ScratchPool {
     free: Mutex<Free>,

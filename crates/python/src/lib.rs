@@ -4,13 +4,13 @@
 //! A thin layer over the library crates, compiled into the extension `psi._psi` (one abi3
 //! wheel for CPython 3.9 and newer, built by maturin; `pip install ./crates/python`):
 //!
-//! - [`mesh`]: `read_mesh`, `write_mesh` and `Mesh`, over psi-io.
-//! - [`interpolator`]: `Interpolator`, over psi-morph's interpolator, which keeps its
+//! - `mesh.rs`: `read_mesh`, `write_mesh` and `Mesh`, over psi-io.
+//! - `interpolator.rs`: `Interpolator`, over psi-morph's interpolator, which keeps its
 //!   factorization between calls; frames are solved without the GIL on worker threads.
-//! - [`run`]: `run` and `check`, over psi-config and psi-pipeline (what `psi run` and
+//! - `run.rs`: `run` and `check`, over psi-config and psi-pipeline (what `psi run` and
 //!   `psi check` do), returning dictionaries.
-//! - [`shapes`]: psi-mesh's procedural meshes (`psi.shapes`).
-//! - [`arrays`]: NumPy arrays in and out; [`errors`]: `InputError`, `SolverError`, and no
+//! - `shapes.rs`: psi-mesh's procedural meshes (`psi.shapes`).
+//! - `arrays.rs`: NumPy arrays in and out; `errors.rs`: `InputError`, `SolverError`, and no
 //!   Rust panic ever reaching Python.
 //!
 //! The Python package around it (`python/psi`) re-exports these names and carries the type
