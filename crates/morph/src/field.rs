@@ -13,7 +13,7 @@ use crate::assembly::{
 };
 use crate::branches::{RotationBranch, add_turns};
 use crate::pairs::PairTable;
-use crate::weighted::{Panel as WeightedPart, WeightedPanel};
+use crate::weighted::{PanelInput, WeightedPanel};
 use crate::{FaceTransforms, FrameSpec, Mix, Model};
 
 /// An edit as a field reads it: the transforms from model 0 to the edited model, that model,
@@ -210,10 +210,7 @@ impl Fields {
     /// frames of all of them in one [`WeightedPanel`], which reads each model's transforms once
     /// for all of them. Each frame's right-hand side and normals are the same bits as
     /// [`Fields::assemble`] of its panel alone gives.
-    pub(crate) fn assemble_panels<B: Sums + ?Sized>(
-        &self,
-        mut panels: Vec<WeightedPart<'_, '_, B>>,
-    ) {
+    pub(crate) fn assemble_panels<B: Sums + ?Sized>(&self, mut panels: Vec<PanelInput<'_, '_, B>>) {
         for (specs, b, normals) in &mut panels {
             let with_normals = normals.is_some();
             let lanes: [Option<PairLane<'_>>; FRAMES_PER_PANEL] = std::array::from_fn(|l| {

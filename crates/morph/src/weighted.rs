@@ -90,7 +90,7 @@ impl<'a, B: Sums + ?Sized> WeightedPanel<'a, B> {
     ///
     /// # Panics
     /// If there are more than [`PANELS_AT_ONCE`] panels.
-    pub(crate) fn panels(fields: &'a Fields, panels: Vec<Panel<'a, '_, B>>) -> Self {
+    pub(crate) fn panels(fields: &'a Fields, panels: Vec<PanelInput<'a, '_, B>>) -> Self {
         assert!(panels.len() <= PANELS_AT_ONCE, "too many panels at once");
         let parts = panels
             .into_iter()
@@ -129,7 +129,7 @@ impl<'a, B: Sums + ?Sized> WeightedPanel<'a, B> {
 
 /// A panel's specs, the right-hand sides they add to and the normals they write when asked:
 /// what [`WeightedPanel::panels`] takes of each panel.
-pub(crate) type Panel<'a, 's, B> = (&'s [FrameSpec], &'a mut B, Option<&'a mut [Lanes]>);
+pub(crate) type PanelInput<'a, 's, B> = (&'s [FrameSpec], &'a mut B, Option<&'a mut [Lanes]>);
 
 impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
     #[inline(always)]
