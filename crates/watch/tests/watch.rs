@@ -365,11 +365,11 @@ fn a_slow_writer_gets_no_error_for_its_pieces() {
 }
 
 #[test]
-fn a_burst_of_fifty_edits_ends_in_the_final_state() {
+fn a_burst_of_edits_while_generations_run_ends_in_the_final_state() {
     let (dir, config) = setup(9);
     // Batches of at most 150 ms and a single stability look (by default the loop waits up to a
-    // second for a file that keeps changing, longer than this burst): the burst makes several
-    // generations, and edits arrive while one runs.
+    // second for a file that keeps changing, longer than this burst): generations come out of
+    // the burst while edits go on arriving.
     let watching = Watching::with(
         &config,
         Options {
@@ -381,25 +381,30 @@ fn a_burst_of_fifty_edits_ends_in_the_final_state() {
     );
     let shapes = [bar("bulged.ply"), moved(2.0)];
     let bulged = dir.path().join("bulged.ply");
-    for i in 0..50 {
-        // In place, 10 ms apart.
-        std::fs::write(&bulged, &shapes[i % 2]).unwrap();
+    // In place, 10 ms apart, until a generation has come out of the burst and ten edits more
+    // (however slow the machine: the burst outlasts a generation), ending on the moved bar.
+    let (mut edits, mut during, mut after) = (0, 0, 0);
+    while after < 10 || edits % 2 == 1 {
+        std::fs::write(&bulged, &shapes[edits % 2]).unwrap();
+        edits += 1;
         std::thread::sleep(Duration::from_millis(10));
+        during += watching
+            .events
+            .try_iter()
+            .filter(|e| matches!(e, Event::Regenerated { .. } | Event::Unchanged { .. }))
+            .count();
+        after += usize::from(during > 0);
+        assert!(edits < 3000, "no generation during {edits} edits");
     }
     // The last edit wrote the moved bar, which differs from the first run's input.
     let expected = fresh(dir.path());
     let seen = watching.until_outputs(dir.path(), &expected);
-    let kinds: Vec<&str> = seen
+    let failures: Vec<_> = seen
         .iter()
-        .map(|e| match e {
-            Event::Regenerated { .. } => "regenerated",
-            Event::Unchanged { .. } => "unchanged",
-            Event::Failed { .. } => "failed",
-            _ => "other",
-        })
+        .filter(|e| matches!(e, Event::Failed { .. }))
         .collect();
-    eprintln!("events until the final state: {kinds:?}");
-    assert!(seen.len() >= 2, "one batch took the whole burst: {kinds:?}");
+    assert!(failures.is_empty(), "{failures:#?}");
+    eprintln!("{edits} edits, {during} generations during them");
     watching.finish();
 }
 
