@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use psi_ops::simd8::{self, FirstLane, LANES, Simd8, WithSimd8};
-use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
+use psi_ops::{FaceGeometry, Lanes};
 
 use crate::kernel::{DomainFace, Face, LaneSums, Sums, Terms, Vec3, terms};
 use crate::measure::{Flips, TangentMap, domain_area, vertex_centroid};
@@ -98,7 +98,7 @@ pub struct Panel<'a> {
     /// the vertex positions in vertex order, from zero, divided by their number (the apex of
     /// the cones [`crate::signed_volume`] adds up; `psi_morph::PanelView::centroids`).
     pub centroids: [Lanes; 2],
-    /// What each frame's row says besides, lane by lane: at most [`FRAMES_PER_PANEL`]; the
+    /// What each frame's row says besides, lane by lane: at most [`psi_ops::FRAMES_PER_PANEL`]; the
     /// lanes past the last are ignored.
     pub frames: &'a [FrameInfo<'a>],
 }
@@ -106,8 +106,6 @@ pub struct Panel<'a> {
 /// Lanes of the per-face pass: the faces of a chunk of one frame ([`Metrics::frame`]) or the
 /// frames of a panel on one face ([`Metrics::panel`]).
 const W: usize = LANES;
-
-const _: () = assert!(W == FRAMES_PER_PANEL, "one lane per frame of a panel");
 
 /// One value per lane.
 type L = [f64; W];
@@ -267,7 +265,7 @@ impl Metrics {
     /// costs about what [`Metrics::frame`] costs for one frame.
     ///
     /// # Panics
-    /// If the panel has more than [`FRAMES_PER_PANEL`] frames, the normals or a key's
+    /// If the panel has more than [`psi_ops::FRAMES_PER_PANEL`] frames, the normals or a key's
     /// distortions are not one per face, or a face index is out of range for the positions.
     pub fn panel(&self, panel: &Panel<'_>) -> Vec<FrameMetrics> {
         assert!(panel.frames.len() <= W, "at most {W} frames in a panel");
@@ -340,7 +338,7 @@ impl Metrics {
                     s.load(expected[2]),
                 ],
             };
-            let terms = store(s, terms(s, &face, &chunk.faces(s), &apexes));
+            let terms = terms(s, &face, &chunk.faces(s), &apexes).store(s);
             for i in 0..chunk.len {
                 sums.add(FirstLane, first + i, &Terms::lane(&terms, i), chunk.area[i]);
             }
@@ -396,18 +394,6 @@ impl Metrics {
             }
         }
         rows(sums.lanes(s), frames, self.area)
-    }
-}
-
-/// Every field of `terms`, stored.
-#[inline(always)]
-fn store<S: Simd8>(s: S, terms: Terms<S::V>) -> Terms<L> {
-    Terms {
-        twice_area: [s.store(terms.twice_area[0]), s.store(terms.twice_area[1])],
-        six_cone: [s.store(terms.six_cone[0]), s.store(terms.six_cone[1])],
-        facing: s.store(terms.facing),
-        distortion: s.store(terms.distortion),
-        added: s.store(terms.added),
     }
 }
 

@@ -51,8 +51,22 @@ pub(crate) struct Terms<V> {
     pub(crate) added: V,
 }
 
+impl<V: Copy> Terms<V> {
+    /// Every field, stored.
+    #[inline(always)]
+    pub(crate) fn store<S: Simd8<V = V>>(self, s: S) -> Terms<[f64; LANES]> {
+        Terms {
+            twice_area: [s.store(self.twice_area[0]), s.store(self.twice_area[1])],
+            six_cone: [s.store(self.six_cone[0]), s.store(self.six_cone[1])],
+            facing: s.store(self.facing),
+            distortion: s.store(self.distortion),
+            added: s.store(self.added),
+        }
+    }
+}
+
 impl Terms<f64> {
-    /// Lane `l` of `terms`, stored.
+    /// Lane `l` of `terms`, stored ([`Terms::store`]).
     #[inline(always)]
     pub(crate) fn lane(terms: &Terms<[f64; LANES]>, l: usize) -> Self {
         Terms {

@@ -166,7 +166,7 @@ impl<B: Sums + ?Sized> WeightedPanel<'_, B> {
         let faces = fields.faces();
         let base_terms = fields.corner_terms(0);
         let with_normals = parts.iter().any(|part| part.normals.is_some());
-        let base_normals = with_normals.then(|| fields.base_normal_terms());
+        let base = (base_terms, with_normals.then(|| fields.base_normal_terms()));
         let weight = |part: &Part<'_, B>, l: usize, k: usize| {
             part.lanes[l]
                 .as_ref()
@@ -230,59 +230,74 @@ impl<B: Sums + ?Sized> WeightedPanel<'_, B> {
                 }
             }
             for (p, (part, state)) in parts.iter_mut().zip(&states).enumerate() {
-                let Part { lanes, b, normals } = part;
-                let live = state.live;
                 for (f, face) in block.clone().zip(sums.iter()) {
-                    let tri = faces[f];
-                    let ([w0, w1, w2, s00, s10, s20], [s11, s21, s22]) = face[p];
-                    let face_live = if state.may_be_singular {
-                        std::array::from_fn(|l| {
-                            lanes[l].as_ref().is_some_and(|l| !l.is_singular(f))
-                        })
-                    } else {
-                        live
-                    };
-                    let normal = base_normals.map(|n| n[f]);
-                    let (terms, normal) = if state.edited {
-                        edited_terms(simd, lanes, face_live, f, &base_terms[f], normal)
-                    } else {
-                        let splat = |v: DVec3| each(v.to_array(), |x| simd.splat(x));
-                        let terms = [splat(base_terms[f][0]), splat(base_terms[f][1])];
-                        (terms, splat(normal.unwrap_or(DVec3::ZERO)))
-                    };
-                    let stretch = [[s00, s10, s20], [s10, s11, s21], [s20, s21, s22]];
-                    let rotation = exp(simd, [w0, w1, w2]);
-                    let first = rotation.apply(simd, times(simd, &stretch, terms[0]));
-                    let second = rotation.apply(simd, times(simd, &stretch, terms[1]));
-                    let third = [
-                        simd.neg(simd.add(first[0], second[0])),
-                        simd.neg(simd.add(first[1], second[1])),
-                        simd.neg(simd.add(first[2], second[2])),
-                    ];
-                    let mask = simd.mask(face_live);
-                    for (&v, value) in tri.iter().zip([first, second, third]) {
-                        b.add(simd, v as usize, mask, value);
-                    }
-                    if let Some(normals) = normals.as_deref_mut() {
-                        let n = cofactor_times_lanes(simd, &stretch, normal);
-                        let n = each(rotation.apply(simd, n), |v| simd.store(v));
-                        if face_live.iter().all(|&l| l) {
-                            normals[f] = n;
-                        } else {
-                            for l in (0..N).filter(|&l| face_live[l]) {
-                                set_lane(&mut normals[f], l, DVec3::new(n[0][l], n[1][l], n[2][l]));
-                            }
-                        }
-                    }
-                    if face_live != live {
-                        for (l, lane) in lanes.iter().enumerate() {
-                            if let Some(lane) = lane.as_ref().filter(|_| !face_live[l]) {
-                                let normal = normals.as_deref_mut().map(|n| (&mut n[f], l));
-                                linear_lane(fields, lane, (l, f, tri), &mut **b, normal);
-                            }
-                        }
-                    }
+                    finish_face(simd, fields, (part, state), (f, face[p]), base);
                 }
+            }
+        }
+    }
+}
+
+/// Model 0's corner terms and, when normals are asked for, its normal terms, face by face.
+type BaseTerms<'a> = (&'a [[DVec3; 3]], Option<&'a [DVec3]>);
+
+/// Face `f` of `part`, whose sums of the models' rotation vectors and stretches are `sums`:
+/// the exponential, the stretch and the rotated corner terms added to the part's right-hand
+/// sides, its expected normals written when asked, and the lanes blended linearly on the face
+/// (a singular transform) added their way.
+#[inline(always)]
+fn finish_face<S: Simd8, B: Sums + ?Sized>(
+    simd: S,
+    fields: &Fields,
+    (part, state): (&mut Part<'_, B>, &PartState<S>),
+    (f, sums): (usize, FaceSums<S>),
+    (base_terms, base_normals): BaseTerms<'_>,
+) {
+    let Part { lanes, b, normals } = part;
+    let tri = fields.faces()[f];
+    let ([w0, w1, w2, s00, s10, s20], [s11, s21, s22]) = sums;
+    let face_live = if state.may_be_singular {
+        std::array::from_fn(|l| lanes[l].as_ref().is_some_and(|l| !l.is_singular(f)))
+    } else {
+        state.live
+    };
+    let normal = base_normals.map(|n| n[f]);
+    let (terms, normal) = if state.edited {
+        edited_terms(simd, lanes, face_live, f, &base_terms[f], normal)
+    } else {
+        let splat = |v: DVec3| each(v.to_array(), |x| simd.splat(x));
+        let terms = [splat(base_terms[f][0]), splat(base_terms[f][1])];
+        (terms, splat(normal.unwrap_or(DVec3::ZERO)))
+    };
+    let stretch = [[s00, s10, s20], [s10, s11, s21], [s20, s21, s22]];
+    let rotation = exp(simd, [w0, w1, w2]);
+    let first = rotation.apply(simd, times(simd, &stretch, terms[0]));
+    let second = rotation.apply(simd, times(simd, &stretch, terms[1]));
+    let third = [
+        simd.neg(simd.add(first[0], second[0])),
+        simd.neg(simd.add(first[1], second[1])),
+        simd.neg(simd.add(first[2], second[2])),
+    ];
+    let mask = simd.mask(face_live);
+    for (&v, value) in tri.iter().zip([first, second, third]) {
+        b.add(simd, v as usize, mask, value);
+    }
+    if let Some(normals) = normals.as_deref_mut() {
+        let n = cofactor_times_lanes(simd, &stretch, normal);
+        let n = each(rotation.apply(simd, n), |v| simd.store(v));
+        if face_live.iter().all(|&l| l) {
+            normals[f] = n;
+        } else {
+            for l in (0..N).filter(|&l| face_live[l]) {
+                set_lane(&mut normals[f], l, DVec3::new(n[0][l], n[1][l], n[2][l]));
+            }
+        }
+    }
+    if face_live != state.live {
+        for (l, lane) in lanes.iter().enumerate() {
+            if let Some(lane) = lane.as_ref().filter(|_| !face_live[l]) {
+                let normal = normals.as_deref_mut().map(|n| (&mut n[f], l));
+                linear_lane(fields, lane, (l, f, tri), &mut **b, normal);
             }
         }
     }

@@ -443,3 +443,77 @@ impl<Op: WithSimd8, L: Simd8> pulp::WithSimd for Vectorized<Op, L> {
         self.0.run(self.1);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `a < b` (as 1 or 0), `max(a, b)` and `a b − 0` (fused), by their bits, and whether any
+    /// lane has `a < b`.
+    type Outcome = ([[u64; LANES]; 3], bool);
+
+    /// [`Outcome`] of `a` and `b` as one implementation computes it.
+    struct Compare<'a> {
+        a: [f64; LANES],
+        b: [f64; LANES],
+        out: &'a mut Option<Outcome>,
+    }
+
+    impl WithSimd8 for Compare<'_> {
+        fn run<S: Simd8>(self, s: S) {
+            let (a, b) = (s.load(self.a), s.load(self.b));
+            let lt = s.lt(a, b);
+            let ones = s.select(lt, s.splat(1.0), s.splat(0.0));
+            let rows = [ones, s.max(a, b), s.fma(a, b, s.splat(-0.0))].map(|v| s.store(v));
+            *self.out = Some((rows.map(|r| r.map(f64::to_bits)), s.any(lt)));
+        }
+    }
+
+    fn compare(a: [f64; LANES], b: [f64; LANES], level: Level) -> Option<Outcome> {
+        let mut out = None;
+        let ran = run_at(
+            Compare {
+                a,
+                b,
+                out: &mut out,
+            },
+            level,
+        );
+        ran.then(|| out.expect("ran"))
+    }
+
+    #[test]
+    fn comparisons_and_max_agree_at_every_level_and_follow_f64() {
+        let nan = f64::NAN;
+        let cases = [
+            (
+                [1.0, -2.0, 0.0, -0.0, 3.5, nan, 7.0, -1e300],
+                [2.0, -3.0, -0.0, 0.0, 3.5, 1.0, nan, 1e300],
+            ),
+            ([5.0; LANES], [4.0; LANES]),
+        ];
+        for (a, b) in cases {
+            let (rows, any) = compare(a, b, Level::Portable).unwrap();
+            for l in 0..LANES {
+                assert_eq!(rows[0][l] == 1f64.to_bits(), a[l] < b[l], "lt, lane {l}");
+                // `max` is `b` where `a < b`, else `a`: f64::max wherever `a` is not NaN (and
+                // the two are not zeros of different signs, which f64::max may take either of).
+                let zeros = a[l] == 0.0 && b[l] == 0.0;
+                if !a[l].is_nan() && !zeros {
+                    assert_eq!(rows[1][l], a[l].max(b[l]).to_bits(), "max, lane {l}");
+                }
+            }
+            assert_eq!(any, a.iter().zip(&b).any(|(a, b)| a < b));
+            for level in [Level::Avx2, Level::Avx512] {
+                if let Some(other) = compare(a, b, level) {
+                    assert_eq!(other, (rows, any), "{level:?}");
+                }
+            }
+            // A frame alone computes lane 0 the same way.
+            let (x, y) = (a[0], b[0]);
+            let one = FirstLane.select(FirstLane.lt(x, y), 1.0, 0.0);
+            let alone = [one, FirstLane.max(x, y), FirstLane.fma(x, y, -0.0)].map(f64::to_bits);
+            assert_eq!(rows.map(|r| r[0]), alone);
+        }
+    }
+}
