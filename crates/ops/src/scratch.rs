@@ -31,29 +31,38 @@ struct Free {
 
 impl ScratchPool {
     /// An empty vector of `T`, with the capacity of a vector given back earlier when there is
-    /// one.
+    /// one (the one holding the fewest entries, so that the longest stay for
+    /// [`ScratchPool::take_len`]).
     pub fn take<T: Send + 'static>(&self) -> Vec<T> {
-        let mut vector = self.reuse();
+        let mut vector = self.reuse(0);
         vector.clear();
         vector
     }
 
-    /// A vector of `len` entries of `T`: a vector given back earlier, with whatever values its
-    /// entries held, cut or extended with `fill` to `len` (all `fill` when there is none). For
-    /// a buffer the caller writes wherever it later reads: it saves filling the whole of it.
+    /// A vector of `len` entries of `T`: a vector given back earlier (of those, the one that
+    /// needs the fewest entries filled), with whatever values its entries held, cut or extended
+    /// with `fill` to `len` (all `fill` when there is none). For a buffer the caller writes
+    /// wherever it later reads: it saves filling the whole of it.
     pub fn take_len<T: Copy + Send + 'static>(&self, len: usize, fill: T) -> Vec<T> {
-        let mut vector = self.reuse();
+        let mut vector = self.reuse(len);
         vector.resize(len, fill);
         vector
     }
 
     /// A vector of `T` given back earlier, as it was given (a new one when there is none),
-    /// counted as taken.
-    fn reuse<T: Send + 'static>(&self) -> Vec<T> {
+    /// counted as taken: of those, the one that needs the fewest entries added to hold `len`,
+    /// and among them the one holding the fewest.
+    fn reuse<T: Send + 'static>(&self, len: usize) -> Vec<T> {
         let mut free = self.free.lock().unwrap_or_else(PoisonError::into_inner);
         free.out += 1;
         free.peak = free.peak.max(free.out);
-        let found = free.buffers.iter().position(|b| b.is::<Vec<T>>());
+        let found = free
+            .buffers
+            .iter()
+            .enumerate()
+            .filter_map(|(i, b)| b.downcast_ref::<Vec<T>>().map(|v| (i, v.len())))
+            .min_by_key(|&(_, held)| (len.saturating_sub(held), held))
+            .map(|(i, _)| i);
         found
             .and_then(|i| free.buffers.swap_remove(i).downcast::<Vec<T>>().ok())
             .map_or_else(Vec::new, |b| *b)
@@ -115,6 +124,23 @@ mod tests {
         assert_eq!(pool.take_len(5, 0u8), [1, 2, 3, 0, 0]);
         pool.give(vec![4u8, 5, 6]);
         assert_eq!(pool.take_len(2, 0u8), [4, 5]);
+    }
+
+    #[test]
+    fn a_sized_buffer_comes_from_the_longest_and_an_empty_one_from_the_shortest() {
+        let pool = ScratchPool::default();
+        pool.give(vec![1u8; 2]);
+        pool.give(vec![2u8; 6]);
+        pool.give(vec![3u8; 4]);
+        // Four entries: the one holding four needs none filled and is shorter than six.
+        assert_eq!(pool.take_len(4, 0u8), [3; 4]);
+        // Five: the one holding six is cut; none is filled.
+        assert_eq!(pool.take_len(5, 0u8), [2; 5]);
+        pool.give(vec![4u8; 8]);
+        let empty: Vec<u8> = pool.take();
+        assert!(empty.is_empty() && empty.capacity() >= 2 && empty.capacity() < 8);
+        // Ten: the one holding eight needs the fewest filled.
+        assert_eq!(pool.take_len(10, 0u8), [4, 4, 4, 4, 4, 4, 4, 4, 0, 0]);
     }
 
     #[test]
