@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use psi_ops::simd8::{self, FirstLane, LANES, Simd8, WithSimd8};
-use psi_ops::{FaceGeometry, Lanes};
+use psi_ops::{DirectionLanes, FaceGeometry, Lanes};
 
 use crate::kernel::{DomainFace, Face, LaneSums, Sums, Terms, Vec3, terms};
 use crate::measure::{Flips, TangentMap, domain_area, vertex_centroid};
@@ -92,8 +92,9 @@ pub struct Panel<'a> {
     pub positions: &'a [Lanes],
     /// Their vertex-wise linear blends, one entry per vertex.
     pub linear: &'a [Lanes],
-    /// The normals their target fields ask for ([`Expected::Normals`]), one entry per face.
-    pub normals: &'a [Lanes],
+    /// The normals their target fields ask for ([`Expected::Normals`]), one entry per face, to
+    /// `f32` precision (`psi_morph::PanelView::normals`).
+    pub normals: &'a [DirectionLanes],
     /// The vertex centroids of the positions and of the linear blends, lane by lane: the sum of
     /// the vertex positions in vertex order, from zero, divided by their number (the apex of
     /// the cones [`crate::signed_volume`] adds up; `psi_morph::PanelView::centroids`).
@@ -260,7 +261,8 @@ impl Metrics {
 
     /// Measures the frames of a panel, side by side: one row per frame of
     /// [`Panel::frames`], each the same bits as [`Metrics::frame`] gives that frame alone
-    /// with [`Expected::Normals`] (the same terms, added up in the same face order, lane by
+    /// with [`Expected::Normals`] holding the panel's normals (the same terms, added up in the
+    /// same face order, lane by
     /// lane, a frame per lane). Reading a face's corners once for every frame of the panel, it
     /// costs about what [`Metrics::frame`] costs for one frame.
     ///
@@ -357,6 +359,15 @@ impl Metrics {
     #[inline(always)]
     fn measure_panel<S: Simd8>(&self, s: S, panel: &Panel<'_>) -> Vec<FrameMetrics> {
         let lanes = |x: &Lanes| [s.load(x[0]), s.load(x[1]), s.load(x[2])];
+        let directions = |x: &DirectionLanes| {
+            let mut wide = [[0.0; W]; 3];
+            for (wide, x) in wide.iter_mut().zip(x) {
+                for (wide, &x) in wide.iter_mut().zip(x) {
+                    *wide = f64::from(x);
+                }
+            }
+            [s.load(wide[0]), s.load(wide[1]), s.load(wide[2])]
+        };
         let apexes = [lanes(&panel.centroids[0]), lanes(&panel.centroids[1])];
         let n = panel.positions.len().min(panel.linear.len());
         let (positions, blend) = (&panel.positions[..n], &panel.linear[..n]);
@@ -387,7 +398,7 @@ impl Metrics {
                     ],
                     linear: [lanes(&blend[a]), lanes(&blend[b]), lanes(&blend[c])],
                     allowed,
-                    expected: lanes(&panel.normals[f]),
+                    expected: directions(&panel.normals[f]),
                 };
                 let domain = chunk.face(s, i);
                 sums.add(s, f, &terms(s, &face, &domain, &apexes), domain.area);

@@ -18,7 +18,7 @@
 
 use glam::{DMat3, DVec3};
 use psi_mesh::TriMesh;
-use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
+use psi_ops::{DirectionLanes, FRAMES_PER_PANEL, FaceGeometry, Lanes, direction_lanes};
 
 use crate::FaceTransforms;
 use crate::sin_cos::sin_cos;
@@ -93,7 +93,7 @@ pub(crate) struct PairPanel<'a, B: Sums + ?Sized> {
     pub b: &'a mut B,
     /// When asked: the expected normals, one entry per face (lane `l` for frame `l`), to be
     /// written for the `Some` lanes.
-    pub normals: Option<&'a mut [Lanes]>,
+    pub normals: Option<&'a mut [DirectionLanes]>,
 }
 
 impl<B: Sums + ?Sized> PairPanel<'_, B> {
@@ -380,7 +380,7 @@ fn expected_normals<S: Simd8>(
     panel: &Panel<'_, S>,
     values: &FaceValues<S>,
     (f, tri): (usize, [u32; 3]),
-    normals: &mut [Lanes],
+    normals: &mut [DirectionLanes],
 ) {
     let FaceValues { face, rotation, .. } = values;
     let (lanes, h) = (panel.lanes, face.h);
@@ -423,11 +423,11 @@ fn expected_normals<S: Simd8>(
     let m = [m(0), m(1), m(2)];
     let rotated = rotation.apply(simd, m);
     if panel.lanes.iter().all(Option::is_some) && face.live.iter().all(|&l| l) {
-        *normal = [
+        *normal = direction_lanes(&[
             simd.store(rotated[0]),
             simd.store(rotated[1]),
             simd.store(rotated[2]),
-        ];
+        ]);
         return;
     }
     let rotated = each(rotated, |v| simd.store(v));
@@ -445,11 +445,11 @@ fn expected_normals<S: Simd8>(
     }
 }
 
-/// Writes `n` into lane `l` of `lanes`.
+/// Writes the direction `n` into lane `l` of `lanes` (to `f32` precision).
 #[inline(always)]
-pub(crate) fn set_lane(lanes: &mut Lanes, l: usize, n: DVec3) {
+pub(crate) fn set_lane(lanes: &mut DirectionLanes, l: usize, n: DVec3) {
     for (c, value) in lanes.iter_mut().zip(n.to_array()) {
-        c[l] = value;
+        c[l] = value as f32;
     }
 }
 

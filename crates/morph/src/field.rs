@@ -6,7 +6,7 @@ use std::sync::{Arc, OnceLock};
 
 use glam::{DMat3, DVec3};
 use psi_mesh::Adjacency;
-use psi_ops::{FRAMES_PER_PANEL, FaceGeometry, Lanes};
+use psi_ops::{DirectionLanes, FRAMES_PER_PANEL, FaceGeometry};
 
 use crate::assembly::{
     PairFace, PairLane, PairPanel, Sums, cofactor_times, normal_terms, set_lane,
@@ -200,7 +200,7 @@ impl Fields {
         &self,
         specs: &[FrameSpec],
         b: &mut B,
-        normals: Option<&mut [Lanes]>,
+        normals: Option<&mut [DirectionLanes]>,
     ) {
         self.assemble_panels(vec![(specs, b, normals)]);
     }
@@ -256,7 +256,7 @@ impl Fields {
         spec: &FrameSpec,
         lane: usize,
         b: &mut B,
-        normals: Option<&mut [Lanes]>,
+        normals: Option<&mut [DirectionLanes]>,
     ) {
         let faces = self.faces();
         let mut field: Vec<DMat3> = match normals {
@@ -338,7 +338,7 @@ struct Alone<'a, B: Sums + ?Sized> {
     spec: &'a FrameSpec,
     lane: usize,
     b: &'a mut B,
-    normals: Option<&'a mut [Lanes]>,
+    normals: Option<&'a mut [DirectionLanes]>,
 }
 
 impl<B: Sums + ?Sized> pulp::WithSimd for Alone<'_, B> {

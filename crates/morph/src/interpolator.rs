@@ -79,8 +79,8 @@ pub struct Frame {
     pub stats: SolveStats,
     /// The normals the frame's target gradient field asks for, one per face: the direction of
     /// `G_T t1 × G_T t2` for a tangent basis of the domain face with `t1 × t2 = n_T` (not of
-    /// unit length; zero on inactive domain faces and where `G_T` collapses the face plane).
-    /// Only from [`Interpolator::frames_with_normals`], and never for the linear method
+    /// unit length; zero on inactive domain faces and where `G_T` collapses the face plane),
+    /// to `f32` precision (each coordinate an `f32`, [`psi_ops::DirectionLanes`]). Only from [`Interpolator::frames_with_normals`], and never for the linear method
     /// ([`Interpolator::frames_inspected`] shows them side by side instead).
     pub normals: Option<Vec<DVec3>>,
 }
@@ -366,7 +366,7 @@ impl Interpolator {
                 frame.extend(
                     view.normals
                         .iter()
-                        .map(|n| DVec3::new(n[0][l], n[1][l], n[2][l])),
+                        .map(|n| DVec3::new(n[0][l].into(), n[1][l].into(), n[2][l].into())),
                 );
                 normals.push(frame);
             }
@@ -591,7 +591,10 @@ mod tests {
                 }
                 let bits = |v: f64| v.to_bits();
                 let b: Vec<_> = b.iter().map(|l| l.map(|c| c.map(bits))).collect();
-                let normals: Vec<_> = normals.iter().map(|l| l.map(|c| c.map(bits))).collect();
+                let normals: Vec<_> = normals
+                    .iter()
+                    .map(|l| l.map(|c| c.map(f32::to_bits)))
+                    .collect();
                 Some((b, normals))
             };
             let portable = run(Level::Portable);

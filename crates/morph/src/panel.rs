@@ -2,7 +2,7 @@
 //! or a frame alone in one vector per vertex; both give a frame the same bits.
 
 use glam::DVec3;
-use psi_ops::{FRAMES_PER_PANEL, Lanes, PoissonSolver, ScratchPool, SolveStats};
+use psi_ops::{DirectionLanes, FRAMES_PER_PANEL, Lanes, PoissonSolver, ScratchPool, SolveStats};
 
 use crate::field::Fields;
 use crate::translation::Barycenters;
@@ -31,9 +31,9 @@ pub struct PanelView<'a> {
     pub positions: &'a [Lanes],
     /// The frames' vertex-wise linear blends, one entry per vertex.
     pub linear: &'a [Lanes],
-    /// The normals the frames' target fields ask for, one entry per face (as
-    /// [`Frame::normals`](crate::Frame::normals)).
-    pub normals: &'a [Lanes],
+    /// The normals the frames' target fields ask for, one entry per face, to `f32` precision
+    /// (as [`Frame::normals`](crate::Frame::normals)).
+    pub normals: &'a [DirectionLanes],
     /// The mean of each frame's positions and of its linear blend, lane by lane: the sum over
     /// the vertices in vertex order, from zero, divided by their number (what a pass over the
     /// faces needs first, for cones from the centroid, without a pass of its own).
@@ -44,7 +44,7 @@ pub struct PanelView<'a> {
 
 /// A panel's right-hand sides side by side and its expected normals (empty when not asked
 /// for), from [`Panel::assemble_lanes`].
-type Assembled = (Vec<Lanes>, Vec<Lanes>);
+type Assembled = (Vec<Lanes>, Vec<DirectionLanes>);
 
 /// Called with each panel of [`Panel::solve_side_by_side`], side by side, once its frames are
 /// translated and unpacked.
@@ -139,7 +139,10 @@ impl Panel<'_> {
             .map(|_| {
                 let mut b: Vec<Lanes> = self.scratch.take();
                 b.resize(n, zero);
-                (b, self.scratch.take_len(faces, zero))
+                (
+                    b,
+                    self.scratch.take_len(faces, [[0.0; FRAMES_PER_PANEL]; 3]),
+                )
             })
             .collect();
         let parts = assembled

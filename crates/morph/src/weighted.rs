@@ -24,7 +24,7 @@
 //! `w (J_T(V_e) − J_T(V_0))` for an edit.
 
 use glam::{DMat3, DVec3};
-use psi_ops::{FRAMES_PER_PANEL, Lanes};
+use psi_ops::{DirectionLanes, FRAMES_PER_PANEL, direction_lanes};
 
 use crate::assembly::{Rotation, Sums, cofactor_times, cross, each, set_lane};
 use crate::field::{EditTerms, Fields};
@@ -70,7 +70,7 @@ pub(crate) const PANELS_AT_ONCE: usize = 4;
 struct Part<'a, B: ?Sized> {
     lanes: [Option<Lane<'a>>; N],
     b: &'a mut B,
-    normals: Option<&'a mut [Lanes]>,
+    normals: Option<&'a mut [DirectionLanes]>,
 }
 
 /// Adds the right-hand sides of the blends and rig frames of a panel, or of up to
@@ -129,7 +129,8 @@ impl<'a, B: Sums + ?Sized> WeightedPanel<'a, B> {
 
 /// A panel's specs, the right-hand sides they add to and the normals they write when asked:
 /// what [`WeightedPanel::panels`] takes of each panel.
-pub(crate) type PanelInput<'a, 's, B> = (&'s [FrameSpec], &'a mut B, Option<&'a mut [Lanes]>);
+pub(crate) type PanelInput<'a, 's, B> =
+    (&'s [FrameSpec], &'a mut B, Option<&'a mut [DirectionLanes]>);
 
 impl<B: Sums + ?Sized> WithSimd8 for WeightedPanel<'_, B> {
     #[inline(always)]
@@ -286,7 +287,7 @@ fn finish_face<S: Simd8, B: Sums + ?Sized>(
         let n = cofactor_times_lanes(simd, &stretch, normal);
         let n = each(rotation.apply(simd, n), |v| simd.store(v));
         if face_live.iter().all(|&l| l) {
-            normals[f] = n;
+            normals[f] = direction_lanes(&n);
         } else {
             for l in (0..N).filter(|&l| face_live[l]) {
                 set_lane(&mut normals[f], l, DVec3::new(n[0][l], n[1][l], n[2][l]));
@@ -445,7 +446,7 @@ fn linear_lane<B: Sums + ?Sized>(
     lane: &Lane<'_>,
     (l, f, tri): (usize, usize, [u32; 3]),
     b: &mut B,
-    normal: Option<(&mut Lanes, usize)>,
+    normal: Option<(&mut DirectionLanes, usize)>,
 ) {
     let edit = lane
         .edit
@@ -555,12 +556,12 @@ mod tests {
     }
 
     /// The normals of the first `frames` lanes, frame by frame.
-    fn frame_normals(normals: &[Lanes], frames: usize) -> Vec<Vec<DVec3>> {
+    fn frame_normals(normals: &[DirectionLanes], frames: usize) -> Vec<Vec<DVec3>> {
         (0..frames)
             .map(|l| {
                 normals
                     .iter()
-                    .map(|n| DVec3::new(n[0][l], n[1][l], n[2][l]))
+                    .map(|n| DVec3::new(n[0][l].into(), n[1][l].into(), n[2][l].into()))
                     .collect()
             })
             .collect()
@@ -696,7 +697,8 @@ mod tests {
                 let lane = DVec3::new(lanes[0][l], lanes[1][l], lanes[2][l]);
                 assert!((lane - expected[v]).length() <= 1e-12 * scale, "{l}, {v}");
             }
-            assert!(worst_normal <= 1e-12, "{l}: {worst_normal:e}");
+            // The normals are kept to f32 precision.
+            assert!(worst_normal <= f32::EPSILON.into(), "{l}: {worst_normal:e}");
         }
         // Every frame met the collapsed face (the zero row only as the base, never singular).
         assert_eq!(singular, 4);

@@ -459,9 +459,10 @@ fn expected_normals_point_where_the_target_field_maps_the_face() {
             if scale == 0.0 {
                 continue;
             }
+            // The normals are kept to f32 precision.
             let (a, b) = (expected.normalize_or_zero(), got.normalize_or_zero());
             assert!(
-                (a - b).length() < 1e-9,
+                (a - b).length() < 1e-6,
                 "face {f} of {s}→{t} at {h}: {got} against {expected}"
             );
             assert!(got.dot(expected) > 0.0);

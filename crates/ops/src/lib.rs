@@ -43,4 +43,7 @@ mod solver;
 pub use geometry::FaceGeometry;
 use laplacian::cotan_laplacian;
 pub use scratch::ScratchPool;
-pub use solver::{FRAMES_PER_PANEL, Lanes, PoissonSolver, SolveError, SolveStats, SolverKind};
+pub use solver::{
+    DirectionLanes, FRAMES_PER_PANEL, Lanes, PoissonSolver, SolveError, SolveStats, SolverKind,
+    direction_lanes,
+};

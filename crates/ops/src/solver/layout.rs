@@ -39,6 +39,24 @@ pub(super) fn sweep_frames() -> usize {
 /// [`PoissonSolver::solve_lanes`]: super::PoissonSolver::solve_lanes
 pub type Lanes = [[f64; FRAMES_PER_PANEL]; 3];
 
+/// A direction in the frames of a panel, side by side as [`Lanes`], to `f32` precision: how the
+/// normals a panel's fields ask for are kept (one entry per face), since counting flipped faces
+/// needs only their direction and half the bytes of [`Lanes`] make a large mesh's normals
+/// cheaper to write and read.
+pub type DirectionLanes = [[f32; FRAMES_PER_PANEL]; 3];
+
+/// `lanes` to `f32` precision (each value rounded to the nearest `f32`).
+#[inline(always)]
+pub fn direction_lanes(lanes: &Lanes) -> DirectionLanes {
+    let mut out = [[0.0; FRAMES_PER_PANEL]; 3];
+    for (out, lanes) in out.iter_mut().zip(lanes) {
+        for (out, &x) in out.iter_mut().zip(lanes) {
+            *out = x as f32;
+        }
+    }
+    out
+}
+
 /// The values of a call's frames, in whichever layout the caller has them: right-hand sides to
 /// read, and unknowns to read the fixed values and the start from and to write the solution to.
 pub(super) trait Frames {
