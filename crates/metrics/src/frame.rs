@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use psi_ops::simd8::{self, FirstLane, LANES, Simd8, WithSimd8};
-use psi_ops::{DirectionLanes, FaceGeometry, Lanes};
+use psi_ops::{Blends, DirectionLanes, FaceGeometry, Lanes};
 
 use crate::kernel::{DomainFace, Face, LaneSums, Sums, Terms, Vec3, terms};
 use crate::measure::{Flips, TangentMap, domain_area, vertex_centroid};
@@ -90,8 +90,8 @@ pub struct Sample<'a> {
 pub struct Panel<'a> {
     /// The frames' vertex positions, one entry per vertex.
     pub positions: &'a [Lanes],
-    /// Their vertex-wise linear blends, one entry per vertex.
-    pub linear: &'a [Lanes],
+    /// Their vertex-wise linear blends (`psi_morph::PanelView::linear`).
+    pub linear: Blends<'a>,
     /// The normals their target fields ask for ([`Expected::Normals`]), one entry per face, to
     /// `f32` precision (`psi_morph::PanelView::normals`).
     pub normals: &'a [DirectionLanes],
@@ -353,12 +353,41 @@ impl Metrics {
         rows.remove(0)
     }
 
-    /// [`Metrics::panel`]: the faces go one at a time, a frame per lane: a face's corners are
-    /// read in place (each a [`Lanes`] of every frame), its terms computed in the lanes and
-    /// added to every frame's sums.
+    /// [`Metrics::panel`], with the corners of the linear blends read or computed in place
+    /// ([`Metrics::measure_panel_with`]).
     #[inline(always)]
     fn measure_panel<S: Simd8>(&self, s: S, panel: &Panel<'_>) -> Vec<FrameMetrics> {
-        let lanes = |x: &Lanes| [s.load(x[0]), s.load(x[1]), s.load(x[2])];
+        match panel.linear {
+            Blends::Lanes(blend) => {
+                let blend = &blend[..blend.len().min(panel.positions.len())];
+                self.measure_panel_with(s, panel, blend.len(), Packed(blend))
+            }
+            Blends::Between { source, target, h } => {
+                let n = source.len().min(target.len()).min(panel.positions.len());
+                let between = Between {
+                    source: &source[..n],
+                    target: &target[..n],
+                    k: s.sub(s.splat(1.0), s.load(h)),
+                    h: s.load(h),
+                };
+                self.measure_panel_with(s, panel, n, between)
+            }
+        }
+    }
+
+    /// [`Metrics::panel`]: the faces go one at a time, a frame per lane: a face's corners are
+    /// read in place (each a [`Lanes`] of every frame) and those of the blends from `blend`
+    /// (vertex `v` of every frame, for `v` below `n`), its terms computed in the lanes and added
+    /// to every frame's sums.
+    #[inline(always)]
+    fn measure_panel_with<S: Simd8>(
+        &self,
+        s: S,
+        panel: &Panel<'_>,
+        n: usize,
+        blend: impl BlendCorners<S>,
+    ) -> Vec<FrameMetrics> {
+        let lanes = |x: &Lanes| lanes(s, x);
         let directions = |x: &DirectionLanes| {
             let mut wide = [[0.0; W]; 3];
             for (wide, x) in wide.iter_mut().zip(x) {
@@ -369,8 +398,7 @@ impl Metrics {
             [s.load(wide[0]), s.load(wide[1]), s.load(wide[2])]
         };
         let apexes = [lanes(&panel.centroids[0]), lanes(&panel.centroids[1])];
-        let n = panel.positions.len().min(panel.linear.len());
-        let (positions, blend) = (&panel.positions[..n], &panel.linear[..n]);
+        let positions = &panel.positions[..n];
         let frames = panel.frames;
         let mut sums = Sums::new(s, frames.len());
         // Frames reading the same keys and edit (a panel within one pair, most often) need the
@@ -380,6 +408,7 @@ impl Metrics {
             for (i, &tri) in chunk.corners[..chunk.len].iter().enumerate() {
                 let f = k * W + i;
                 let (a, b, c) = (tri[0] as usize, tri[1] as usize, tri[2] as usize);
+                assert!(a.max(b).max(c) < n, "face {f} out of range");
                 let allowed = match frames.first() {
                     Some(info) if shared => s.splat(allowed(info, f)),
                     _ => {
@@ -396,7 +425,7 @@ impl Metrics {
                         lanes(&positions[b]),
                         lanes(&positions[c]),
                     ],
-                    linear: [lanes(&blend[a]), lanes(&blend[b]), lanes(&blend[c])],
+                    linear: [blend.at(s, a), blend.at(s, b), blend.at(s, c)],
                     allowed,
                     expected: directions(&panel.normals[f]),
                 };
@@ -405,6 +434,46 @@ impl Metrics {
             }
         }
         rows(sums.lanes(s), frames, self.area)
+    }
+}
+
+/// The lanes of `x`.
+#[inline(always)]
+fn lanes<S: Simd8>(s: S, x: &Lanes) -> Vec3<S::V> {
+    [s.load(x[0]), s.load(x[1]), s.load(x[2])]
+}
+
+/// Where [`Metrics::measure_panel_with`] takes the blends' corners from ([`Blends`]).
+trait BlendCorners<S: Simd8> {
+    /// Vertex `v` of every frame.
+    fn at(&self, s: S, v: usize) -> Vec3<S::V>;
+}
+
+/// [`Blends::Lanes`]: read.
+struct Packed<'a>(&'a [Lanes]);
+
+impl<S: Simd8> BlendCorners<S> for Packed<'_> {
+    #[inline(always)]
+    fn at(&self, s: S, v: usize) -> Vec3<S::V> {
+        lanes(s, &self.0[v])
+    }
+}
+
+/// [`Blends::Between`]: computed, `source (1 − h) + target h` coordinate by coordinate as
+/// `DVec3::lerp`, with `k = 1 − h`.
+struct Between<'a, V> {
+    source: &'a [DVec3],
+    target: &'a [DVec3],
+    k: V,
+    h: V,
+}
+
+impl<S: Simd8> BlendCorners<S> for Between<'_, S::V> {
+    #[inline(always)]
+    fn at(&self, s: S, v: usize) -> Vec3<S::V> {
+        let (a, b) = (self.source[v], self.target[v]);
+        let blend = |j: usize| s.add(s.mul(s.splat(a[j]), self.k), s.mul(s.splat(b[j]), self.h));
+        [blend(0), blend(1), blend(2)]
     }
 }
 

@@ -420,8 +420,9 @@ fn one_pass_measures_what_the_separate_functions_measure() {
 }
 
 /// A panel's rows are the rows of its frames measured alone, bit for bit: frames of one pair
-/// (the distortion they may have read once per face), of two pairs and an edit (read frame by
-/// frame), and a last panel with fewer frames than lanes.
+/// (the distortion they may have read once per face, the blends computed from the pair's two
+/// models), of two pairs and an edit (read frame by frame, the blends read side by side), and a
+/// last panel with fewer frames than lanes.
 #[test]
 fn a_panel_measures_each_frame_as_it_measures_the_frame_alone() {
     let (a, interp) = twisted_torus(2000);
@@ -473,7 +474,8 @@ fn a_panel_measures_each_frame_as_it_measures_the_frame_alone() {
                     residual: *residual,
                 })
                 .collect();
-            seen.push((view.first, view.specs.len()));
+            let between = matches!(view.linear, psi_ops::Blends::Between { .. });
+            seen.push((view.first, view.specs.len(), between));
             rows.extend(metrics.panel(&psi_metrics::Panel {
                 positions: view.positions,
                 linear: view.linear,
@@ -483,7 +485,7 @@ fn a_panel_measures_each_frame_as_it_measures_the_frame_alone() {
             }));
         })
         .unwrap();
-    assert_eq!(seen, [(0, 8), (8, 3)]);
+    assert_eq!(seen, [(0, 8, true), (8, 3, false)]);
     let alone = interp.frames_with_normals(&specs).unwrap();
     for (i, (spec, frame)) in specs.iter().zip(&alone).enumerate() {
         assert_eq!(frame.positions, frames[i].positions, "frame {i}");

@@ -2,11 +2,14 @@
 //! or a frame alone in one vector per vertex; both give a frame the same bits.
 
 use glam::DVec3;
-use psi_ops::{DirectionLanes, FRAMES_PER_PANEL, Lanes, PoissonSolver, ScratchPool, SolveStats};
+use psi_ops::{
+    Blends, DirectionLanes, FRAMES_PER_PANEL, Lanes, PoissonSolver, ScratchPool, SolveStats,
+};
 
 use crate::field::Fields;
+use crate::spec::Transition;
 use crate::translation::Barycenters;
-use crate::{FrameSpec, MorphError};
+use crate::{FrameSpec, Mix, MorphError};
 
 /// Vertices per block when a panel's solution is unpacked into its frames' positions (48 KiB of
 /// lanes, well inside the L2 cache).
@@ -29,8 +32,10 @@ pub struct PanelView<'a> {
     /// The frames' positions, one entry per vertex: the same bits as their
     /// [`Frame::positions`](crate::Frame::positions).
     pub positions: &'a [Lanes],
-    /// The frames' vertex-wise linear blends, one entry per vertex.
-    pub linear: &'a [Lanes],
+    /// The frames' vertex-wise linear blends: [`Blends::Between`] when every frame is a
+    /// two-model frame between the same models with one `h` for every vertex and no edit,
+    /// [`Blends::Lanes`] otherwise.
+    pub linear: Blends<'a>,
     /// The normals the frames' target fields ask for, one entry per face, to `f32` precision
     /// (as [`Frame::normals`](crate::Frame::normals)).
     pub normals: &'a [DirectionLanes],
@@ -233,8 +238,9 @@ impl Panel<'_> {
             }
             lanes
         }));
+        let between = inspect.as_ref().and_then(|_| self.between(specs));
         let mut blends: Vec<Lanes> = scratch.take();
-        if inspect.is_some() {
+        if inspect.is_some() && between.is_none() {
             blends.extend_from_slice(&x);
         }
         barycenters.add_lanes(&mut sums.linear, &x);
@@ -252,7 +258,7 @@ impl Panel<'_> {
                 first,
                 specs,
                 positions: &x,
-                linear: &blends,
+                linear: between.unwrap_or(Blends::Lanes(&blends)),
                 normals: &normals,
                 centroids: [mean(sum, n), mean(linear_sum, n)],
                 stats: &stats,
@@ -262,6 +268,39 @@ impl Panel<'_> {
         scratch.give(blends);
         scratch.give(normals);
         Ok((unpacked?, stats))
+    }
+}
+
+impl<'a> Panel<'a> {
+    /// The linear blends of `specs` as [`Blends::Between`] when they are all between the same
+    /// two models with one `h` for every vertex and no edit.
+    fn between(self, specs: &[FrameSpec]) -> Option<Blends<'a>> {
+        let pair = |spec: &FrameSpec| match (&spec.mix, &spec.edit) {
+            (
+                Mix::Pair {
+                    source,
+                    target,
+                    h: Transition::Uniform(h),
+                },
+                None,
+            ) => Some(((*source, *target), *h)),
+            _ => None,
+        };
+        let ((source, target), _) = pair(specs.first()?)?;
+        let mut h = [0.0; FRAMES_PER_PANEL];
+        for (h, spec) in h.iter_mut().zip(specs) {
+            let (models, value) = pair(spec)?;
+            if models != (source, target) {
+                return None;
+            }
+            *h = value;
+        }
+        let positions = |k: usize| self.fields.models[k].mesh.positions();
+        Some(Blends::Between {
+            source: positions(source),
+            target: positions(target),
+            h,
+        })
     }
 }
 

@@ -44,6 +44,6 @@ pub use geometry::FaceGeometry;
 use laplacian::cotan_laplacian;
 pub use scratch::ScratchPool;
 pub use solver::{
-    DirectionLanes, FRAMES_PER_PANEL, Lanes, PoissonSolver, SolveError, SolveStats, SolverKind,
-    direction_lanes,
+    Blends, DirectionLanes, FRAMES_PER_PANEL, Lanes, PoissonSolver, SolveError, SolveStats,
+    SolverKind, direction_lanes,
 };

@@ -45,6 +45,26 @@ pub type Lanes = [[f64; FRAMES_PER_PANEL]; 3];
 /// cheaper to write and read.
 pub type DirectionLanes = [[f32; FRAMES_PER_PANEL]; 3];
 
+/// The vertex-wise linear blends of a panel's frames, as a pass over the panel's faces reads
+/// them.
+#[derive(Debug, Clone, Copy)]
+pub enum Blends<'a> {
+    /// Side by side, one entry per vertex (lane `l` is frame `l`).
+    Lanes(&'a [Lanes]),
+    /// Every frame between the same two models with one `h` for all its vertices (frame `l` at
+    /// `h[l]`): vertex `v` of frame `l` is `source[v] · (1 − h[l]) + target[v] · h[l]`, in that
+    /// order (glam's `DVec3::lerp`), so computed in lanes it has the bits of the blend itself.
+    /// It reads two positions a vertex instead of a panel's eight.
+    Between {
+        /// The first model's positions.
+        source: &'a [DVec3],
+        /// The second model's positions.
+        target: &'a [DVec3],
+        /// Each frame's `h`; the lanes past the panel's last frame hold any value.
+        h: [f64; FRAMES_PER_PANEL],
+    },
+}
+
 /// `lanes` to `f32` precision (each value rounded to the nearest `f32`).
 #[inline(always)]
 pub fn direction_lanes(lanes: &Lanes) -> DirectionLanes {

@@ -23,7 +23,7 @@ use crate::{FaceGeometry, ScratchPool, cotan_laplacian};
 use cg::Cg;
 use cholesky::Cholesky;
 use factor::Factor;
-pub use layout::{DirectionLanes, FRAMES_PER_PANEL, Lanes, direction_lanes};
+pub use layout::{Blends, DirectionLanes, FRAMES_PER_PANEL, Lanes, direction_lanes};
 use layout::{Frames, FramesMut};
 
 /// How the linear systems are solved.
