@@ -12,8 +12,9 @@
 //! - [`PoissonSolver`] (`solver/`): assembles and factors the Laplacian once, holding anchors
 //!   and one pin per connected component fixed; then solves any number of right-hand sides,
 //!   from many threads at once, [`FRAMES_PER_PANEL`] side by side ([`Lanes`]). Its modules:
-//!   `mod.rs` the solver and its vertex roles; `layout.rs` the layouts of a call's frames and
-//!   the row-major panels; `cholesky.rs` the default backend (frames gathered into panels,
+//!   `mod.rs` the solver and its vertex roles; `layout.rs` the layouts of a call's frames, the
+//!   row-major panels, and how a pass over a panel's faces gets its expected normals
+//!   ([`DirectionLanes`]) and linear blends ([`Blends`]); `cholesky.rs` the default backend (frames gathered into panels,
 //!   swept through the factor, scattered, their residuals measured); `factor.rs` faer's
 //!   supernodal Cholesky factor with AMD ordering, whose symbolic part a moved domain of the
 //!   same pattern reuses ([`PoissonSolver::refactor`]); `sweep.rs` the two triangular sweeps in

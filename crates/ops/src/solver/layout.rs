@@ -1,5 +1,6 @@
-//! How a call's frames are laid out: one vertex array per frame, or side by side in lanes; and
-//! the row-major panels the factor's sweeps work on.
+//! How a call's frames are laid out: one vertex array per frame, or side by side in lanes; the
+//! row-major panels the factor's sweeps work on; and a panel's expected normals and linear
+//! blends as a pass over its faces reads them.
 
 use glam::DVec3;
 
