@@ -262,9 +262,8 @@ impl Metrics {
     /// Measures the frames of a panel, side by side: one row per frame of
     /// [`Panel::frames`], each the same bits as [`Metrics::frame`] gives that frame alone
     /// with [`Expected::Normals`] holding the panel's normals (the same terms, added up in the
-    /// same face order, lane by
-    /// lane, a frame per lane). Reading a face's corners once for every frame of the panel, it
-    /// costs about what [`Metrics::frame`] costs for one frame.
+    /// same face order, lane by lane, a frame per lane). Reading a face's corners once for every
+    /// frame of the panel, it costs about what [`Metrics::frame`] costs for one frame.
     ///
     /// # Panics
     /// If the panel has more than [`psi_ops::FRAMES_PER_PANEL`] frames, the normals or a key's

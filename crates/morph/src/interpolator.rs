@@ -80,7 +80,8 @@ pub struct Frame {
     /// The normals the frame's target gradient field asks for, one per face: the direction of
     /// `G_T t1 × G_T t2` for a tangent basis of the domain face with `t1 × t2 = n_T` (not of
     /// unit length; zero on inactive domain faces and where `G_T` collapses the face plane),
-    /// to `f32` precision (each coordinate an `f32`, [`psi_ops::DirectionLanes`]). Only from [`Interpolator::frames_with_normals`], and never for the linear method
+    /// to `f32` precision (each coordinate an `f32`, [`psi_ops::DirectionLanes`]). Only from
+    /// [`Interpolator::frames_with_normals`], and never for the linear method
     /// ([`Interpolator::frames_inspected`] shows them side by side instead).
     pub normals: Option<Vec<DVec3>>,
 }

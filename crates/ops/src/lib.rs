@@ -14,12 +14,12 @@
 //!   from many threads at once, [`FRAMES_PER_PANEL`] side by side ([`Lanes`]). Its modules:
 //!   `mod.rs` the solver and its vertex roles; `layout.rs` the layouts of a call's frames, the
 //!   row-major panels, and how a pass over a panel's faces gets its expected normals
-//!   ([`DirectionLanes`]) and linear blends ([`Blends`]); `cholesky.rs` the default backend (frames gathered into panels,
-//!   swept through the factor, scattered, their residuals measured); `factor.rs` faer's
-//!   supernodal Cholesky factor with AMD ordering, whose symbolic part a moved domain of the
-//!   same pattern reuses ([`PoissonSolver::refactor`]); `sweep.rs` the two triangular sweeps in
-//!   explicit SIMD; `cg.rs` Jacobi-preconditioned conjugate gradient for meshes whose factor
-//!   would not fit. [`PoissonSolver::kind`] says which it is.
+//!   ([`DirectionLanes`]) and linear blends ([`Blends`]); `cholesky.rs` the default backend
+//!   (frames gathered into panels, swept through the factor, scattered, their residuals
+//!   measured); `factor.rs` faer's supernodal Cholesky factor with AMD ordering, whose
+//!   symbolic part a moved domain of the same pattern reuses ([`PoissonSolver::refactor`]);
+//!   `sweep.rs` the two triangular sweeps in explicit SIMD; `cg.rs` Jacobi-preconditioned
+//!   conjugate gradient for meshes whose factor would not fit. [`PoissonSolver::kind`] says which it is.
 //! - [`ScratchPool`] (`scratch.rs`): buffers kept between calls.
 //! - [`simd8`]: eight lanes of `f64` arithmetic, one per frame of a panel, explicitly
 //!   vectorised: what the passes over a panel of frames in `psi-morph` and `psi-metrics` run on.
