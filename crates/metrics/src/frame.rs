@@ -387,15 +387,6 @@ impl Metrics {
         blend: impl BlendCorners<S>,
     ) -> Vec<FrameMetrics> {
         let lanes = |x: &Lanes| lanes(s, x);
-        let directions = |x: &DirectionLanes| {
-            let mut wide = [[0.0; W]; 3];
-            for (wide, x) in wide.iter_mut().zip(x) {
-                for (wide, &x) in wide.iter_mut().zip(x) {
-                    *wide = f64::from(x);
-                }
-            }
-            [s.load(wide[0]), s.load(wide[1]), s.load(wide[2])]
-        };
         let apexes = [lanes(&panel.centroids[0]), lanes(&panel.centroids[1])];
         let positions = &panel.positions[..n];
         let frames = panel.frames;
@@ -426,7 +417,7 @@ impl Metrics {
                     ],
                     linear: [blend.at(s, a), blend.at(s, b), blend.at(s, c)],
                     allowed,
-                    expected: directions(&panel.normals[f]),
+                    expected: directions(s, &panel.normals[f]),
                 };
                 let domain = chunk.face(s, i);
                 sums.add(s, f, &terms(s, &face, &domain, &apexes), domain.area);
@@ -440,6 +431,18 @@ impl Metrics {
 #[inline(always)]
 fn lanes<S: Simd8>(s: S, x: &Lanes) -> Vec3<S::V> {
     [s.load(x[0]), s.load(x[1]), s.load(x[2])]
+}
+
+/// The lanes of `x`, widened to `f64` (exactly).
+#[inline(always)]
+fn directions<S: Simd8>(s: S, x: &DirectionLanes) -> Vec3<S::V> {
+    let mut wide = [[0.0; W]; 3];
+    for (wide, x) in wide.iter_mut().zip(x) {
+        for (wide, &x) in wide.iter_mut().zip(x) {
+            *wide = f64::from(x);
+        }
+    }
+    [s.load(wide[0]), s.load(wide[1]), s.load(wide[2])]
 }
 
 /// Where [`Metrics::measure_panel_with`] takes the blends' corners from ([`Blends`]).

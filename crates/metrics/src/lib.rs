@@ -42,8 +42,8 @@
 //! registers where the processor has them; `kernel.rs` has the terms of a face, written once
 //! for both passes). [`Metrics::panel`] makes the same pass over a panel of frames with one
 //! frame per vector lane: each face's corners are read once for every frame of the panel,
-//! where they lie side by side, which is what makes the metrics of a run cheap (the pipeline measures solved frames this way, through
-//! `psi_morph::Interpolator::frames_inspected`). `benches/metrics.rs` measures both; the
+//! where they lie side by side, which is what makes the metrics of a run cheap (the pipeline
+//! measures solved frames this way, through `psi_morph::Interpolator::frames_inspected`). `benches/metrics.rs` measures both; the
 //! README gives the figures.
 //!
 //! The plot is drawn by plotters without its system-font backend (font-kit, fontconfig,

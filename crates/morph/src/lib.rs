@@ -24,9 +24,10 @@
 //! the lanes of SIMD registers (the divergence of `R(hω)((1 − h) I + h S) J` as rotated vectors,
 //! with a lane-wise sine and cosine, the one [`FaceTransforms::at`] uses too), blends and rig
 //! frames likewise (`exp(Σ w_k ω_k) (Σ w_k S_k) J`, each model's transforms read once for all
-//! of them, and for up to four panels at once when a call has [`FRAMES_PER_GROUP`] such frames), and
-//! the panel goes to the solver side by side. A frame gets the same bits alone and in any panel, with
-//! Cholesky and with conjugate gradient (which starts each frame from its own linear blend).
+//! of them, and for up to four panels at once when a call has [`FRAMES_PER_GROUP`] such
+//! frames), and the panel goes to the solver side by side. A frame gets the same bits alone and
+//! in any panel, with Cholesky and with conjugate gradient (which starts each frame from its own
+//! linear blend).
 //! [`Interpolator::recycle`] hands a finished frame's buffers back for the next ones;
 //! [`Interpolator::frames_inspected`] shows each panel as it was solved, side by side
 //! ([`PanelView`]: positions, linear blends, the normals the fields ask for), to a pass that

@@ -65,7 +65,7 @@ pub(crate) struct Panel<'a> {
     pub(crate) scratch: &'a ScratchPool,
 }
 
-impl Panel<'_> {
+impl<'a> Panel<'a> {
     /// The frames of `specs` (at most [`FRAMES_PER_PANEL`]), whose linear blends are `linear`:
     /// their positions and statistics. Each frame's solve starts from its own linear blend,
     /// which the fixed and unused vertices keep, so a frame's result does not depend on the
@@ -269,9 +269,7 @@ impl Panel<'_> {
         scratch.give(normals);
         Ok((unpacked?, stats))
     }
-}
 
-impl<'a> Panel<'a> {
     /// The linear blends of `specs` as [`Blends::Between`] when they are all between the same
     /// two models with one `h` for every vertex and no edit.
     fn between(self, specs: &[FrameSpec]) -> Option<Blends<'a>> {

@@ -19,9 +19,9 @@ fn face_frame(mesh: &TriMesh, f: usize) -> DMat3 {
 /// For face `T`, `H_T = F_b F_a⁻¹` with `F = [v2 − v1, v3 − v1, n]`, decomposed as `H = R S`
 /// ([`crate::rotation::polar`]); `R` is stored as a rotation vector `ω` (`|ω| ≤ π`, computed
 /// through the unit quaternion, accurate for every angle), and `S`, symmetric to rounding, by its
-/// lower triangle (the stretch used everywhere is that triangle mirrored, exactly symmetric). `H` maps `a`'s face edges to `b`'s and `a`'s normal to
-/// `b`'s, so `H J_T(V_a) = J_T(V_b)` on any domain mesh: that is what makes the end points of the
-/// interpolation exact.
+/// lower triangle (the stretch used everywhere is that triangle mirrored, exactly symmetric).
+/// `H` maps `a`'s face edges to `b`'s and `a`'s normal to `b`'s, so `H J_T(V_a) = J_T(V_b)` on
+/// any domain mesh: that is what makes the end points of the interpolation exact.
 ///
 /// A face that is degenerate in `a` has no such transform; it is marked *singular* and is blended
 /// linearly (its Jacobians are interpolated directly), which still reproduces both end points.

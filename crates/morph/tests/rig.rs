@@ -210,6 +210,36 @@ fn a_rig_frame_has_the_same_bits_alone_and_in_any_panel() {
     assert_eq!(alone.linear, together[1].linear);
 }
 
+/// Rig frames in a call of more than one panel, whose right-hand sides are assembled up to
+/// `FRAMES_PER_GROUP` at a time (four panels together, then one of what is left), have the
+/// bits each has alone: positions, linear blends and expected normals.
+#[test]
+fn rig_frames_assembled_panels_together_have_the_bits_of_each_alone() {
+    let interp = Interpolator::new(small_rig(), &MorphOptions::default()).unwrap();
+    let count = psi_morph::FRAMES_PER_GROUP + 3;
+    let specs: Vec<FrameSpec> = (0..count)
+        .map(|i| {
+            let t = (i + 1) as f64 / count as f64;
+            rig_spec(&[(1, t), (2, 1.0 - t), (3, 0.5 * t - 0.2)])
+        })
+        .collect();
+    let bits = |p: &[DVec3]| -> Vec<[u64; 3]> {
+        p.iter().map(|p| p.to_array().map(f64::to_bits)).collect()
+    };
+    let together = interp.frames_with_normals(&specs).unwrap();
+    assert_eq!(together.len(), count);
+    for (i, (spec, frame)) in specs.iter().zip(&together).enumerate() {
+        let alone = interp
+            .frames_with_normals(std::slice::from_ref(spec))
+            .unwrap()
+            .remove(0);
+        assert_eq!(bits(&alone.positions), bits(&frame.positions), "frame {i}");
+        assert_eq!(bits(&alone.linear), bits(&frame.linear), "frame {i}");
+        let normals = |f: &psi_morph::Frame| bits(f.normals.as_deref().unwrap());
+        assert_eq!(normals(&alone), normals(frame), "frame {i}");
+    }
+}
+
 #[test]
 fn rig_frames_name_what_does_not_fit() {
     let interp = Interpolator::new(small_rig(), &MorphOptions::default()).unwrap();

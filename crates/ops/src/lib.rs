@@ -19,7 +19,8 @@
 //!   measured); `factor.rs` faer's supernodal Cholesky factor with AMD ordering, whose
 //!   symbolic part a moved domain of the same pattern reuses ([`PoissonSolver::refactor`]);
 //!   `sweep.rs` the two triangular sweeps in explicit SIMD; `cg.rs` Jacobi-preconditioned
-//!   conjugate gradient for meshes whose factor would not fit. [`PoissonSolver::kind`] says which it is.
+//!   conjugate gradient for meshes whose factor would not fit. [`PoissonSolver::kind`] says
+//!   which it is.
 //! - [`ScratchPool`] (`scratch.rs`): buffers kept between calls.
 //! - [`simd8`]: eight lanes of `f64` arithmetic, one per frame of a panel, explicitly
 //!   vectorised: what the passes over a panel of frames in `psi-morph` and `psi-metrics` run on.
